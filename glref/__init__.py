@@ -1,0 +1,10 @@
+"""glref: the OpenGL reference renderer (moderngl on a headless EGL context).
+
+>>> import softrender, glref
+>>> ref = glref.render(softrender.load_scene("scenes/torus.toml"))   # (H, W, 4) uint8, row 0 at the top
+"""
+
+from .context import get_context
+from .render import GLRenderer, render
+
+__all__ = ["GLRenderer", "get_context", "render"]

@@ -1,0 +1,94 @@
+"""``softrender bench``: frames per second of the software path and of OpenGL, each in its own process.
+
+Each back end renders the scene repeatedly for the given time after one
+warm-up frame (which loads the compiled kernels); a frame is a complete
+``render(scene) -> (H, W, 4) uint8`` on both sides, so OpenGL's figure
+includes reading the image back, as the software one includes producing it.
+The ratio soft / gl is the figure to read: machines here are shared and noisy,
+so compare only figures measured in the same run.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from .errors import SceneError
+
+
+def scene_path(name: str) -> Path:
+    """A scene name in ``scenes/`` (``torus``) or a path to a scene file."""
+    from .cli import SCENES_DIR
+
+    p = Path(name)
+    if p.suffix == ".toml" or p.exists():
+        return p
+    candidate = SCENES_DIR / f"{name}.toml"
+    if not candidate.exists():
+        known = sorted(q.stem for q in SCENES_DIR.glob("*.toml"))
+        raise SceneError(f"no scene named {name!r} in {SCENES_DIR} (known: {', '.join(known)})", key="--scenes")
+    return candidate
+
+
+def measure(backend: str, path: str, size: tuple[int, int], seconds: float) -> dict:
+    """Render in this process for ``seconds``; returns ``{"fps": ..., "frames": ...}``."""
+    from .scene import load_scene
+
+    scene = load_scene(path).with_size(*size)
+    if backend == "gl":
+        import glref
+
+        render = glref.render
+    else:
+        from .pipeline import render
+    render(scene)  # warm-up: compiled kernels, GL programs and buffers
+    frames, start = 0, time.perf_counter()
+    while True:
+        render(scene)
+        frames += 1
+        elapsed = time.perf_counter() - start
+        if elapsed >= seconds and frames >= 3:
+            break
+    return {"fps": frames / elapsed, "frames": frames}
+
+
+def _in_subprocess(backend: str, path: Path, size, seconds: float) -> dict:
+    cmd = [sys.executable, "-m", "softrender.bench", backend, str(path), str(size[0]), str(size[1]), str(seconds)]
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"{backend} benchmark of {path} failed:\n{done.stderr.strip()}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def run_bench(names: list[str], size: tuple[int, int], seconds: float) -> int:
+    paths = [scene_path(n) for n in names]
+    try:
+        from glref.context import renderer_info
+
+        gl_name = renderer_info()
+    except Exception as e:  # noqa: BLE001 - reported, not fatal: the software figures still stand
+        gl_name = f"unavailable ({e})"
+    import numba
+
+    print(f"softrender bench: {size[0]}x{size[1]}, {seconds:g} s per measurement, "
+          f"software threads {numba.config.NUMBA_NUM_THREADS}, GL: {gl_name}")
+    print(f"{'scene':<12} {'soft fps':>10} {'gl fps':>10} {'soft/gl':>8}")
+    for name, path in zip(names, paths):
+        soft = _in_subprocess("soft", path, size, seconds)["fps"]
+        try:
+            gl = _in_subprocess("gl", path, size, seconds)["fps"]
+            ratio = f"{soft / gl:8.2f}"
+            gl_text = f"{gl:10.1f}"
+        except RuntimeError as e:
+            gl_text, ratio = f"{'-':>10}", f"{'-':>8}"
+            print(f"  (GL failed: {str(e).splitlines()[-1]})", file=sys.stderr)
+        print(f"{Path(name).stem:<12} {soft:10.1f} {gl_text} {ratio}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":  # worker: python -m softrender.bench BACKEND SCENE W H SECONDS
+    backend, path, w, h, secs = sys.argv[1:6]
+    print(json.dumps(measure(backend, path, (int(w), int(h)), float(secs))))

@@ -1,0 +1,167 @@
+"""The ``softrender`` command line.
+
+::
+
+    softrender render SCENE [-o OUT.png] [--backend soft|gl] [--size WxH]
+    softrender compare SCENE [--out DIR] [--size WxH]
+    softrender bench [--scenes cube,torus,helix] [--size 800x600] [--seconds S]
+    softrender export SCENE OUT.(dae|gltf|glb)
+    softrender view [SCENE] [--frames N] [--screenshot OUT.png]
+
+Bad input (a scene that does not parse, a missing mesh, a bad option) is one
+line on stderr and exit status 2, with nothing written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .errors import SceneError
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+SCENES_DIR = REPO_ROOT / "scenes"
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"size must be WIDTHxHEIGHT, e.g. 800x600, got {text!r}") from None
+    if not (0 < w <= 16384 and 0 < h <= 16384):
+        raise argparse.ArgumentTypeError(f"width and height must be in [1, 16384], got {text!r}")
+    return w, h
+
+
+def _load(args):
+    from .scene import load_scene
+
+    scene = load_scene(args.scene)
+    if getattr(args, "size", None):
+        scene = scene.with_size(*args.size)
+    return scene
+
+
+def cmd_render(args) -> int:
+    from .image_io import save_png
+
+    scene = _load(args)
+    if args.backend == "gl":
+        import glref
+
+        image = glref.render(scene)
+    else:
+        from .pipeline import render
+
+        image = render(scene)
+    out = args.output or f"{Path(args.scene).stem}-{args.backend}.png"
+    save_png(out, image)
+    print(f"wrote {out} ({image.shape[1]}x{image.shape[0]}, {args.backend})")
+    return 0
+
+
+def cmd_compare(args) -> int:
+    import glref
+
+    from .compare import compare_images, diff_image, side_by_side
+    from .framebuffer import to_unorm8
+    from .image_io import save_png
+    from .pipeline import render
+
+    scene = _load(args)
+    soft = render(scene)
+    gl = glref.render(scene)
+    result = compare_images(soft, gl, scene)
+    out = Path(args.out)
+    save_png(out / "soft.png", soft)
+    save_png(out / "gl.png", gl)
+    save_png(out / "diff.png", diff_image(soft, gl, to_unorm8(scene.render.clear_color)))
+    if args.side_by_side:
+        save_png(out / "side_by_side.png", side_by_side(soft, gl))
+    print(f"{Path(args.scene).name}: {result.summary()}  [{out}/]")
+    return 0 if result.passed else 1
+
+
+def cmd_bench(args) -> int:
+    from .bench import run_bench
+
+    return run_bench([s for s in args.scenes.split(",") if s], args.size, args.seconds)
+
+
+def cmd_export(args) -> int:
+    from .export_scene import export_scene
+
+    scene = _load(args)
+    n = export_scene(scene, args.out)
+    print(f"wrote {args.out} ({n} mesh{'es' if n != 1 else ''})")
+    return 0
+
+
+def cmd_view(args) -> int:
+    try:
+        from viewer.app import run
+    except ImportError as e:
+        print(f"softrender: error: the viewer needs its extras (pip install -e '.[viewer]'): {e}", file=sys.stderr)
+        return 2
+    return run(args.scene, frames=args.frames, screenshot=args.screenshot)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="softrender", description="A software rasterizer beside OpenGL.")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    r = sub.add_parser("render", help="render a scene to PNG")
+    r.add_argument("scene")
+    r.add_argument("-o", "--output", help="output PNG (default: SCENE-BACKEND.png)")
+    r.add_argument("--backend", choices=("soft", "gl"), default="soft")
+    r.add_argument("--size", type=_size, help="WIDTHxHEIGHT, overrides the scene's size")
+    r.set_defaults(func=cmd_render)
+
+    c = sub.add_parser("compare", help="render both ways and compare (exit 1 outside the tolerance)")
+    c.add_argument("scene")
+    c.add_argument("--out", default="out/compare", help="folder for soft.png, gl.png and diff.png")
+    c.add_argument("--size", type=_size)
+    c.add_argument("--side-by-side", action="store_true", help="also write side_by_side.png")
+    c.set_defaults(func=cmd_compare)
+
+    b = sub.add_parser("bench", help="frames per second, software against OpenGL")
+    b.add_argument("--scenes", default="cube,torus,helix",
+                   help="comma-separated scene names in scenes/ or paths to scene files")
+    b.add_argument("--size", type=_size, default=(800, 600))
+    b.add_argument("--seconds", type=float, default=3.0, help="measuring time per scene and back end")
+    b.set_defaults(func=cmd_bench)
+
+    e = sub.add_parser("export", help="export the scene's geometry to Collada or glTF")
+    e.add_argument("scene")
+    e.add_argument("out", help="OUT.dae, OUT.gltf or OUT.glb")
+    e.set_defaults(func=cmd_export)
+
+    v = sub.add_parser("view", help="open the interactive side-by-side viewer")
+    v.add_argument("scene", nargs="?")
+    v.add_argument("--frames", type=int, help="render this many frames, then exit")
+    v.add_argument("--screenshot", help="with --frames: write the window to this PNG before exiting")
+    v.set_defaults(func=cmd_view)
+    return p
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except SceneError as e:
+        print(f"softrender: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    except Exception as e:  # GL unavailable and the like: one clear line, no traceback
+        from glref.context import GLUnavailable
+
+        if isinstance(e, GLUnavailable):
+            print(f"softrender: error: {e}", file=sys.stderr)
+            return 2
+        raise
+
+
+if __name__ == "__main__":
+    sys.exit(main())

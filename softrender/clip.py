@@ -1,0 +1,166 @@
+"""Primitive assembly and clipping: Sutherland-Hodgman in homogeneous clip space.
+
+A triangle is kept where all of its points satisfy the six plane inequalities
+of the view volume (OpenGL, depth clamping off)::
+
+    -w <= x <= w,   -w <= y <= w,   -w <= z <= w
+
+Cases, per triangle (decided from the signed distances ``d`` of its three
+vertices to each plane, ``d >= 0`` inside):
+
+1. all vertices inside every plane: the triangle passes unchanged (the common case);
+2. all vertices outside one same plane: the triangle is dropped;
+3. otherwise the polygon is clipped against each plane in turn
+   (Sutherland-Hodgman: walk the edges, keep inside vertices, add the
+   intersection ``P = A + t (B - A)``, ``t = d_A / (d_A - d_B)``, where an edge
+   crosses), giving a convex polygon of up to 9 vertices, which is split into
+   a fan of triangles around its first vertex.
+
+Clipping against the near plane ``z >= -w`` also removes every point with
+``w <= 0`` (behind the eye), so the perspective divide that follows is safe.
+
+Each output vertex carries its barycentric weights with respect to the source
+triangle's three vertices, so that every varying is interpolated from the
+source vertices later (clipping itself never touches varyings); the weights
+are linear in clip space, which is what keeps the later perspective-correct
+interpolation exact.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+# The six planes as (axis, sign): distance = w + sign * coordinate[axis].
+PLANES = ((0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0), (2, 1.0), (2, -1.0))
+MAX_POLY = 9  # a triangle clipped by six planes has at most 3 + 6 vertices
+
+
+@dataclass(frozen=True)
+class ClippedTriangles:
+    """Triangles after clipping, in submission order.
+
+    Attributes
+    ----------
+    clip : (k, 3, 4) float64, clip space
+    weights : (k, 3, 3) float64
+        ``weights[t, i]`` are vertex ``i``'s barycentric weights on the source triangle's vertices.
+    source : (k,) int64
+        Index of the source triangle in the input ``indices``.
+    """
+
+    clip: np.ndarray
+    weights: np.ndarray
+    source: np.ndarray
+
+
+def plane_distances(clip: np.ndarray) -> np.ndarray:
+    """Signed distances (n, 6) of clip-space points to the six planes, ``>= 0`` inside."""
+    w = clip[:, 3:4]
+    d = np.empty((len(clip), 6), np.float64)
+    for p, (axis, sign) in enumerate(PLANES):
+        d[:, p] = w[:, 0] + sign * clip[:, axis]
+    return d
+
+
+@nb.njit(cache=True)
+def _clip_polygon(poly, wts, n, plane_axis, plane_sign, out_poly, out_wts):
+    """One Sutherland-Hodgman pass: clip the n-gon ``poly`` (with weights) against one plane."""
+    m = 0
+    for i in range(n):
+        j = (i + 1) % n
+        da = poly[i, 3] + plane_sign * poly[i, plane_axis]
+        db = poly[j, 3] + plane_sign * poly[j, plane_axis]
+        if da >= 0.0:  # A inside: keep it
+            out_poly[m] = poly[i]
+            out_wts[m] = wts[i]
+            m += 1
+        if (da >= 0.0) != (db >= 0.0):  # the edge crosses the plane: add the intersection
+            t = da / (da - db)
+            out_poly[m] = poly[i] + t * (poly[j] - poly[i])
+            out_wts[m] = wts[i] + t * (wts[j] - wts[i])
+            m += 1
+    return m
+
+
+@nb.njit(cache=True)
+def clip_triangles_kernel(tri_clip, axes, signs):
+    """Clip each (3, 4) triangle of ``tri_clip`` against all planes; fan-triangulate the results.
+
+    Returns ``(clip (k, 3, 4), weights (k, 3, 3), source (k,))`` with the
+    triangles of each source triangle together and in source order.
+    """
+    m = tri_clip.shape[0]
+    max_out = m * (MAX_POLY - 2)
+    out_clip = np.empty((max_out, 3, 4))
+    out_w = np.empty((max_out, 3, 3))
+    out_src = np.empty(max_out, np.int64)
+    a_poly = np.empty((MAX_POLY + 1, 4))
+    a_wts = np.empty((MAX_POLY + 1, 3))
+    b_poly = np.empty((MAX_POLY + 1, 4))
+    b_wts = np.empty((MAX_POLY + 1, 3))
+    k = 0
+    for t in range(m):
+        for i in range(3):
+            a_poly[i] = tri_clip[t, i]
+            a_wts[i, :] = 0.0
+            a_wts[i, i] = 1.0
+        n = 3
+        for p in range(axes.shape[0]):
+            n = _clip_polygon(a_poly, a_wts, n, axes[p], signs[p], b_poly, b_wts)
+            a_poly, b_poly = b_poly, a_poly
+            a_wts, b_wts = b_wts, a_wts
+            if n < 3:
+                break
+        for i in range(1, n - 1):  # fan around vertex 0
+            out_clip[k, 0] = a_poly[0]
+            out_clip[k, 1] = a_poly[i]
+            out_clip[k, 2] = a_poly[i + 1]
+            out_w[k, 0] = a_wts[0]
+            out_w[k, 1] = a_wts[i]
+            out_w[k, 2] = a_wts[i + 1]
+            out_src[k] = t
+            k += 1
+    return out_clip[:k], out_w[:k], out_src[:k]
+
+
+_AXES = np.array([a for a, _ in PLANES], np.int64)
+_SIGNS = np.array([s for _, s in PLANES], np.float64)
+
+
+def clip_triangles(clip: np.ndarray, indices: np.ndarray) -> ClippedTriangles:
+    """Assemble triangles from vertices and clip them against the view volume.
+
+    Parameters
+    ----------
+    clip : (n, 4) float, clip-space vertex positions
+    indices : (m, 3) int, triangles
+
+    Returns
+    -------
+    ClippedTriangles
+        In submission order: the pieces of triangle ``i`` come before those of ``i + 1``.
+    """
+    clip = np.asarray(clip, np.float64)
+    inside = plane_distances(clip) >= 0.0                     # (n, 6)
+    tri_inside = inside[indices]                              # (m, 3, 6)
+    accept = tri_inside.all(axis=(1, 2))                      # case 1
+    reject = (~tri_inside).all(axis=1).any(axis=1)            # case 2
+    todo = np.flatnonzero(~accept & ~reject)                  # case 3
+
+    acc = np.flatnonzero(accept)
+    acc_clip = clip[indices[acc]]
+    acc_w = np.broadcast_to(np.eye(3), (len(acc), 3, 3))
+    if len(todo) == 0:
+        return ClippedTriangles(acc_clip, np.ascontiguousarray(acc_w), acc.astype(np.int64))
+
+    c_clip, c_w, c_src = clip_triangles_kernel(np.ascontiguousarray(clip[indices[todo]]), _AXES, _SIGNS)
+    src = np.concatenate([acc, todo[c_src]])
+    order = np.argsort(src, kind="stable")  # back into submission order
+    return ClippedTriangles(
+        clip=np.concatenate([acc_clip, c_clip])[order],
+        weights=np.concatenate([acc_w, c_w])[order],
+        source=src[order].astype(np.int64),
+    )

@@ -1,0 +1,74 @@
+"""Fragment stage: perspective-correct interpolation of the varyings, then the fragment shader.
+
+For a fragment with screen-space barycentrics ``l`` on a (clipped) triangle
+whose vertices have clip ``w_i``, the perspective-correct weights are::
+
+    q_i = (l_i / w_i) / sum_j (l_j / w_j)
+
+and, since clipping gave each vertex weights ``W[i]`` on the source
+triangle's vertices, the weights on the source vertices are ``q @ W``. Every
+varying is interpolated from the source vertices with them. Interpolation is
+a compiled loop over all fragments of a draw; the shader then runs over the
+whole array of fragments at once.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(parallel=True, cache=True)
+def interpolate(pixels, vis_tri, vis_b1, vis_b2, inv_w, weights, source, indices, varyings):
+    """Interpolate ``varyings`` (n, c) at P fragments.
+
+    Parameters
+    ----------
+    pixels : (P,) int, flat indices of the fragments' pixels
+    vis_tri : (H * W,) int32, triangle at each pixel (row of ``inv_w``, ``weights``, ``source``)
+    vis_b1, vis_b2 : (H * W,) float32, screen-space barycentrics of vertices 1 and 2
+    inv_w : (k, 3) float64, 1 / w of each triangle's vertices
+    weights : (k, 3, 3) float64, each vertex's weights on its source triangle's vertices
+    source : (k,) int64, the source triangle (row of ``indices``)
+    indices : (m, 3) int32, the mesh's triangles
+    varyings : (n, c) float32, per vertex
+
+    Returns
+    -------
+    (P, c) float32
+    """
+    P = pixels.shape[0]
+    c = varyings.shape[1]
+    out = np.empty((P, c), np.float32)
+    for p in nb.prange(P):
+        i = pixels[p]
+        t = vis_tri[i]
+        l1 = np.float64(vis_b1[i])
+        l2 = np.float64(vis_b2[i])
+        q0 = (1.0 - l1 - l2) * inv_w[t, 0]
+        q1 = l1 * inv_w[t, 1]
+        q2 = l2 * inv_w[t, 2]
+        s = q0 + q1 + q2
+        q0 /= s
+        q1 /= s
+        q2 /= s
+        # Weights on the source triangle's vertices: q @ weights[t].
+        lam0 = q0 * weights[t, 0, 0] + q1 * weights[t, 1, 0] + q2 * weights[t, 2, 0]
+        lam1 = q0 * weights[t, 0, 1] + q1 * weights[t, 1, 1] + q2 * weights[t, 2, 1]
+        lam2 = q0 * weights[t, 0, 2] + q1 * weights[t, 1, 2] + q2 * weights[t, 2, 2]
+        src = source[t]
+        v0, v1, v2 = indices[src, 0], indices[src, 1], indices[src, 2]
+        for k in range(c):
+            out[p, k] = lam0 * varyings[v0, k] + lam1 * varyings[v1, k] + lam2 * varyings[v2, k]
+    return out
+
+
+def group_by_draw(tri_flat: np.ndarray, draw_of_tri: np.ndarray, n_draws: int) -> list[np.ndarray]:
+    """Flat indices of the covered pixels, one array per draw."""
+    covered = np.flatnonzero(tri_flat >= 0)
+    if n_draws == 1:
+        return [covered]
+    d = draw_of_tri[tri_flat[covered]]
+    order = np.argsort(d, kind="stable")
+    bounds = np.cumsum(np.bincount(d, minlength=n_draws))[:-1]
+    return np.split(covered[order], bounds)

@@ -1,0 +1,55 @@
+"""The framebuffer: RGBA8 colour and a 24-bit depth buffer, in OpenGL's window orientation.
+
+Row 0 of the arrays is the bottom row of the window, as in OpenGL;
+:meth:`Framebuffer.image` flips to the image convention (row 0 at the top)
+that both back ends hand out.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from .rasterize import DEPTH_MAX
+
+
+def to_unorm8(x) -> np.ndarray:
+    """OpenGL's float-to-unorm conversion for 8 bits: clamp to [0, 1], scale by 255, round to nearest."""
+    return (np.clip(np.asarray(x, np.float32), 0.0, 1.0) * np.float32(255.0) + np.float32(0.5)).astype(np.uint8)
+
+
+@dataclass
+class Framebuffer:
+    """Attributes: ``color`` (H, W, 4) uint8; ``depth`` (H, W) uint32, 24-bit unorm; row 0 at the bottom."""
+
+    color: np.ndarray
+    depth: np.ndarray
+
+    @classmethod
+    def cleared(cls, width: int, height: int, clear_color, depth=None) -> "Framebuffer":
+        """A framebuffer cleared to ``clear_color`` and depth 1.0 (or holding ``depth``, (H, W) uint32)."""
+        color = np.empty((height, width, 4), np.uint8)
+        color.view(np.uint32).fill(to_unorm8(clear_color).view(np.uint32)[0])
+        return cls(color, np.full((height, width), DEPTH_MAX, np.uint32) if depth is None else depth)
+
+    def write(self, pixels: np.ndarray, rgba: np.ndarray) -> None:
+        """Store float RGBA (P, 4) at the flat pixel indices ``pixels``, converted with :func:`to_unorm8`."""
+        _write_unorm8(self.color.reshape(-1, 4), pixels, rgba)
+
+    def image(self) -> np.ndarray:
+        """The colour as ``(H, W, 4) uint8`` with row 0 at the top."""
+        return np.ascontiguousarray(self.color[::-1])
+
+    def depth_image(self) -> np.ndarray:
+        """Depth as float in [0, 1], row 0 at the top."""
+        return (self.depth[::-1] / DEPTH_MAX).astype(np.float64)
+
+
+@nb.njit(parallel=True, cache=True)
+def _write_unorm8(color, pixels, rgba):
+    for p in nb.prange(pixels.shape[0]):
+        for c in range(4):
+            v = min(max(rgba[p, c], np.float32(0.0)), np.float32(1.0))
+            color[pixels[p], c] = np.uint8(v * np.float32(255.0) + np.float32(0.5))

@@ -1,0 +1,97 @@
+"""Lighting models as compiled loops over points: the fast path of ``shading``.
+
+``light_points`` evaluates, for every point (a vertex for Gouraud shading, a
+fragment for Phong shading), the same formulas as the reference functions
+``shading.lambert`` and ``shading.blinn`` and as the GLSL twins in
+``shaders_glsl/common.glsl``; it is tested against the reference.
+
+Lights arrive as one table (see :func:`light_table`): a row per directional or
+point light, ``[type, vector (3), colour (3), attenuation (3)]``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+LAMBERT, BLINN = 0, 1
+LIGHT_DIRECTIONAL, LIGHT_POINT = 0, 1
+
+
+def light_table(u: dict) -> np.ndarray:
+    """The lights of a uniforms dict as a (count, 10) float64 table."""
+    n = int(u["light_count"])
+    t = np.empty((n, 10))
+    t[:, 0] = u["light_type"][:n]
+    t[:, 1:4] = u["light_vector"][:n]
+    t[:, 4:7] = u["light_color"][:n]
+    t[:, 7:10] = u["light_attenuation"][:n]
+    return t
+
+
+@nb.njit(cache=True, inline="always")
+def _normalize3(x, y, z):
+    n = math.sqrt(x * x + y * y + z * z)
+    n = max(n, 1e-30)
+    return x / n, y / n, z / n
+
+
+@nb.njit(cache=True, inline="always")
+def _light_at(lights, i, px, py, pz):
+    """Unit direction from the point towards light i, and the light arriving there."""
+    if lights[i, 0] == LIGHT_DIRECTIONAL:
+        return lights[i, 1], lights[i, 2], lights[i, 3], lights[i, 4], lights[i, 5], lights[i, 6]
+    dx, dy, dz = lights[i, 1] - px, lights[i, 2] - py, lights[i, 3] - pz
+    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+    att = 1.0 / (lights[i, 7] + lights[i, 8] * dist + lights[i, 9] * dist * dist)
+    inv = 1.0 / max(dist, 1e-30)
+    return dx * inv, dy * inv, dz * inv, lights[i, 4] * att, lights[i, 5] * att, lights[i, 6] * att
+
+
+@nb.njit(parallel=True, cache=True)
+def light_points(model, world, normal, color, ambient, lights, eye, shininess, specular, alpha):
+    """Lit, clamped colour (P, 4) float32 of P points, with ``alpha`` in the last channel.
+
+    ``model`` is ``LAMBERT`` or ``BLINN``; ``normal`` need not be unit length
+    (it is normalised here, as the GLSL twins do).
+    """
+    P = world.shape[0]
+    out = np.empty((P, 4), np.float32)
+    for p in nb.prange(P):
+        px, py, pz = world[p, 0], world[p, 1], world[p, 2]
+        nx, ny, nz = _normalize3(normal[p, 0], normal[p, 1], normal[p, 2])
+        dr, dg, db = ambient[0], ambient[1], ambient[2]
+        sr, sg, sb = 0.0, 0.0, 0.0
+        vx, vy, vz = _normalize3(eye[0] - px, eye[1] - py, eye[2] - pz)
+        for i in range(lights.shape[0]):
+            lx, ly, lz, cr, cg, cb = _light_at(lights, i, px, py, pz)
+            ndl = nx * lx + ny * ly + nz * lz
+            k = max(ndl, 0.0)
+            dr += cr * k
+            dg += cg * k
+            db += cb * k
+            if model == BLINN and ndl > 0.0:
+                hx, hy, hz = _normalize3(lx + vx, ly + vy, lz + vz)
+                s = specular * max(nx * hx + ny * hy + nz * hz, 0.0) ** shininess
+                sr += cr * s
+                sg += cg * s
+                sb += cb * s
+        out[p, 0] = min(max(color[p, 0] * dr + sr, 0.0), 1.0)
+        out[p, 1] = min(max(color[p, 1] * dg + sg, 0.0), 1.0)
+        out[p, 2] = min(max(color[p, 2] * db + sb, 0.0), 1.0)
+        out[p, 3] = alpha
+    return out
+
+
+@nb.njit(parallel=True, cache=True)
+def with_alpha(rgb, alpha):
+    """RGBA (P, 4) float32 from RGB (P, 3) and one alpha."""
+    out = np.empty((rgb.shape[0], 4), np.float32)
+    for p in nb.prange(rgb.shape[0]):
+        out[p, 0] = rgb[p, 0]
+        out[p, 1] = rgb[p, 1]
+        out[p, 2] = rgb[p, 2]
+        out[p, 3] = alpha
+    return out

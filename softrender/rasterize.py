@@ -1,0 +1,287 @@
+"""Rasterization with an early depth test into a visibility buffer.
+
+Fill: edge functions in fixed point
+-----------------------------------
+Vertices are snapped to 1/256 pixel (``viewport``); a pixel is sampled at its
+centre ``(x + 1/2, y + 1/2)``. For a counter-clockwise triangle (clockwise
+ones are flipped by the sign ``s`` of their area) the edge function of the
+edge ``a -> b`` opposite vertex ``i`` is the exact integer::
+
+    E_i(p) = s * ((b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x))
+           = A_i p.x + B_i p.y + C_i
+
+``E_i > 0`` inside; ``E_i(v_i) = |area2|`` so ``E_i / |area2|`` is vertex
+``i``'s screen-space barycentric coordinate. A pixel centre exactly on an edge
+(``E_i == 0``) belongs to the triangle only for the edges the fill rule
+names, so a pixel on an edge shared by two triangles is drawn exactly once.
+The rule is OpenGL's on Mesa llvmpipe rendering into a framebuffer object,
+established by testing against it (``tests/glref/test_coverage.py``): in
+window coordinates with y up, an edge owns its pixels when ``A > 0`` (a left
+edge) or ``A == 0 and B > 0`` (a horizontal edge at the bottom of the
+triangle).
+
+Depth is interpolated linearly in window space from the barycentrics,
+converted to a 24-bit unorm and tested ``LESS``; a fragment that passes writes
+its depth, its triangle and its barycentrics: the visibility buffer. Colours
+are shaded afterwards for the surviving fragments only (``fragment``), which
+gives the very image forward shading would, since shading has no side effects.
+
+Work is split into horizontal bands of rows; each band walks all triangles
+in submission order and owns its pixels, so the image does not depend on the
+number of threads and, as in OpenGL, a later fragment at equal depth never
+replaces an earlier one.
+
+Line: Bresenham
+---------------
+``mode = "line"`` draws each triangle's three edges with Bresenham's integer
+algorithm between the pixels holding the snapped end points, depth tested the
+same way; a fragment's barycentrics come from its position projected on the
+edge. Edges are drawn in submission order by one thread, so an edge shared by
+two triangles always keeps the first triangle's fragments.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from .viewport import FIXED_ONE, SUBPIXEL_BITS, ScreenTriangles
+
+DEPTH_BITS = 24
+DEPTH_MAX = (1 << DEPTH_BITS) - 1  # the cleared depth, 1.0 as a 24-bit unorm
+BAND_ROWS = 8
+
+# Fill-rule tie breaks (see the module docstring): pixels on an edge with
+# A > 0 belong to it, and on a horizontal edge (A == 0) when B > 0.
+TIE_LEFT_A_POSITIVE = True
+TIE_HORIZONTAL_B_POSITIVE = True
+
+
+@dataclass(frozen=True)
+class VisibilityBuffer:
+    """What survived the depth test at each pixel, window coordinates (row 0 at the bottom).
+
+    Attributes
+    ----------
+    tri : (H, W) int32
+        Index into the frame's ``ScreenTriangles``, -1 where nothing was drawn.
+    depth : (H, W) uint32
+        24-bit unorm depth, ``DEPTH_MAX`` where nothing was drawn.
+    b1, b2 : (H, W) float32
+        Screen-space barycentric coordinates of the triangle's vertices 1 and 2.
+    """
+
+    tri: np.ndarray
+    depth: np.ndarray
+    b1: np.ndarray
+    b2: np.ndarray
+
+    @classmethod
+    def empty(cls, width: int, height: int) -> "VisibilityBuffer":
+        return cls(np.full((height, width), -1, np.int32), np.full((height, width), DEPTH_MAX, np.uint32),
+                   np.zeros((height, width), np.float32), np.zeros((height, width), np.float32))
+
+
+def to_depth24(z: float) -> int:
+    """Float depth in [0, 1] to a 24-bit unorm (round to nearest), as OpenGL stores it."""
+    return int(z * DEPTH_MAX + 0.5)
+
+
+@nb.njit(cache=True, inline="always")
+def _depth24(z):
+    return np.uint32(z * DEPTH_MAX + 0.5)
+
+
+@nb.njit(cache=True, inline="always")
+def _edge(ax, ay, bx, by, s, tie_left_pos, tie_horiz_pos):
+    """Coefficients of ``E(p) = A p.x + B p.y + C`` for the edge a -> b, and its tie bias (1 if it owns E == 0)."""
+    A = s * (ay - by)
+    B = s * (bx - ax)
+    C = -(A * ax + B * ay)
+    owns = (A > 0) == tie_left_pos if A != 0 else (B > 0) == tie_horiz_pos
+    return A, B, C, 1 if owns else 0
+
+
+@nb.njit(cache=True, inline="always")
+def _span(A, r, lo, hi):
+    """Narrow [lo, hi] to the pixels x where ``A * (x * 256) + r > 0`` (one edge on one row)."""
+    if A > 0:
+        lo = max(lo, (-r) // (A * FIXED_ONE) + 1)
+    elif A < 0:
+        hi = min(hi, -((-r) // (-A * FIXED_ONE)) - 1)
+    elif r <= 0:
+        hi = lo - 1  # a horizontal edge with the row outside it
+    return lo, hi
+
+
+@nb.njit(parallel=True, cache=True)
+def _fill_kernel(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
+                 vis_tri, vis_depth, vis_b1, vis_b2):
+    height = vis_tri.shape[0]
+    n_bands = band_start.shape[0] - 1
+    half = FIXED_ONE // 2
+    for band in nb.prange(n_bands):
+        row_lo = band * band_rows
+        row_hi = min(height, row_lo + band_rows) - 1
+        for j in range(band_start[band], band_start[band + 1]):  # this band's triangles, in submission order
+            t = band_tris[j]
+            s = 1 if area2[t] > 0 else -1
+            area = float(area2[t] * s)
+            # Edge i is opposite vertex i: from vertex i+1 to vertex i+2.
+            A0, B0, C0, t0 = _edge(X[t, 1], Y[t, 1], X[t, 2], Y[t, 2], s, tie_left_pos, tie_horiz_pos)
+            A1, B1, C1, t1 = _edge(X[t, 2], Y[t, 2], X[t, 0], Y[t, 0], s, tie_left_pos, tie_horiz_pos)
+            A2, B2, C2, t2 = _edge(X[t, 0], Y[t, 0], X[t, 1], Y[t, 1], s, tie_left_pos, tie_horiz_pos)
+            z0 = Z[t, 0]
+            dz1 = Z[t, 1] - z0
+            dz2 = Z[t, 2] - z0
+            for y in range(max(y0[t], row_lo), min(y1[t], row_hi) + 1):
+                py = y * FIXED_ONE + half
+                # E_i at pixel x is A_i * (x * 256) + r_i, the tie bias included.
+                r0 = A0 * half + B0 * py + C0 + t0
+                r1 = A1 * half + B1 * py + C1 + t1
+                r2 = A2 * half + B2 * py + C2 + t2
+                xa, xb = _span(A0, r0, x0[t], x1[t])
+                xa, xb = _span(A1, r1, xa, xb)
+                xa, xb = _span(A2, r2, xa, xb)
+                for x in range(xa, xb + 1):
+                    l1 = (A1 * (x * FIXED_ONE) + r1 - t1) / area
+                    l2 = (A2 * (x * FIXED_ONE) + r2 - t2) / area
+                    d = _depth24(z0 + l1 * dz1 + l2 * dz2)
+                    if d < vis_depth[y, x]:
+                        vis_depth[y, x] = d
+                        vis_tri[y, x] = t
+                        vis_b1[y, x] = l1
+                        vis_b2[y, x] = l2
+
+
+def bin_by_band(y0: np.ndarray, y1: np.ndarray, empty: np.ndarray, band_rows: int, height: int):
+    """Lists of the triangles overlapping each band of rows, in submission order (CSR: starts, ids)."""
+    n_bands = (height + band_rows - 1) // band_rows
+    live = np.flatnonzero(~empty)
+    lo, hi = y0[live] // band_rows, y1[live] // band_rows
+    counts = hi - lo + 1
+    tris = np.repeat(live, counts)
+    bands = np.repeat(lo - np.cumsum(counts) + counts, counts) + np.arange(counts.sum())
+    order = np.argsort(bands, kind="stable")
+    start = np.zeros(n_bands + 1, np.int64)
+    np.cumsum(np.bincount(bands, minlength=n_bands), out=start[1:])
+    return start, tris[order].astype(np.int64)
+
+
+def pixel_bounds(tris: ScreenTriangles, width: int, height: int):
+    """Per-triangle bounding boxes of the pixel centres that may be covered, clamped to the window."""
+    half = FIXED_ONE // 2
+    # pixel x is sampled at x * 256 + 128: covered centres lie in [min X, max X]
+    lo = lambda v: -((-(v.min(axis=1) - half)) >> SUBPIXEL_BITS)  # ceil((v - half) / 256)
+    hi = lambda v: (v.max(axis=1) - half) >> SUBPIXEL_BITS          # floor((v - half) / 256)
+    x0 = np.maximum(lo(tris.x), 0)
+    x1 = np.minimum(hi(tris.x), width - 1)
+    y0 = np.maximum(lo(tris.y), 0)
+    y1 = np.minimum(hi(tris.y), height - 1)
+    return x0, x1, y0, y1
+
+
+def rasterize_fill(tris: ScreenTriangles, vis: VisibilityBuffer, band_rows: int = BAND_ROWS,
+                   tie_left_pos: bool = TIE_LEFT_A_POSITIVE, tie_horiz_pos: bool = TIE_HORIZONTAL_B_POSITIVE) -> None:
+    """Rasterize filled triangles into ``vis`` (in place), in submission order."""
+    if len(tris) == 0:
+        return
+    height, width = vis.tri.shape
+    x0, x1, y0, y1 = pixel_bounds(tris, width, height)
+    start, band_tris = bin_by_band(y0, y1, (x0 > x1) | (y0 > y1), band_rows, height)
+    _fill_kernel(tris.x, tris.y, tris.z, tris.area2, x0, x1, y0, y1, band_rows, start, band_tris,
+                 tie_left_pos, tie_horiz_pos, vis.tri, vis.depth, vis.b1, vis.b2)
+
+
+@nb.njit(cache=True)
+def _line_kernel(X, Y, Z, vis_tri, vis_depth, vis_b1, vis_b2):
+    height, width = vis_tri.shape
+    half = FIXED_ONE / 2.0
+    bary = np.zeros(3)
+    for t in range(X.shape[0]):
+        for e in range(3):
+            i = e
+            j = (e + 1) % 3
+            # The pixels holding the end points.
+            xa = min(max(X[t, i] >> SUBPIXEL_BITS, 0), width - 1)
+            ya = min(max(Y[t, i] >> SUBPIXEL_BITS, 0), height - 1)
+            xb = min(max(X[t, j] >> SUBPIXEL_BITS, 0), width - 1)
+            yb = min(max(Y[t, j] >> SUBPIXEL_BITS, 0), height - 1)
+            ex = float(X[t, j] - X[t, i])
+            ey = float(Y[t, j] - Y[t, i])
+            len2 = ex * ex + ey * ey
+            # Bresenham, all octants: step along the major axis, err tracks the minor one.
+            dx = abs(xb - xa)
+            dy = -abs(yb - ya)
+            sx = 1 if xa < xb else -1
+            sy = 1 if ya < yb else -1
+            err = dx + dy
+            x = xa
+            y = ya
+            while True:
+                # The fragment's position along the edge, 0 at vertex i, 1 at vertex j.
+                tt = 0.0
+                if len2 > 0.0:
+                    tt = ((x * FIXED_ONE + half - X[t, i]) * ex + (y * FIXED_ONE + half - Y[t, i]) * ey) / len2
+                    tt = min(max(tt, 0.0), 1.0)
+                d = _depth24(Z[t, i] + tt * (Z[t, j] - Z[t, i]))
+                if d < vis_depth[y, x]:
+                    bary[:] = 0.0
+                    bary[i] = 1.0 - tt
+                    bary[j] = tt
+                    vis_depth[y, x] = d
+                    vis_tri[y, x] = t
+                    vis_b1[y, x] = bary[1]
+                    vis_b2[y, x] = bary[2]
+                if x == xb and y == yb:
+                    break
+                e2 = 2 * err
+                if e2 >= dy:
+                    err += dy
+                    x += sx
+                if e2 <= dx:
+                    err += dx
+                    y += sy
+
+
+def rasterize_lines(tris: ScreenTriangles, vis: VisibilityBuffer) -> None:
+    """Draw the edges of the triangles with Bresenham into ``vis`` (in place), in submission order."""
+    if len(tris) == 0:
+        return
+    _line_kernel(tris.x, tris.y, tris.z, vis.tri, vis.depth, vis.b1, vis.b2)
+
+
+def rasterize_reference(tris: ScreenTriangles, width: int, height: int,
+                        tie_left_pos: bool = TIE_LEFT_A_POSITIVE,
+                        tie_horiz_pos: bool = TIE_HORIZONTAL_B_POSITIVE) -> VisibilityBuffer:
+    """The slow, obvious rasterizer: every pixel against every triangle in plain Python.
+
+    The compiled kernel is tested against it on small inputs.
+    """
+    vis = VisibilityBuffer.empty(width, height)
+    for t in range(len(tris)):
+        s = 1 if tris.area2[t] > 0 else -1
+        area = abs(int(tris.area2[t]))
+        X, Y = [int(v) for v in tris.x[t]], [int(v) for v in tris.y[t]]
+        for y in range(height):
+            for x in range(width):
+                px, py = x * FIXED_ONE + FIXED_ONE // 2, y * FIXED_ONE + FIXED_ONE // 2
+                e = []
+                inside = True
+                for i in range(3):
+                    a, b = (i + 1) % 3, (i + 2) % 3
+                    ei = s * ((X[b] - X[a]) * (py - Y[a]) - (Y[b] - Y[a]) * (px - X[a]))
+                    A, B = s * (Y[a] - Y[b]), s * (X[b] - X[a])
+                    owns = (A > 0) == tie_left_pos if A != 0 else (B > 0) == tie_horiz_pos
+                    inside &= ei > 0 or (ei == 0 and owns)
+                    e.append(ei)
+                if not inside:
+                    continue
+                l1, l2 = e[1] / area, e[2] / area
+                z = tris.z[t, 0] + l1 * (tris.z[t, 1] - tris.z[t, 0]) + l2 * (tris.z[t, 2] - tris.z[t, 0])
+                d = to_depth24(z)
+                if d < vis.depth[y, x]:
+                    vis.depth[y, x], vis.tri[y, x], vis.b1[y, x], vis.b2[y, x] = d, t, l1, l2
+    return vis

@@ -1,0 +1,365 @@
+"""Shaders: declared once, run over whole arrays of vertices and fragments, with GLSL twins.
+
+A shader is a small class (tinyrenderer's two methods): ``vertex`` maps every
+vertex of a mesh to clip space and to its varyings, ``fragment`` maps every
+fragment's interpolated varyings to RGBA. Both work on arrays, the way a GPU
+runs one program over many vertices or fragments at once.
+
+A shader declares its parameters (:class:`Param`: name, default, range) once:
+the software shader reads them from the uniforms, ``glref`` hands them to the
+GLSL twin ``shaders_glsl/<name>.glsl`` as uniforms of the same name, and the
+viewer builds its sliders from them.
+
+Lighting (world space, ``n`` unit normal, ``p`` the surface point)::
+
+    lambert:  color * (ambient + sum_l light_l * max(0, n.L_l))
+    blinn:    lambert + specular * sum_l light_l * max(0, n.h_l)^shininess   (only where n.L_l > 0)
+
+with ``L = normalize(-direction)`` for directional lights,
+``L = normalize(position - p)`` for point lights (whose ``light_l`` is divided
+by ``c + l*d + q*d^2``), ``h = normalize(L + V)``, ``V = normalize(eye - p)``,
+``light_l = color_l * intensity_l``, and ``color`` the object's base colour
+times the mesh's vertex colour. The result is clamped to [0, 1]. ``*_gouraud``
+shaders light each vertex and interpolate the colour, ``*_phong`` shaders
+interpolate the normal and light each fragment.
+
+The lighting runs as a compiled loop over all points (``lighting.light_points``);
+the numpy functions ``lambert`` and ``blinn`` below are its slow, obvious
+reference, and the tests hold the two together.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from .lighting import BLINN, LAMBERT, LIGHT_DIRECTIONAL, LIGHT_POINT, light_points, light_table, with_alpha
+from .transform import look_at, model_matrix, normal_matrix, perspective
+
+MAX_LIGHTS = 16  # the GLSL twins size their light arrays with this
+
+
+@dataclass(frozen=True)
+class Param:
+    """A declared shader parameter: a float uniform with a default and an allowed range."""
+
+    name: str
+    default: float
+    min: float
+    max: float
+    doc: str = ""
+
+    def clamp(self, value: float) -> float:
+        return float(min(max(value, self.min), self.max))
+
+
+class Shader:
+    """Base class of the shaders.
+
+    Class attributes
+    ----------------
+    name : str
+        The name scene files use, and the GLSL twin's file name.
+    params : tuple of Param
+        The declared parameters.
+    varyings : tuple of (str, int)
+        Names and widths of what ``vertex`` hands to ``fragment``, in order;
+        every varying is interpolated perspective-correctly.
+    """
+
+    name: ClassVar[str] = ""
+    params: ClassVar[tuple[Param, ...]] = ()
+    varyings: ClassVar[tuple[tuple[str, int], ...]] = ()
+    doc: ClassVar[str] = ""
+
+    def vertex(self, u: dict, mesh) -> tuple[np.ndarray, np.ndarray]:
+        """Shade all vertices.
+
+        Returns
+        -------
+        clip : (n, 4) float32, clip space
+        varyings : (n, k) float32, the declared varyings side by side
+        """
+        raise NotImplementedError
+
+    def fragment(self, u: dict, v: dict[str, np.ndarray]) -> np.ndarray:
+        """Shade fragments: ``v`` maps each varying name to its (P, width) array; returns (P, 4) float32 RGBA."""
+        raise NotImplementedError
+
+    @property
+    def varying_width(self) -> int:
+        return sum(w for _, w in self.varyings)
+
+    def split(self, packed: np.ndarray) -> dict[str, np.ndarray]:
+        """The (P, k) interpolated varyings as a dict of named column blocks."""
+        out, c = {}, 0
+        for name, w in self.varyings:
+            out[name] = packed[:, c:c + w]
+            c += w
+        return out
+
+
+# ---------------------------------------------------------------------------
+# Uniforms: what both back ends feed a shader for one object
+
+
+def camera_matrices(scene) -> tuple[np.ndarray, np.ndarray]:
+    """(view, projection) as float64 (4, 4)."""
+    cam = scene.camera
+    w, h = scene.render.size
+    return look_at(cam.eye, cam.target, cam.up), perspective(cam.fov_y, w / h, cam.near, cam.far)
+
+
+def light_uniforms(scene) -> dict:
+    """The scene's lights packed the way the GLSL twins declare them.
+
+    ``ambient`` is the sum of all ambient lights; the others fill
+    ``light_type`` (0 directional, 1 point), ``light_vector`` (the unit
+    direction towards a directional light, or a point light's position),
+    ``light_color`` (colour times intensity) and ``light_attenuation``.
+    """
+    ambient = np.zeros(3, np.float32)
+    types, vectors, colors, atten = [], [], [], []
+    for light in scene.lights:
+        c = np.asarray(light.color, np.float64) * light.intensity
+        if light.kind == "ambient":
+            ambient += c.astype(np.float32)
+            continue
+        if light.kind == "directional":
+            d = -np.asarray(light.direction, np.float64)
+            types.append(LIGHT_DIRECTIONAL)
+            vectors.append(d / np.linalg.norm(d))
+            atten.append((1.0, 0.0, 0.0))
+        else:
+            types.append(LIGHT_POINT)
+            vectors.append(light.position)
+            atten.append(light.attenuation)
+        colors.append(c)
+    n = len(types)
+    if n > MAX_LIGHTS:
+        from .errors import SceneError
+
+        raise SceneError(f"at most {MAX_LIGHTS} directional and point lights are supported, got {n}",
+                         scene.path, "lights")
+    pad = lambda rows: np.array(list(rows) + [(0.0, 0.0, 0.0)] * (MAX_LIGHTS - n), np.float32).reshape(MAX_LIGHTS, 3)
+    return {
+        "ambient": ambient,
+        "light_count": n,
+        "light_type": np.array(types + [0] * (MAX_LIGHTS - n), np.int32),
+        "light_vector": pad(vectors),
+        "light_color": pad(colors),
+        "light_attenuation": pad(atten),
+    }
+
+
+def object_uniforms(scene, obj, view=None, proj=None, lights=None) -> dict:
+    """Every uniform of ``obj``'s shader, by the GLSL name, as float32 / int32 numpy values.
+
+    The matrices are computed in float64 and rounded to float32 once; both back
+    ends use exactly these numbers.
+    """
+    shader = get_shader(obj.shader)
+    if view is None:
+        view, proj = camera_matrices(scene)
+    model = model_matrix(obj.translate, obj.rotate, obj.scale)
+    u = {
+        "model": model.astype(np.float32),
+        "view_proj": (proj @ view).astype(np.float32),
+        "normal_matrix": normal_matrix(model).astype(np.float32),
+        "eye": np.asarray(scene.camera.eye, np.float32),
+        "base_color": np.asarray(obj.color, np.float32),
+        "alpha": np.float32(obj.alpha),
+    }
+    u.update(lights if lights is not None else light_uniforms(scene))
+    for p in shader.params:
+        u[p.name] = np.float32(p.clamp(obj.params.get(p.name, p.default)))
+    return u
+
+
+# ---------------------------------------------------------------------------
+# Lighting models: free functions over arrays (the reference for lighting.light_points)
+
+
+def _normalize(v: np.ndarray) -> np.ndarray:
+    n = np.sqrt(np.einsum("ij,ij->i", v, v))[:, None]
+    return v / np.maximum(n, np.float32(1e-30))
+
+
+def _light_dirs(u: dict, p: np.ndarray):
+    """Yield ``(L, light)`` per non-ambient light: unit directions (P, 3) towards it and its colour (P or 1, 3)."""
+    for i in range(int(u["light_count"])):
+        color = u["light_color"][i]
+        if u["light_type"][i] == LIGHT_DIRECTIONAL:
+            yield np.broadcast_to(u["light_vector"][i], p.shape), color[None, :]
+        else:
+            d = u["light_vector"][i][None, :] - p
+            dist = np.sqrt(np.einsum("ij,ij->i", d, d))
+            c, l, q = (np.float32(x) for x in u["light_attenuation"][i])
+            att = np.float32(1.0) / (c + l * dist + q * dist * dist)
+            yield d / np.maximum(dist, np.float32(1e-30))[:, None], color[None, :] * att[:, None]
+
+
+def lambert(u: dict, n: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Diffuse irradiance factor ``ambient + sum_l light_l * max(0, n.L)``, (P, 3) float32."""
+    total = np.broadcast_to(u["ambient"], n.shape).copy()
+    for L, light in _light_dirs(u, p):
+        total += light * np.maximum(np.einsum("ij,ij->i", n, L), 0.0)[:, None]
+    return total
+
+
+def blinn(u: dict, n: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Blinn-Phong: (diffuse factor, specular term), each (P, 3) float32."""
+    diffuse = np.broadcast_to(u["ambient"], n.shape).copy()
+    specular = np.zeros_like(n)
+    V = _normalize(u["eye"][None, :] - p)
+    shininess, ks = u["shininess"], u["specular"]
+    for L, light in _light_dirs(u, p):
+        ndl = np.einsum("ij,ij->i", n, L)
+        diffuse += light * np.maximum(ndl, 0.0)[:, None]
+        ndh = np.maximum(np.einsum("ij,ij->i", n, _normalize(L + V)), 0.0)
+        spec = np.where(ndl > 0.0, np.power(ndh, shininess), np.float32(0.0))
+        specular += (ks * light) * spec[:, None]
+    return diffuse, specular
+
+
+# ---------------------------------------------------------------------------
+# The shaders
+
+
+def _vertex_common(u: dict, mesh):
+    """World positions, unit world normals, unlit colour (base times vertex colour), clip positions."""
+    model = u["model"].astype(np.float64)
+    pos = mesh.positions.astype(np.float64)
+    world = pos @ model[:3, :3].T + model[:3, 3]
+    clip = world @ u["view_proj"][:, :3].T.astype(np.float64) + u["view_proj"][:, 3].astype(np.float64)
+    normals = _normalize((mesh.normals @ u["normal_matrix"].T).astype(np.float32))
+    color = np.broadcast_to(u["base_color"], (len(pos), 3))
+    if mesh.colors is not None:
+        color = color * mesh.colors
+    return world.astype(np.float32), normals, color.astype(np.float32), clip.astype(np.float32)
+
+
+class ColorShader(Shader):
+    name = "color"
+    doc = "Unlit: the base colour times the vertex colour."
+    varyings = (("color", 3),)
+
+    def vertex(self, u, mesh):
+        _, _, color, clip = _vertex_common(u, mesh)
+        return clip, color
+
+    def fragment(self, u, v):
+        return with_alpha(v["color"], np.float32(u["alpha"]))
+
+
+def light(model: int, u: dict, world, normal, color) -> np.ndarray:
+    """Lit, clamped colour with the shader's alpha, (P, 4) float32; ``model`` is ``LAMBERT`` or ``BLINN``."""
+    blinn_ = model == BLINN
+    return light_points(model, world, normal, color, u["ambient"].astype(np.float64), light_table(u),
+                        u["eye"].astype(np.float64), float(u["shininess"]) if blinn_ else 1.0,
+                        float(u["specular"]) if blinn_ else 0.0, float(u["alpha"]))
+
+
+def reference_light(model: int, u: dict, world, normal, color) -> np.ndarray:
+    """The same as :func:`light`, with the numpy reference models."""
+    n = _normalize(np.asarray(normal, np.float32))
+    if model == BLINN:
+        diffuse, specular = blinn(u, n, world)
+        rgb = color * diffuse + specular
+    else:
+        rgb = color * lambert(u, n, world)
+    return np.hstack([np.clip(rgb, 0.0, 1.0), np.full((len(rgb), 1), u["alpha"], np.float32)])
+
+
+class _Gouraud(Shader):
+    """Lit per vertex; the fragment shader passes the interpolated colour on."""
+
+    varyings = (("color", 3),)
+    model: ClassVar[int] = LAMBERT
+
+    def vertex(self, u, mesh):
+        world, n, color, clip = _vertex_common(u, mesh)
+        return clip, np.ascontiguousarray(light(self.model, u, world, n, color)[:, :3])
+
+    def fragment(self, u, v):
+        return with_alpha(v["color"], np.float32(u["alpha"]))
+
+
+class _Phong(Shader):
+    """Normal interpolated, lit per fragment."""
+
+    varyings = (("world", 3), ("normal", 3), ("color", 3))
+    model: ClassVar[int] = LAMBERT
+
+    def vertex(self, u, mesh):
+        world, n, color, clip = _vertex_common(u, mesh)
+        return clip, np.hstack([world, n, color])
+
+    def fragment(self, u, v):
+        return light(self.model, u, v["world"], v["normal"], v["color"])
+
+
+BLINN_PARAMS = (
+    Param("shininess", 32.0, 1.0, 256.0, "Blinn-Phong exponent of n.h"),
+    Param("specular", 0.5, 0.0, 1.0, "strength of the white specular highlight"),
+)
+
+
+class LambertGouraud(_Gouraud):
+    name = "lambert_gouraud"
+    doc = "Lambert diffuse, lit per vertex, colour interpolated."
+
+
+class LambertPhong(_Phong):
+    name = "lambert_phong"
+    doc = "Lambert diffuse, normal interpolated, lit per fragment."
+
+
+class BlinnGouraud(_Gouraud):
+    name = "blinn_gouraud"
+    doc = "Lambert diffuse plus Blinn specular, lit per vertex."
+    params = BLINN_PARAMS
+    model = BLINN
+
+
+class BlinnPhong(_Phong):
+    name = "blinn_phong"
+    doc = "Lambert diffuse plus Blinn specular, lit per fragment."
+    params = BLINN_PARAMS
+    model = BLINN
+
+
+# ---------------------------------------------------------------------------
+# Registry
+
+SHADERS: dict[str, Shader] = {}
+
+
+def register_shader(shader: Shader | type, glsl_path=None) -> Shader:
+    """Add a shader to the registry (an instance or a class); duplicate names are rejected.
+
+    ``glsl_path`` points at its GLSL twin when it lives outside ``shaders_glsl/``.
+    """
+    if isinstance(shader, type):
+        shader = shader()
+    if not shader.name or not shader.name.isidentifier():
+        raise ValueError(f"a shader needs an identifier for a name, got {shader.name!r}")
+    if shader.name in SHADERS:
+        raise ValueError(f"a shader named {shader.name!r} is already registered")
+    if glsl_path is not None:
+        shader.glsl_path = str(glsl_path)
+    SHADERS[shader.name] = shader
+    return shader
+
+
+def get_shader(name: str) -> Shader:
+    try:
+        return SHADERS[name]
+    except KeyError:
+        raise KeyError(f"unknown shader {name!r}; valid shaders: {', '.join(SHADERS)}") from None
+
+
+for _cls in (ColorShader, LambertGouraud, BlinnGouraud, LambertPhong, BlinnPhong):
+    register_shader(_cls)

@@ -1,0 +1,68 @@
+"""Perspective divide, viewport transform and snapping to the fixed-point grid.
+
+``ndc = clip.xyz / clip.w``; window ``x = (ndc.x + 1) * width / 2``,
+``y = (ndc.y + 1) * height / 2`` (y up, OpenGL's window coordinates: row 0 is
+the bottom row), ``z = (ndc.z + 1) / 2`` (depth range [0, 1]).
+Positions are then snapped to 1/256 of a pixel (8 sub-pixel bits, round to
+nearest, like Mesa llvmpipe), and everything after this stage computes coverage
+with exact integer arithmetic on the snapped positions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+SUBPIXEL_BITS = 8
+FIXED_ONE = 1 << SUBPIXEL_BITS
+
+
+@dataclass(frozen=True)
+class ScreenTriangles:
+    """Triangles in window space.
+
+    Attributes
+    ----------
+    x, y : (k, 3) int64
+        Snapped window coordinates in 1/256 pixel, y up.
+    z : (k, 3) float64
+        Window depth in [0, 1].
+    inv_w : (k, 3) float64
+        1 / clip w, for perspective-correct interpolation.
+    prim : (k,) int64
+        Index of the triangle in the clipped stream it came from.
+    area2 : (k,) int64
+        Twice the signed area in fixed units squared; > 0 for counter-clockwise (front) triangles.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+    inv_w: np.ndarray
+    prim: np.ndarray
+    area2: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.prim)
+
+    def take(self, keep: np.ndarray) -> "ScreenTriangles":
+        return ScreenTriangles(self.x[keep], self.y[keep], self.z[keep], self.inv_w[keep],
+                               self.prim[keep], self.area2[keep])
+
+
+def signed_area2(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Twice the signed area of fixed-point triangles (exact, int64)."""
+    return (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0])
+
+
+def to_window(clip: np.ndarray, width: int, height: int) -> ScreenTriangles:
+    """Divide and map ``(k, 3, 4)`` clip-space triangles (already clipped, so w > 0) to the window."""
+    inv_w = 1.0 / clip[:, :, 3]
+    ndc = clip[:, :, :3] * inv_w[:, :, None]
+    wx = (ndc[:, :, 0] + 1.0) * (0.5 * width)
+    wy = (ndc[:, :, 1] + 1.0) * (0.5 * height)
+    z = np.clip(ndc[:, :, 2] * 0.5 + 0.5, 0.0, 1.0)
+    x = np.rint(wx * FIXED_ONE).astype(np.int64)
+    y = np.rint(wy * FIXED_ONE).astype(np.int64)
+    return ScreenTriangles(x, y, z, inv_w, np.arange(len(clip), dtype=np.int64), signed_area2(x, y))
