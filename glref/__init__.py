@@ -5,6 +5,6 @@
 """
 
 from .context import get_context
-from .render import GLRenderer, render
+from .renderer import GLRenderer, render
 
 __all__ = ["GLRenderer", "get_context", "render"]

@@ -15,6 +15,7 @@ line on stderr and exit status 2, with nothing written.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -32,6 +33,23 @@ def _size(text: str) -> tuple[int, int]:
     if not (0 < w <= 16384 and 0 < h <= 16384):
         raise argparse.ArgumentTypeError(f"width and height must be in [1, 16384], got {text!r}")
     return w, h
+
+
+def _seconds(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number of seconds, got {text!r}") from None
+    if not (math.isfinite(v) and 0.0 <= v <= 3600.0):
+        raise argparse.ArgumentTypeError(f"must be in [0, 3600] seconds, got {text!r}")
+    return v
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with the one-line error of the rest of the command line (no usage block)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def _load(args):
@@ -84,14 +102,25 @@ def cmd_compare(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .bench import run_bench
+    from .bench import run_bench, scene_path
+    from .scene import load_scene
 
-    return run_bench([s for s in args.scenes.split(",") if s], args.size, args.seconds)
+    names = [s.strip() for s in args.scenes.split(",") if s.strip()]
+    if not names:
+        raise SceneError("must name at least one scene, e.g. cube,torus,helix", key="--scenes")
+    for name in names:  # a bad scene is one line and exit 2 here, not a failure inside a worker process
+        load_scene(scene_path(name))
+    return run_bench(names, args.size, args.seconds)
 
 
 def cmd_export(args) -> int:
+    from .export import EXPORT_EXTENSIONS
     from .export_scene import export_scene
 
+    ext = Path(args.out).suffix.lower()
+    if ext not in EXPORT_EXTENSIONS:  # before loading anything
+        raise SceneError(f"unknown extension {ext or '(none)'!r} (allowed: {', '.join(EXPORT_EXTENSIONS)})",
+                         args.out)
     scene = _load(args)
     n = export_scene(scene, args.out)
     print(f"wrote {args.out} ({n} mesh{'es' if n != 1 else ''})")
@@ -108,7 +137,7 @@ def cmd_view(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="softrender", description="A software rasterizer beside OpenGL.")
+    p = _Parser(prog="softrender", description="A software rasterizer beside OpenGL.")
     sub = p.add_subparsers(dest="command", required=True)
 
     r = sub.add_parser("render", help="render a scene to PNG")
@@ -129,7 +158,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--scenes", default="cube,torus,helix",
                    help="comma-separated scene names in scenes/ or paths to scene files")
     b.add_argument("--size", type=_size, default=(800, 600))
-    b.add_argument("--seconds", type=float, default=3.0, help="measuring time per scene and back end")
+    b.add_argument("--seconds", type=_seconds, default=3.0, help="measuring time per scene and back end")
     b.set_defaults(func=cmd_bench)
 
     e = sub.add_parser("export", help="export the scene's geometry to Collada or glTF")
@@ -152,12 +181,14 @@ def main(argv=None) -> int:
     except SceneError as e:
         print(f"softrender: error: {e}", file=sys.stderr)
         return 2
+    except OSError as e:  # an output that cannot be written, a folder that is a file...
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"softrender: error: {where}{e.strerror or e}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         return 130
-    except Exception as e:  # GL unavailable and the like: one clear line, no traceback
-        from glref.context import GLUnavailable
-
-        if isinstance(e, GLUnavailable):
+    except Exception as e:  # GL unavailable: one clear line, no traceback; anything else is a bug
+        if type(e).__name__ == "GLUnavailable" and type(e).__module__ == "glref.context":
             print(f"softrender: error: {e}", file=sys.stderr)
             return 2
         raise

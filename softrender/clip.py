@@ -16,6 +16,10 @@ vertices to each plane, ``d >= 0`` inside):
    crosses), giving a convex polygon of up to 9 vertices, which is split into
    a fan of triangles around its first vertex.
 
+Each output triangle also carries edge flags (OpenGL's): which of its edges
+lie on an edge of the source triangle. Edges made by clipping (along a plane)
+or by the fan (diagonals) are not, and ``mode = "line"`` does not draw them.
+
 Clipping against the near plane ``z >= -w`` also removes every point with
 ``w <= 0`` (behind the eye), so the perspective divide that follows is safe.
 
@@ -49,11 +53,15 @@ class ClippedTriangles:
         ``weights[t, i]`` are vertex ``i``'s barycentric weights on the source triangle's vertices.
     source : (k,) int64
         Index of the source triangle in the input ``indices``.
+    edges : (k, 3) bool
+        Edge flags of the edges v0 -> v1, v1 -> v2, v2 -> v0: True where the
+        edge lies on an edge of the source triangle.
     """
 
     clip: np.ndarray
     weights: np.ndarray
     source: np.ndarray
+    edges: np.ndarray
 
 
 def plane_distances(clip: np.ndarray) -> np.ndarray:
@@ -66,21 +74,27 @@ def plane_distances(clip: np.ndarray) -> np.ndarray:
 
 
 @nb.njit(cache=True)
-def _clip_polygon(poly, wts, n, plane_axis, plane_sign, out_poly, out_wts):
-    """One Sutherland-Hodgman pass: clip the n-gon ``poly`` (with weights) against one plane."""
+def _clip_polygon(poly, wts, flags, n, plane_axis, plane_sign, out_poly, out_wts, out_flags):
+    """One Sutherland-Hodgman pass: clip the n-gon ``poly`` (with weights and edge flags) against one plane.
+
+    ``flags[i]`` belongs to the edge from vertex i to vertex i + 1.
+    """
     m = 0
     for i in range(n):
         j = (i + 1) % n
         da = poly[i, 3] + plane_sign * poly[i, plane_axis]
         db = poly[j, 3] + plane_sign * poly[j, plane_axis]
-        if da >= 0.0:  # A inside: keep it
+        if da >= 0.0:  # A inside: keep it; its edge runs on towards B or towards the intersection
             out_poly[m] = poly[i]
             out_wts[m] = wts[i]
+            out_flags[m] = flags[i]
             m += 1
         if (da >= 0.0) != (db >= 0.0):  # the edge crosses the plane: add the intersection
             t = da / (da - db)
             out_poly[m] = poly[i] + t * (poly[j] - poly[i])
             out_wts[m] = wts[i] + t * (wts[j] - wts[i])
+            # Entering: the rest of the source edge follows. Leaving: the next edge runs along the plane.
+            out_flags[m] = flags[i] if da < 0.0 else False
             m += 1
     return m
 
@@ -89,29 +103,34 @@ def _clip_polygon(poly, wts, n, plane_axis, plane_sign, out_poly, out_wts):
 def clip_triangles_kernel(tri_clip, axes, signs):
     """Clip each (3, 4) triangle of ``tri_clip`` against all planes; fan-triangulate the results.
 
-    Returns ``(clip (k, 3, 4), weights (k, 3, 3), source (k,))`` with the
-    triangles of each source triangle together and in source order.
+    Returns ``(clip (k, 3, 4), weights (k, 3, 3), source (k,), edges (k, 3))``
+    with the triangles of each source triangle together and in source order.
     """
     m = tri_clip.shape[0]
     max_out = m * (MAX_POLY - 2)
     out_clip = np.empty((max_out, 3, 4))
     out_w = np.empty((max_out, 3, 3))
     out_src = np.empty(max_out, np.int64)
+    out_edges = np.empty((max_out, 3), np.bool_)
     a_poly = np.empty((MAX_POLY + 1, 4))
     a_wts = np.empty((MAX_POLY + 1, 3))
+    a_flags = np.empty(MAX_POLY + 1, np.bool_)
     b_poly = np.empty((MAX_POLY + 1, 4))
     b_wts = np.empty((MAX_POLY + 1, 3))
+    b_flags = np.empty(MAX_POLY + 1, np.bool_)
     k = 0
     for t in range(m):
         for i in range(3):
             a_poly[i] = tri_clip[t, i]
             a_wts[i, :] = 0.0
             a_wts[i, i] = 1.0
+            a_flags[i] = True
         n = 3
         for p in range(axes.shape[0]):
-            n = _clip_polygon(a_poly, a_wts, n, axes[p], signs[p], b_poly, b_wts)
+            n = _clip_polygon(a_poly, a_wts, a_flags, n, axes[p], signs[p], b_poly, b_wts, b_flags)
             a_poly, b_poly = b_poly, a_poly
             a_wts, b_wts = b_wts, a_wts
+            a_flags, b_flags = b_flags, a_flags
             if n < 3:
                 break
         for i in range(1, n - 1):  # fan around vertex 0
@@ -122,8 +141,12 @@ def clip_triangles_kernel(tri_clip, axes, signs):
             out_w[k, 1] = a_wts[i]
             out_w[k, 2] = a_wts[i + 1]
             out_src[k] = t
+            # Polygon edges keep their flags; the fan's diagonals are not edges of the source.
+            out_edges[k, 0] = a_flags[0] if i == 1 else False
+            out_edges[k, 1] = a_flags[i]
+            out_edges[k, 2] = a_flags[n - 1] if i + 1 == n - 1 else False
             k += 1
-    return out_clip[:k], out_w[:k], out_src[:k]
+    return out_clip[:k], out_w[:k], out_src[:k], out_edges[:k]
 
 
 _AXES = np.array([a for a, _ in PLANES], np.int64)
@@ -153,14 +176,16 @@ def clip_triangles(clip: np.ndarray, indices: np.ndarray) -> ClippedTriangles:
     acc = np.flatnonzero(accept)
     acc_clip = clip[indices[acc]]
     acc_w = np.broadcast_to(np.eye(3), (len(acc), 3, 3))
+    acc_edges = np.ones((len(acc), 3), np.bool_)
     if len(todo) == 0:
-        return ClippedTriangles(acc_clip, np.ascontiguousarray(acc_w), acc.astype(np.int64))
+        return ClippedTriangles(acc_clip, np.ascontiguousarray(acc_w), acc.astype(np.int64), acc_edges)
 
-    c_clip, c_w, c_src = clip_triangles_kernel(np.ascontiguousarray(clip[indices[todo]]), _AXES, _SIGNS)
+    c_clip, c_w, c_src, c_edges = clip_triangles_kernel(np.ascontiguousarray(clip[indices[todo]]), _AXES, _SIGNS)
     src = np.concatenate([acc, todo[c_src]])
     order = np.argsort(src, kind="stable")  # back into submission order
     return ClippedTriangles(
         clip=np.concatenate([acc_clip, c_clip])[order],
         weights=np.concatenate([acc_w, c_w])[order],
         source=src[order].astype(np.int64),
+        edges=np.concatenate([acc_edges, c_edges])[order],
     )

@@ -78,7 +78,8 @@ def draw_frame(scene: Scene) -> Framebuffer:
 
     vis = VisibilityBuffer.empty(width, height)
     if scene.render.mode == "line":
-        rasterize_lines(screen, vis)
+        edges = np.concatenate([d.triangles.edges for d in draws])[screen.prim] if draws else np.zeros((0, 3), bool)
+        rasterize_lines(screen, edges, vis)
     else:
         rasterize_fill(screen, vis)
 

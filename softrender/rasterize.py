@@ -33,7 +33,8 @@ replaces an earlier one.
 
 Line: Bresenham
 ---------------
-``mode = "line"`` draws each triangle's three edges with Bresenham's integer
+``mode = "line"`` draws each triangle's edges (those flagged as edges of the
+source triangle: not those made by clipping) with Bresenham's integer
 algorithm between the pixels holding the snapped end points, depth tested the
 same way; a fragment's barycentrics come from its position projected on the
 edge. Edges are drawn in submission order by one thread, so an edge shared by
@@ -196,12 +197,14 @@ def rasterize_fill(tris: ScreenTriangles, vis: VisibilityBuffer, band_rows: int 
 
 
 @nb.njit(cache=True)
-def _line_kernel(X, Y, Z, vis_tri, vis_depth, vis_b1, vis_b2):
+def _line_kernel(X, Y, Z, edges, vis_tri, vis_depth, vis_b1, vis_b2):
     height, width = vis_tri.shape
     half = FIXED_ONE / 2.0
     bary = np.zeros(3)
     for t in range(X.shape[0]):
         for e in range(3):
+            if not edges[t, e]:
+                continue  # made by clipping: not an edge of the primitive
             i = e
             j = (e + 1) % 3
             # The pixels holding the end points.
@@ -246,11 +249,11 @@ def _line_kernel(X, Y, Z, vis_tri, vis_depth, vis_b1, vis_b2):
                     y += sy
 
 
-def rasterize_lines(tris: ScreenTriangles, vis: VisibilityBuffer) -> None:
-    """Draw the edges of the triangles with Bresenham into ``vis`` (in place), in submission order."""
+def rasterize_lines(tris: ScreenTriangles, edges: np.ndarray, vis: VisibilityBuffer) -> None:
+    """Draw the flagged edges ``edges`` (k, 3) of the triangles with Bresenham into ``vis`` (in place), in order."""
     if len(tris) == 0:
         return
-    _line_kernel(tris.x, tris.y, tris.z, vis.tri, vis.depth, vis.b1, vis.b2)
+    _line_kernel(tris.x, tris.y, tris.z, edges, vis.tri, vis.depth, vis.b1, vis.b2)
 
 
 def rasterize_reference(tris: ScreenTriangles, width: int, height: int,

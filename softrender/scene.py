@@ -240,14 +240,30 @@ def _check_number(v, file, key, lo=-math.inf, hi=math.inf, lo_open=False, hi_ope
     ok_type = isinstance(v, int) if integer else isinstance(v, (int, float))
     if isinstance(v, bool) or not ok_type:
         raise SceneError(f"must be {'an integer' if integer else 'a number'}, got {_show(v)}", file, key)
-    if not math.isfinite(v):
+    # TOML integers are unbounded in tomllib; math.isfinite(10**400) would overflow
+    if isinstance(v, float) and not math.isfinite(v):
         raise SceneError(f"must be finite, got {v!r}", file, key)
     bad = (v <= lo if lo_open else v < lo) or (v >= hi if hi_open else v > hi)
     if bad:
-        left = "(" if lo_open else "["
-        right = ")" if hi_open else "]"
-        raise SceneError(f"must be in {left}{_num(lo)}, {_num(hi)}{right}, got {v!r}", file, key)
-    return int(v) if integer else float(v)
+        raise SceneError(f"must be {_range(lo, hi, lo_open, hi_open)}, got {_show(v)}", file, key)
+    if integer:
+        return int(v)
+    try:
+        return float(v)
+    except OverflowError:
+        raise SceneError(f"must be a finite number, got an integer too large for a float ({_show(v)})",
+                         file, key) from None
+
+
+def _range(lo, hi, lo_open=False, hi_open=False) -> str:
+    """The allowed interval in words: ``in [0, 1]``, ``> 0``, ``>= 0``, ``finite``."""
+    if lo == -math.inf and hi == math.inf:
+        return "finite"
+    if hi == math.inf:
+        return f"{'>' if lo_open else '>='} {_num(lo)}"
+    if lo == -math.inf:
+        return f"{'<' if hi_open else '<='} {_num(hi)}"
+    return f"in {'(' if lo_open else '['}{_num(lo)}, {_num(hi)}{')' if hi_open else ']'}"
 
 
 def _num(x) -> str:
@@ -335,6 +351,12 @@ def _read_object(t: _Table) -> Object:
         raise t.error("shape_params", f"must be a table, got {_kind(shape_params)}")
     if shape_params and shape is None:
         raise t.error("shape_params", "only applies to 'shape' objects")
+    if shape is not None:
+        from .shapes import SHAPES, make_shape
+
+        if shape not in SHAPES:
+            raise t.error("shape", f"unknown shape {shape!r} (valid shapes: {', '.join(sorted(SHAPES))})")
+        make_shape(shape, shape_params, file=t.file, key=t._k("shape_params"))  # cached: built once
     d = Object()
     shader_name = t.string("shader", d.shader)
     try:
@@ -343,9 +365,11 @@ def _read_object(t: _Table) -> Object:
         raise t.error("shader", e.args[0]) from None
     params_t = t.table("params")
     params = {}
-    for p in shader.params:
-        if params_t.has(p.name):
-            params[p.name] = params_t.number(p.name, p.default, p.min, p.max)
+    declared = {p.name: p for p in shader.params}
+    for name in list(params_t.data):  # in the file's order, so that dumping again gives the same text
+        if name in declared:
+            p = declared[name]
+            params[name] = params_t.number(name, p.default, p.min, p.max)
     params_t.finish([p.name for p in shader.params] or ["(this shader has no parameters)"])
     obj = Object(
         shape=shape, mesh=mesh, part=part, shape_params=dict(shape_params),
@@ -431,6 +455,8 @@ def load_scene(path: str | os.PathLike) -> Scene:
         raise SceneError("is a directory, not a scene file", path) from None
     except PermissionError:
         raise SceneError("cannot be read (permission denied)", path) from None
+    except OSError as e:
+        raise SceneError(f"cannot be read ({e.strerror or e})", path) from None
     except UnicodeDecodeError as e:
         raise SceneError(f"is not UTF-8 text: {e.reason}", path) from None
     except tomllib.TOMLDecodeError as e:
@@ -451,6 +477,11 @@ def loads_scene(text: str, file: str | None = None) -> Scene:
 # Writing
 
 
+# A TOML basic string may not hold '"', '\\' or control characters other than tab.
+_TOML_ESCAPES = {chr(c): f"\\u{c:04x}" for c in (*range(0x20), 0x7F)}
+_TOML_ESCAPES.update({'"': '\\"', "\\": "\\\\", "\n": "\\n", "\t": "\\t", "\r": "\\r"})
+
+
 def _toml_value(v) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
@@ -459,7 +490,7 @@ def _toml_value(v) -> str:
     if isinstance(v, float):
         return repr(v)
     if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+        return '"' + "".join(_TOML_ESCAPES.get(c, c) for c in v) + '"'
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
@@ -476,38 +507,63 @@ def _dataclass_lines(obj, skip=()) -> list[str]:
 
 
 def dumps_scene(scene: Scene) -> str:
-    """The scene as TOML text, every value written out; ``loads_scene`` reads it back to an equal scene."""
-    out = ["# softrender scene", "", "[render]", *_dataclass_lines(scene.render), "",
-           "[camera]", *_dataclass_lines(scene.camera), ""]
+    """The scene as TOML text, every value written out; ``loads_scene`` reads it back to an equal scene.
+
+    Raises
+    ------
+    ValueError or TypeError
+        For a value no scene file can hold (an unknown light kind, a value of
+        a type TOML cannot write).
+    """
+    out = ["# softrender scene"]
     if not scene.lights:
-        out += ["lights = []", ""]
+        out.append("lights = []")  # a top-level key: TOML wants it before the first table
+    out += ["", "[render]", *_dataclass_lines(scene.render), "",
+            "[camera]", *_dataclass_lines(scene.camera), ""]
     tol = _dataclass_lines(scene.tolerance)
     if tol:
         out += ["[tolerance]", *tol, ""]
+    skip_by_kind = {"ambient": ("direction", "position", "attenuation"),
+                    "directional": ("position", "attenuation"), "point": ("direction",)}
     for light in scene.lights:
-        keep = {"ambient": ("direction", "position", "attenuation"),
-                "directional": ("position", "attenuation"), "point": ("direction",)}[light.kind]
-        out += ["[[lights]]", *_dataclass_lines(light, skip=keep), ""]
+        if light.kind not in skip_by_kind:
+            raise ValueError(f"unknown light kind {light.kind!r} (allowed: {', '.join(LIGHT_KINDS)})")
+        out += ["[[lights]]", *_dataclass_lines(light, skip=skip_by_kind[light.kind]), ""]
     for obj in scene.objects:
         out += ["[[objects]]", *_dataclass_lines(obj, skip=("shape" if obj.mesh else "mesh",))]
         if obj.shape_params:
-            out += ["[objects.shape_params]", *(f"{k} = {_toml_value(v)}" for k, v in obj.shape_params.items())]
+            out += ["[objects.shape_params]", *(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in obj.shape_params.items())]
         if obj.params:
-            out += ["[objects.params]", *(f"{k} = {_toml_value(v)}" for k, v in obj.params.items())]
+            out += ["[objects.params]", *(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in obj.params.items())]
         out.append("")
-    # TOML requires top-level keys before the first table: move `lights = []` up.
-    if "lights = []" in out:
-        out.remove("lights = []")
-        out.insert(1, "lights = []")
     return "\n".join(out)
+
+
+def _toml_key(k) -> str:
+    if not isinstance(k, str):
+        raise TypeError(f"cannot write a {type(k).__name__} key to TOML")
+    bare = k and all(c.isascii() and (c.isalnum() or c in "_-") for c in k)
+    return k if bare else _toml_value(k)
 
 
 def save_scene(scene: Scene, path: str | os.PathLike) -> None:
     """Write the scene to a TOML file (atomically: a temporary file renamed into place).
 
     Mesh paths are written as they are, relative to the scene's original folder;
-    save next to the original file to keep them valid.
+    save next to the original file to keep them valid. The text is made before
+    anything is written, so a scene that cannot be dumped leaves no file behind.
+
+    Raises
+    ------
+    SceneError
+        When the file cannot be written (the target is left as it was).
+    ValueError or TypeError
+        From :func:`dumps_scene`, for a value no scene file can hold.
     """
     from .image_io import atomic_write_bytes
 
-    atomic_write_bytes(path, dumps_scene(scene).encode())
+    data = dumps_scene(scene).encode()
+    try:
+        atomic_write_bytes(path, data)
+    except OSError as e:
+        raise SceneError(f"cannot be written ({e.strerror or e})", str(path)) from None

@@ -352,25 +352,35 @@ def _cylinder(segments: int, caps: bool) -> Mesh:
 
 
 def _gizmo(length: float, width: float) -> Mesh:
-    """Axes as crossed thin quads: per axis two quads (in both planes holding the axis),
-    each double-sided (a front copy and a back copy with reversed winding and
-    normal), so that every axis shows from every direction, culling or not."""
+    """Axes as thin closed square prisms (long, line-like triangles), one per axis in its colour.
+
+    Each axis runs from ``width / 2`` to ``length`` with a ``width x width``
+    cross-section, so that it shows from every direction with any cull mode
+    and no two faces are coplanar (no z-fighting, at the origin or between a
+    front and a back copy)."""
     axes = np.eye(3)
     positions, normals, colors, indices = [], [], [], []
-    start, half = 0.5 * width, 0.5 * width  # starting at width/2 keeps the three axes from overlapping
+    lo, hi, half = 0.5 * width, length, 0.5 * width
     for a in range(3):
+        u, v = axes[(a + 1) % 3], axes[(a + 2) % 3]  # (a, u, v) is right-handed
         along = axes[a]
-        for other in (axes[(a + 1) % 3], axes[(a + 2) % 3]):
-            n = np.cross(along, other)
-            quad = [start * along - half * other, length * along - half * other,
-                    length * along + half * other, start * along + half * other]
-            for side in (1.0, -1.0):
-                base = len(positions)
-                positions += quad
-                normals += [side * n] * 4
-                colors += [axes[a]] * 4
-                tris = [(0, 1, 2), (0, 2, 3)] if side > 0 else [(0, 2, 1), (0, 3, 2)]
-                indices += [tuple(base + k for k in tri) for tri in tris]
+        for n, corners in (
+            (u, [(lo, half, -half), (hi, half, -half), (hi, half, half), (lo, half, half)]),
+            (-u, [(lo, -half, half), (hi, -half, half), (hi, -half, -half), (lo, -half, -half)]),
+            (v, [(lo, half, half), (hi, half, half), (hi, -half, half), (lo, -half, half)]),
+            (-v, [(lo, -half, -half), (hi, -half, -half), (hi, half, -half), (lo, half, -half)]),
+            (along, [(hi, -half, -half), (hi, -half, half), (hi, half, half), (hi, half, -half)]),
+            (-along, [(lo, -half, -half), (lo, half, -half), (lo, half, half), (lo, -half, half)]),
+        ):
+            base = len(positions)
+            quad = [t * along + s_ * u + r * v for t, s_, r in corners]
+            # wind counter-clockwise about the outward normal
+            if np.dot(np.cross(quad[1] - quad[0], quad[2] - quad[0]), n) < 0:
+                quad = quad[::-1]
+            positions += quad
+            normals += [n] * 4
+            colors += [axes[a]] * 4
+            indices += [(base, base + 1, base + 2), (base, base + 2, base + 3)]
     return _finish("gizmo", positions, normals, indices, colors=colors)
 
 

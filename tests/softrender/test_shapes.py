@@ -254,10 +254,10 @@ def test_cylinder_without_caps_is_an_open_tube():
 def test_gizmo_axes_colours_and_extent():
     length, width = 1.0, 0.02
     mesh = shapes.gizmo()
-    assert mesh.colors is not None and mesh.triangle_count == 3 * 2 * 2 * 2
+    assert mesh.colors is not None and mesh.triangle_count == 3 * 12
     for axis in range(3):
         mine = np.all(mesh.colors == np.eye(3)[axis], axis=1)
-        assert mine.sum() == 16
+        assert mine.sum() == 24
         p = mesh.positions[mine]
         others = [k for k in range(3) if k != axis]
         assert np.allclose(p[:, axis].max(), length) and p[:, axis].min() >= 0
@@ -283,7 +283,7 @@ def test_gizmo_axes_show_from_every_side():
 
 
 def test_gizmo_axes_do_not_overlap():
-    """Quads of two axes in the same plane share at most a corner (no z-fighting at the origin)."""
+    """The prisms of two axes share at most an edge (no z-fighting at the origin)."""
     mesh = shapes.gizmo()
     for a in range(3):
         for b in range(3):
@@ -291,7 +291,7 @@ def test_gizmo_axes_do_not_overlap():
                 continue
             pa = mesh.positions[np.all(mesh.colors == np.eye(3)[a], axis=1)]
             pb = mesh.positions[np.all(mesh.colors == np.eye(3)[b], axis=1)]
-            # along axis a, axis a's quads start where axis b's quads end (half a width out)
+            # along axis a, axis a's prism starts where axis b's prism ends (half a width out)
             assert pa[:, a].min() == pytest.approx(0.01) and pb[:, a].max() == pytest.approx(0.01)
 
 
@@ -365,3 +365,15 @@ def test_parameters_that_contradict_each_other():
 def test_params_must_be_a_table():
     with pytest.raises(SceneError, match="table"):
         make_shape("cube", [("size", 2.0)])
+
+
+def test_gizmo_axes_are_closed_prisms_wound_outward():
+    """Each axis alone is a closed, consistently wound box of positive volume (visible with any culling)."""
+    from softrender.mesh import make_mesh
+
+    mesh = shapes.gizmo()
+    for axis in range(3):
+        tri = np.all(mesh.colors[mesh.indices[:, 0]] == np.eye(3)[axis], axis=1)
+        part = make_mesh(mesh.positions, mesh.normals, mesh.indices[tri])
+        assert signed_volume(part) == pytest.approx((1.0 - 0.01) * 0.02 * 0.02, rel=1e-4)
+        assert_closed_and_consistent(welded_indices(part))

@@ -63,12 +63,17 @@ class GLRenderer:
 
     def framebuffer(self, width: int, height: int):
         if self._fbo_size != (width, height):
-            if self._fbo is not None:
-                self._fbo.release()
+            old = self._fbo
+            # Create the new one first: moderngl rebinds the previously bound framebuffer after
+            # creating one, which is an error if that one was already released.
             self._fbo = self.ctx.framebuffer(
                 color_attachments=[self.ctx.renderbuffer((width, height), components=4)],
                 depth_attachment=self.ctx.depth_renderbuffer((width, height)))
             self._fbo_size = (width, height)
+            if old is not None:
+                for attachment in (*old.color_attachments, old.depth_attachment):
+                    attachment.release()
+                old.release()
         return self._fbo
 
     # -- drawing -----------------------------------------------------------

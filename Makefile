@@ -1,0 +1,46 @@
+# Quick start on a fresh Debian 12 machine (as root):  make demo  and  make test.
+# Each target installs what is missing: the system libraries for headless OpenGL and a
+# virtual screen (apt-get), and the Python packages into .venv (pip install -e ".[all]").
+
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+APT_PACKAGES := libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri xvfb xauth xdotool
+
+.PHONY: demo test bench system-deps venv clean
+
+system-deps:
+	@if ! dpkg -s $(APT_PACKAGES) >/dev/null 2>&1; then \
+	  echo "installing system packages: $(APT_PACKAGES)"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(APT_PACKAGES) >/dev/null; \
+	fi
+
+$(STAMP): pyproject.toml
+	@if [ ! -x $(PY) ]; then \
+	  $(PYTHON) -m venv $(VENV) 2>/dev/null || { \
+	    echo "installing python3-venv"; apt-get update -qq && \
+	    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq python3-venv >/dev/null && \
+	    rm -rf $(VENV) && $(PYTHON) -m venv $(VENV); }; \
+	fi
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e ".[all]"
+	@touch $(STAMP)
+
+venv: $(STAMP)
+
+# Render the default scene both ways into out/ (soft, gl, side by side, diff);
+# with a display, open the viewer on it.
+demo: system-deps $(STAMP)
+	$(PY) -m softrender.cli compare scenes/default.toml --out out --side-by-side
+	@if [ -n "$$DISPLAY$$WAYLAND_DISPLAY" ]; then $(PY) -m softrender.cli view scenes/default.toml; \
+	else echo "no display: see out/side_by_side.png and out/diff.png (the viewer runs under xvfb-run too)"; fi
+
+test: system-deps $(STAMP)
+	$(PY) -m pytest
+
+bench: system-deps $(STAMP)
+	$(PY) -m softrender.cli bench
+
+clean:
+	rm -rf out test-output .pytest_cache

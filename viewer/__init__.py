@@ -1,0 +1,23 @@
+"""The interactive viewer: the software render and the OpenGL render of one scene, side by side, live.
+
+``softrender view [SCENE] [--frames N] [--screenshot OUT.png]`` calls
+:func:`viewer.app.run`. The modules, each small:
+
+- ``app``: the GLFW window (EGL context, GL 3.3 core), the frame loop, input dispatch, screenshots
+- ``state``: the scene under edit, validation, file watching, messages (no GL)
+- ``worker``: the software path on a background thread
+- ``compositor``: the layouts and the textured quads that show them
+- ``camera`` / ``motion``: orbit, pan, zoom, keyboard moves (pure maths)
+- ``panels`` / ``fields``: the Dear ImGui panels, the render-state panel generic over ``RenderState``
+- ``inspector``: the pixel under the cursor, both ways
+- ``keys``: the key table the help panel shows
+
+Importing this package does not import glfw, moderngl or imgui.
+"""
+
+
+def run(scene_path=None, frames=None, screenshot=None, size=None, **kwargs) -> int:
+    """Open the viewer; see :func:`viewer.app.run`."""
+    from .app import run as _run
+
+    return _run(scene_path, frames=frames, screenshot=screenshot, size=size, **kwargs)

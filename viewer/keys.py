@@ -1,0 +1,45 @@
+"""Key and mouse bindings: one table that the app dispatches on and the help panel and README show.
+
+Keyboard movement follows the original teaching framework: the same keys move
+the camera, the selected object or the selected light, whichever is the
+current *target* (``Tab`` cycles camera -> object -> light; ``C``, ``O``, ``L``
+pick one). Directions are the camera's own axes, so ``D`` always moves the
+target to the right on screen; with ``Shift`` the keys rotate instead.
+"""
+
+from __future__ import annotations
+
+TARGETS = ("camera", "object", "light")
+
+# key -> (axis, sign): translation along the camera's axes
+MOVE_KEYS = {"W": ("forward", 1), "S": ("forward", -1), "D": ("right", 1), "A": ("right", -1),
+             "E": ("up", 1), "Q": ("up", -1)}
+# Shift + key -> (axis, sign): rotation about the camera's axes (camera target: look around)
+ROTATE_KEYS = {"W": ("pitch", 1), "S": ("pitch", -1), "A": ("yaw", 1), "D": ("yaw", -1),
+               "Q": ("roll", 1), "E": ("roll", -1)}
+LAYOUT_KEYS = {"1": "side_by_side", "2": "software", "3": "opengl", "4": "wipe", "5": "flip", "6": "difference"}
+
+# (keys, what they do): shown by the help panel, copied into viewer/README.md
+HELP = (
+    ("left drag", "orbit the camera around its target (on the wipe line: drag the line)"),
+    ("right / middle drag", "pan: camera and target slide together"),
+    ("wheel", "zoom towards / away from the target"),
+    ("R", "reset the camera to the scene's"),
+    ("W A S D", "move the target forward / left / back / right (camera axes)"),
+    ("Q E", "move the target down / up"),
+    ("Shift + W S / A D / Q E", "rotate the target: pitch / yaw / roll (the camera looks around)"),
+    ("Tab", "cycle the target: camera -> object -> light"),
+    ("C  O  L", "target the camera / the selected object / the selected light"),
+    ("[  ]", "select the previous / next object (or light, when lights are the target)"),
+    ("1 .. 6", "layout: side by side, software, OpenGL, wipe, flip, difference"),
+    ("Space", "flip layout: show the other image (stops the automatic flip)"),
+    ("P or F12", "screenshot: window and both images to out/screenshot-*.png"),
+    ("Ctrl + S", "save the scene to its file"),
+    ("F5", "reload the scene file (it also reloads by itself when the file changes)"),
+    ("F1", "show / hide this help"),
+    ("F2", "show / hide the side panel"),
+    ("Esc", "quit"),
+)
+
+ALL_KEY_NAMES = tuple(MOVE_KEYS) + tuple(LAYOUT_KEYS) + (
+    "TAB", "C", "O", "L", "R", "P", "LEFT_BRACKET", "RIGHT_BRACKET", "SPACE", "F1", "F2", "F5", "F12", "ESCAPE")

@@ -1,0 +1,307 @@
+"""The viewer's document: the scene being edited, its file, the selection and the messages (no GL, no window).
+
+Every change goes through :meth:`Session.edit`: the edit is applied to a deep
+copy, the copy is checked by the same strict reader that reads scene files
+(written with ``dumps_scene`` and read back with ``loads_scene``), and only a
+scene that passes replaces the current one. A bad edit, a scene file that
+fails to load or a file that disappears is reported in :attr:`Session.messages`
+and the last good scene stays. Values with a declared range (a shader's
+:class:`softrender.Param`) are clamped to it, and the clamping is reported.
+
+``generation`` counts accepted changes: the renderers redraw when it moves.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import softrender
+from softrender import Light, Object, Scene, SceneError
+from softrender.scene import LIGHT_KINDS, dumps_scene, loads_scene
+
+REPO_ROOT = Path(softrender.__file__).resolve().parent.parent
+SCENES_DIR = REPO_ROOT / "scenes"
+DEFAULT_SCENE = SCENES_DIR / "default.toml"
+MAX_MESSAGES = 100
+
+
+def builtin_scene() -> Scene:
+    """The scene shown when there is no default scene file: one lit torus."""
+    return Scene(objects=[Object(shape="torus", name="torus", shader="lambert_phong", color=(0.85, 0.55, 0.3))])
+
+
+def scene_files(folder: Path = SCENES_DIR) -> list[Path]:
+    """The scene files to offer in the open list: ``folder/*.toml``, sorted."""
+    try:
+        return sorted(folder.glob("*.toml"))
+    except OSError:
+        return []
+
+
+def validate(scene: Scene) -> None:
+    """Raise :class:`SceneError` unless ``scene`` is one a scene file could hold (the strict reader decides)."""
+    try:
+        text = dumps_scene(scene)
+    except (TypeError, ValueError) as e:
+        raise SceneError(f"cannot be written as a scene: {e}") from None
+    loads_scene(text, file=scene.path)
+
+
+@dataclass(frozen=True)
+class Message:
+    """One line for the status bar and the message log."""
+
+    level: str   # "info", "warning" or "error"
+    text: str
+    time: float
+
+
+class Session:
+    """The scene under edit and everything about it that is not drawing.
+
+    Parameters
+    ----------
+    scene : Scene
+        The scene to start with (already valid).
+    path : str or None
+        The file it came from, watched for changes.
+    """
+
+    def __init__(self, scene: Scene, path: str | None = None):
+        self.scene = scene
+        self.path = str(path) if path else None
+        self.home_camera = replace(scene.camera)
+        self.generation = 0
+        self.messages: list[Message] = []
+        self.selected_object = 0
+        self.selected_light = 0
+        self._stamp = self._file_stamp()
+        self._missing_reported = False
+        self._last_poll = 0.0
+
+    # -- construction ------------------------------------------------------
+
+    @classmethod
+    def open_initial(cls, path: str | None) -> "Session":
+        """A session on ``path`` (None: the default scene); a file that fails to load leaves the built-in scene and an error."""
+        if path is None:
+            if DEFAULT_SCENE.is_file():
+                path = str(DEFAULT_SCENE)
+            else:
+                s = cls(builtin_scene())
+                s.report("warning", f"{DEFAULT_SCENE} is missing: showing a built-in torus")
+                return s
+        try:
+            scene = softrender.load_scene(path)
+        except SceneError as e:
+            s = cls(builtin_scene())
+            s.report("error", f"{e} (showing a built-in torus)")
+            s.path = str(path)  # keep watching it: a fixed file loads by itself
+            s._stamp = s._file_stamp()
+            return s
+        s = cls(scene, path)
+        s.report("info", f"opened {path}")
+        return s
+
+    # -- messages ----------------------------------------------------------
+
+    def report(self, level: str, text: str) -> None:
+        self.messages.append(Message(level, text, time.time()))
+        del self.messages[:-MAX_MESSAGES]
+
+    @property
+    def last_message(self) -> Message | None:
+        return self.messages[-1] if self.messages else None
+
+    @property
+    def error(self) -> str | None:
+        """The latest message if it is an error (what the error panel shows), else None."""
+        m = self.last_message
+        return m.text if m is not None and m.level == "error" else None
+
+    # -- the document ------------------------------------------------------
+
+    def _changed(self) -> None:
+        self.generation += 1
+        self.selected_object = min(self.selected_object, max(len(self.scene.objects) - 1, 0))
+        self.selected_light = min(self.selected_light, max(len(self.scene.lights) - 1, 0))
+
+    def replace_scene(self, scene: Scene, path: str | None = None, keep_camera: bool = False) -> None:
+        """Install an already valid scene (a loaded file)."""
+        if keep_camera:
+            scene.camera = self.scene.camera
+        else:
+            self.home_camera = replace(scene.camera)
+        self.scene = scene
+        if path is not None:
+            self.path = str(path)
+        self._stamp = self._file_stamp()
+        self._missing_reported = False
+        self._changed()
+
+    def edit(self, change, what: str = "edit") -> bool:
+        """Apply ``change(scene_copy)`` if the result is a valid scene; else report why and keep the scene.
+
+        ``change`` may modify the copy in place or return a new scene.
+        """
+        candidate = copy.deepcopy(self.scene)
+        try:
+            result = change(candidate)
+            candidate = result if isinstance(result, Scene) else candidate
+            validate(candidate)
+        except (SceneError, ValueError, TypeError, IndexError, KeyError) as e:
+            self.report("error", f"{what} rejected: {e}")
+            return False
+        self.scene = candidate
+        self._changed()
+        return True
+
+    def snapshot(self) -> Scene:
+        """A deep copy of the current scene, safe to hand to another thread."""
+        return copy.deepcopy(self.scene)
+
+    # -- files -------------------------------------------------------------
+
+    def _file_stamp(self):
+        if not self.path:
+            return None
+        try:
+            st = os.stat(self.path)
+        except OSError:
+            return None
+        return (st.st_mtime_ns, st.st_size)
+
+    def open(self, path: str) -> bool:
+        """Load ``path``; on failure report it and keep the current scene."""
+        path = str(Path(path).expanduser())
+        try:
+            scene = softrender.load_scene(path)
+        except SceneError as e:
+            self.report("error", f"{e} (keeping the current scene)")
+            return False
+        self.replace_scene(scene, path)
+        self.report("info", f"opened {path}")
+        return True
+
+    def reload(self) -> bool:
+        """Read the scene's file again, keeping the camera if it did not change in the file."""
+        if not self.path:
+            self.report("warning", "this scene has no file to reload")
+            return False
+        try:
+            scene = softrender.load_scene(self.path)
+        except SceneError as e:
+            self._stamp = self._file_stamp()  # report a broken file once, not on every poll
+            self.report("error", f"{e} (keeping the last good scene)")
+            return False
+        self.replace_scene(scene)
+        self.report("info", f"reloaded {self.path}")
+        return True
+
+    def poll_file(self, now: float | None = None, interval: float = 0.25) -> bool:
+        """Reload when the file's modification time or size changed; True when the scene changed.
+
+        A file that disappears is reported once; the scene in memory stays and
+        the file is picked up again when it comes back.
+        """
+        now = time.monotonic() if now is None else now
+        if not self.path or now - self._last_poll < interval:
+            return False
+        self._last_poll = now
+        stamp = self._file_stamp()
+        if stamp is None:
+            if not self._missing_reported:
+                self._missing_reported = True
+                self._stamp = None
+                self.report("error", f"{self.path}: the scene file disappeared (keeping the scene in memory)")
+            return False
+        if stamp == self._stamp:
+            return False
+        self._missing_reported = False
+        self._stamp = stamp
+        return self.reload()
+
+    def save(self, path: str | None = None) -> bool:
+        """Write the scene to TOML (default: its own file)."""
+        path = str(Path(path).expanduser()) if path else self.path
+        if not path:
+            self.report("error", "save: no file name given")
+            return False
+        try:
+            scene = copy.deepcopy(self.scene)
+            # Mesh paths are relative to the scene's folder: keep them valid in the new folder.
+            for obj in scene.objects:
+                if obj.mesh and not Path(obj.mesh).is_absolute() and self.scene.path:
+                    src = (Path(self.scene.path).parent / obj.mesh).resolve()
+                    obj.mesh = os.path.relpath(src, Path(path).resolve().parent)
+            softrender.save_scene(scene, path)
+        except (OSError, TypeError, ValueError) as e:
+            self.report("error", f"save to {path} failed: {e}")
+            return False
+        self.scene.path = path
+        self.path = path
+        self._stamp = self._file_stamp()
+        self.report("info", f"saved {path}")
+        return True
+
+    # -- edits with declared ranges --------------------------------------
+
+    def set_param(self, index: int, name: str, value: float) -> bool:
+        """Set shader parameter ``name`` of object ``index``, clamped to its declared range."""
+        obj = self.scene.objects[index]
+        shader = softrender.get_shader(obj.shader)
+        param = next((p for p in shader.params if p.name == name), None)
+        if param is None:
+            self.report("error", f"shader {obj.shader!r} has no parameter {name!r}")
+            return False
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            self.report("error", f"{name}: not a number: {value!r}")
+            return False
+        if value != value:  # NaN
+            self.report("error", f"{name}: not a number: {value!r}")
+            return False
+        clamped = param.clamp(value)
+        if clamped != value:
+            self.report("warning", f"{name} = {value:g} is outside [{param.min:g}, {param.max:g}]: "
+                                   f"clamped to {clamped:g}")
+
+        def change(s):
+            s.objects[index].params[name] = clamped
+        return self.edit(change, f"{name}")
+
+    def set_shader(self, index: int, name: str) -> bool:
+        """Give object ``index`` another shader, keeping the parameters the new shader also declares."""
+        if name not in softrender.SHADERS:
+            self.report("error", f"unknown shader {name!r}; valid: {', '.join(softrender.SHADERS)}")
+            return False
+        declared = {p.name for p in softrender.get_shader(name).params}
+
+        def change(s):
+            obj = s.objects[index]
+            obj.shader = name
+            obj.params = {k: v for k, v in obj.params.items() if k in declared}
+        return self.edit(change, "shader")
+
+    def add_light(self, kind: str = "directional") -> bool:
+        if kind not in LIGHT_KINDS:
+            self.report("error", f"unknown light kind {kind!r}; valid: {', '.join(LIGHT_KINDS)}")
+            return False
+        light = Light(kind=kind, color=(0.5, 0.5, 0.5) if kind != "ambient" else (0.1, 0.1, 0.1))
+        ok = self.edit(lambda s: s.lights.append(light), "add light")
+        if ok:
+            self.selected_light = len(self.scene.lights) - 1
+        return ok
+
+    def remove_light(self, index: int) -> bool:
+        return self.edit(lambda s: s.lights.pop(index), "remove light")
+
+    def set_light_kind(self, index: int, kind: str) -> bool:
+        def change(s):
+            s.lights[index] = replace(s.lights[index], kind=kind)
+        return self.edit(change, "light kind")

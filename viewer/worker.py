@@ -1,0 +1,130 @@
+"""The software path on a background thread, so the interface never waits for it.
+
+The UI thread :meth:`~SoftWorker.submit` s a snapshot of the scene (a deep
+copy, tagged with the session's generation) whenever the scene changes; the
+worker always renders the *latest* snapshot, dropping any it had not started,
+and publishes a finished :class:`SoftFrame` in one assignment. The UI shows the
+last published frame: never a half-drawn one, and it never blocks on the
+worker (only the scripted ``--frames`` mode waits, through :meth:`wait_for`).
+
+Only this thread runs the software pipeline: numba's default threading layer
+must not be entered from two threads at once.
+"""
+
+from __future__ import annotations
+
+import copy
+import threading
+import time
+import traceback
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class SoftFrame:
+    """One finished software frame.
+
+    Attributes
+    ----------
+    generation : int, the session generation of the scene it shows
+    scene : Scene, the snapshot rendered
+    image : (H, W, 4) uint8, row 0 at the top (None when the render failed)
+    depth : (H, W) float64 in [0, 1], row 0 at the top (None when it failed)
+    seconds : float, time spent in ``draw_frame``
+    error : str or None, why the render failed
+    """
+
+    generation: int
+    scene: object
+    image: np.ndarray | None
+    depth: np.ndarray | None
+    seconds: float
+    error: str | None = None
+
+
+def _draw(scene):
+    from softrender import draw_frame
+
+    fb = draw_frame(scene)
+    return fb.image(), fb.depth_image()
+
+
+class SoftWorker:
+    """Renders the latest submitted scene on a daemon thread.
+
+    Parameters
+    ----------
+    draw : callable, ``scene -> (image, depth)``; the software pipeline by default (tests pass a stub)
+    """
+
+    def __init__(self, draw=_draw):
+        self._draw = draw
+        self._cond = threading.Condition()
+        self._pending: tuple[int, object] | None = None
+        self._latest: SoftFrame | None = None
+        self._busy_with: int | None = None
+        self._stop = False
+        self._thread = threading.Thread(target=self._loop, name="softrender-worker", daemon=True)
+        self._thread.start()
+
+    def submit(self, generation: int, scene, copy_scene: bool = True) -> None:
+        """Queue ``scene`` for rendering, replacing any snapshot still waiting."""
+        snap = copy.deepcopy(scene) if copy_scene else scene
+        with self._cond:
+            self._pending = (generation, snap)
+            self._cond.notify_all()
+
+    @property
+    def latest(self) -> SoftFrame | None:
+        """The last finished frame (successful or not), or None before the first."""
+        return self._latest
+
+    @property
+    def busy(self) -> bool:
+        """A snapshot is being rendered or waits to be."""
+        with self._cond:
+            return self._pending is not None or self._busy_with is not None
+
+    def wait_for(self, generation: int, timeout: float) -> bool:
+        """Block until a frame of ``generation`` or later is published; False on timeout."""
+        deadline = time.monotonic() + timeout
+        with self._cond:
+            while self._latest is None or self._latest.generation < generation:
+                left = deadline - time.monotonic()
+                if left <= 0 or self._stop:
+                    return False
+                self._cond.wait(left)
+            return True
+
+    def close(self, timeout: float = 5.0) -> None:
+        with self._cond:
+            self._stop = True
+            self._pending = None
+            self._cond.notify_all()
+        self._thread.join(timeout)
+
+    def _loop(self) -> None:
+        while True:
+            with self._cond:
+                while self._pending is None and not self._stop:
+                    self._cond.wait()
+                if self._stop:
+                    return
+                generation, scene = self._pending
+                self._pending = None
+                self._busy_with = generation
+            t0 = time.perf_counter()
+            try:
+                image, depth = self._draw(scene)
+                frame = SoftFrame(generation, scene, image, depth, time.perf_counter() - t0)
+            except Exception as e:  # a bad scene must not kill the thread: report it
+                msg = f"software render failed: {e}"
+                if not str(e):
+                    msg += " " + traceback.format_exc(limit=2)
+                frame = SoftFrame(generation, scene, None, None, time.perf_counter() - t0, msg)
+            with self._cond:
+                self._latest = frame
+                self._busy_with = None
+                self._cond.notify_all()
