@@ -12,7 +12,6 @@ import weakref
 
 import numpy as np
 
-from softrender.geometry import object_meshes
 from softrender.shading import camera_matrices, get_shader, light_uniforms, object_uniforms
 
 from .context import get_context
@@ -79,8 +78,17 @@ class GLRenderer:
     # -- drawing -----------------------------------------------------------
 
     def draw(self, scene, fbo=None):
-        """Draw ``scene`` into ``fbo`` (default: an RGBA8 + depth24 framebuffer of the scene's size); returns it."""
+        """Draw ``scene`` into ``fbo`` (default: an RGBA8 + depth24 framebuffer of the scene's size); returns it.
+
+        Objects are drawn in the order of the scene's transparency method
+        (``softrender.transparency.drawing_order``, shared with the software
+        path). ``none``, ``ordered``, ``sorted`` and ``bsp`` are plain OpenGL
+        blending in that order; the order-independent methods draw the opaque
+        objects here and hand the transparent ones to ``glref.oit``.
+        """
         import moderngl
+
+        from softrender.transparency import draw_items, drawing_order
 
         ctx = self.ctx
         width, height = scene.render.size
@@ -88,9 +96,36 @@ class GLRenderer:
         fbo.use()
         ctx.viewport = (0, 0, width, height)
         fbo.clear(*scene.render.clear_color, depth=1.0)
+        self.set_raster_state(scene)
+
+        items = draw_items(scene)
+        order = drawing_order(scene, items)
+        method = scene.render.transparency
+        if method in ("none", "ordered", "sorted", "bsp"):
+            self.draw_items(scene, items, order, fbo)
+        else:
+            from .oit import draw_transparent
+
+            self.draw_items(scene, items, [i for i in order if items[i].opaque], fbo)
+            draw_transparent(self, scene, items, [i for i in order if not items[i].opaque], fbo)
+        ctx.wireframe = False
+        fbo.depth_mask = True
+        err = ctx.error
+        if err != "GL_NO_ERROR":
+            raise RuntimeError(f"OpenGL error while drawing: {err}")
+        return fbo
+
+    def set_raster_state(self, scene) -> None:
+        """Depth test, culling, polygon mode: the state every pass of a frame shares."""
+        import moderngl
+
+        ctx = self.ctx
         ctx.disable(moderngl.BLEND)
-        ctx.enable(moderngl.DEPTH_TEST)
-        ctx.depth_func = "<"
+        if scene.render.depth_test:
+            ctx.enable(moderngl.DEPTH_TEST)
+            ctx.depth_func = "<"
+        else:
+            ctx.disable(moderngl.DEPTH_TEST)
         ctx.front_face = "ccw"
         if scene.render.cull == "none":
             ctx.disable(moderngl.CULL_FACE)
@@ -99,21 +134,45 @@ class GLRenderer:
             ctx.cull_face = scene.render.cull
         ctx.wireframe = scene.render.mode == "line"
 
+    def set_blend_state(self, blend, fbo, enabled: bool, depth_write: bool) -> None:
+        """glBlendFuncSeparate, glBlendEquationSeparate, glBlendColor and the depth mask for one draw."""
+        import moderngl
+
+        from softrender.blend import GL_EQUATIONS, GL_FACTORS
+
+        from .glcalls import blend_color
+
+        if not enabled:
+            self.ctx.disable(moderngl.BLEND)
+            fbo.depth_mask = True
+            return
+        s, d, sa, da, e, ea = blend.resolved()
+        self.ctx.enable(moderngl.BLEND)
+        self.ctx.blend_func = (GL_FACTORS[s], GL_FACTORS[d], GL_FACTORS[sa], GL_FACTORS[da])
+        self.ctx.blend_equation = (GL_EQUATIONS[e], GL_EQUATIONS[ea])
+        blend_color(*blend.color)
+        fbo.depth_mask = depth_write
+
+    def draw_item(self, scene, item, view=None, proj=None, lights=None, index_buffer=None, vertex_array=None):
+        """Draw one mesh of one object with its shader and uniforms (the blend state is the caller's)."""
+        import moderngl
+
+        obj = scene.objects[item.object_index]
+        shader = get_shader(obj.shader)
+        prog = self.program(shader)
+        set_uniforms(prog, object_uniforms(scene, obj, view, proj, lights))
+        (vertex_array or self.vertex_array(shader, item.mesh)).render(moderngl.TRIANGLES)
+
+    def draw_items(self, scene, items, order, fbo) -> None:
+        """Draw ``items[i] for i in order`` with OpenGL blending (opaque items replace, the others blend)."""
         view, proj = camera_matrices(scene)
         lights = light_uniforms(scene)
-        for i, obj in enumerate(scene.objects):
-            if not obj.visible:
-                continue
-            shader = get_shader(obj.shader)
-            prog = self.program(shader)
-            set_uniforms(prog, object_uniforms(scene, obj, view, proj, lights))
-            for mesh in object_meshes(scene, obj, key=f"objects[{i}]"):
-                self.vertex_array(shader, mesh).render(moderngl.TRIANGLES)
-        ctx.wireframe = False
-        err = ctx.error
-        if err != "GL_NO_ERROR":
-            raise RuntimeError(f"OpenGL error while drawing: {err}")
-        return fbo
+        blending = scene.render.transparency != "none"
+        for i in order:
+            item = items[i]
+            self.set_blend_state(item.blend, fbo, blending and not item.opaque, scene.render.depth_write)
+            self.draw_item(scene, item, view, proj, lights)
+        self.set_blend_state(None, fbo, False, True)
 
     def render(self, scene) -> np.ndarray:
         """``(H, W, 4) uint8``, row 0 at the top."""

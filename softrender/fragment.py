@@ -63,12 +63,14 @@ def interpolate(pixels, vis_tri, vis_b1, vis_b2, inv_w, weights, source, indices
     return out
 
 
-def group_by_draw(tri_flat: np.ndarray, draw_of_tri: np.ndarray, n_draws: int) -> list[np.ndarray]:
-    """Flat indices of the covered pixels, one array per draw."""
-    covered = np.flatnonzero(tri_flat >= 0)
+def group_by_draw(tri: np.ndarray, draw_of_tri: np.ndarray, n_draws: int, rows: np.ndarray) -> list[np.ndarray]:
+    """Split fragment rows (indices into ``tri``, all with ``tri >= 0``) by the draw of their triangle.
+
+    Each draw's rows keep their order.
+    """
     if n_draws == 1:
-        return [covered]
-    d = draw_of_tri[tri_flat[covered]]
+        return [rows]
+    d = draw_of_tri[tri[rows]]
     order = np.argsort(d, kind="stable")
     bounds = np.cumsum(np.bincount(d, minlength=n_draws))[:-1]
-    return np.split(covered[order], bounds)
+    return np.split(rows[order], bounds)

@@ -3,12 +3,21 @@
 ::
 
     per object:  uniforms -> vertex shading -> primitive assembly + clipping
-    per frame:   perspective divide + viewport + snapping -> culling
-                 -> rasterization with the depth test (visibility buffer)
-                 -> fragment shading of the surviving fragments -> framebuffer
+                 -> perspective divide + viewport + snapping -> culling
+    per frame:   opaque draws:      rasterization with the depth test (visibility buffer)
+                                    -> fragment shading of the surviving fragments -> framebuffer
+                 the other draws:   rasterization of every fragment (fragment stream)
+                                    -> fragment shading -> output merger (blending, or an
+                                    order-independent transparency resolve)
 
-All draws of a frame go through the rasterizer together, in submission order,
-so that the image is the one OpenGL's ordering rules give.
+Draws are taken in the order the transparency method gives (submission order,
+unless ``sorted`` or an order-independent method reorders them). The leading
+run of opaque draws (alpha 1 with a blend state under which an opaque fragment
+simply replaces the stored one) goes through the visibility buffer: for them,
+shading only the fragments that survive the depth test gives exactly the image
+forward shading would, since shading has no side effects. Everything after the
+first transparent draw is shaded fragment by fragment and merged in order, as
+OpenGL does.
 """
 
 from __future__ import annotations
@@ -17,40 +26,76 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .blend import BlendState
 from .clip import ClippedTriangles, clip_triangles
 from .cull import cull
 from .fragment import group_by_draw, interpolate
 from .framebuffer import Framebuffer
 from .geometry import object_meshes
 from .mesh import Mesh
-from .rasterize import VisibilityBuffer, rasterize_fill, rasterize_lines
+from .rasterize import (FragmentStream, VisibilityBuffer, fragment_stream, line_stream, rasterize_fill,
+                        resolve_visibility)
 from .scene import Scene
 from .shading import Shader, camera_matrices, get_shader, light_uniforms, object_uniforms
-from .viewport import to_window
+from .transparency import get_method, is_opaque, object_blend
+from .viewport import ScreenTriangles, to_window
 
 
 @dataclass(frozen=True)
 class Draw:
-    """One mesh of one object after vertex shading and clipping.
+    """One mesh of one object after vertex shading, clipping and triangle setup.
 
     Attributes
     ----------
+    object_index : int, the object's position in ``scene.objects``
     shader : Shader
     uniforms : dict, the shader's uniforms by GLSL name
     mesh : Mesh
     varyings : (n, c) float32, the vertex shader's outputs per vertex
     triangles : ClippedTriangles
+    screen : ScreenTriangles, the clipped triangles in window space that survived culling
+    blend : BlendState
+    opaque : bool, every fragment has alpha 1 and simply replaces what is stored
     """
 
+    object_index: int
     shader: Shader
     uniforms: dict
     mesh: Mesh
     varyings: np.ndarray
     triangles: ClippedTriangles
+    screen: ScreenTriangles
+    blend: BlendState
+    opaque: bool
+
+    @property
+    def model(self) -> np.ndarray:
+        return self.uniforms["model"]
+
+
+@dataclass(frozen=True)
+class Batch:
+    """The triangles of several draws as one stream, in drawing order.
+
+    Attributes
+    ----------
+    screen : ScreenTriangles, all the draws' triangles, concatenated
+    draw : (k,) int64, each triangle's draw (index into the frame's draw list)
+    weights : (k, 3, 3) float64, clip weights of each triangle's vertices on its source triangle
+    source : (k,) int64, the source triangle in its draw's mesh
+    edges : (k, 3) bool, edge flags
+    """
+
+    screen: ScreenTriangles
+    draw: np.ndarray
+    weights: np.ndarray
+    source: np.ndarray
+    edges: np.ndarray
 
 
 def vertex_stage(scene: Scene) -> list[Draw]:
-    """Shade the vertices of every visible object and clip its triangles."""
+    """Shade the vertices of every visible object, clip, map to the window and cull its triangles."""
+    width, height = scene.render.size
     view, proj = camera_matrices(scene)
     lights = light_uniforms(scene)
     draws = []
@@ -59,49 +104,81 @@ def vertex_stage(scene: Scene) -> list[Draw]:
             continue
         shader = get_shader(obj.shader)
         u = object_uniforms(scene, obj, view, proj, lights)
+        blend, opaque = object_blend(scene, obj), is_opaque(scene, obj, shader, u)
         for mesh in object_meshes(scene, obj, key=f"objects[{i}]"):
             clip, varyings = shader.vertex(u, mesh)
-            draws.append(Draw(shader, u, mesh, varyings, clip_triangles(clip, mesh.indices)))
+            tris = clip_triangles(clip, mesh.indices)
+            screen = cull(to_window(tris.clip, width, height), scene.render.cull)
+            draws.append(Draw(i, shader, u, mesh, varyings, tris, screen, blend, opaque))
     return draws
+
+
+def batch(draws: list[Draw], order) -> Batch:
+    """The triangles of ``draws[i] for i in order``, as one stream."""
+    parts = [draws[i] for i in order]
+    if not parts:
+        z = np.zeros(0, np.int64)
+        return Batch(ScreenTriangles(np.zeros((0, 3), np.int64), np.zeros((0, 3), np.int64), np.zeros((0, 3)),
+                                     np.zeros((0, 3)), z, z), z, np.zeros((0, 3, 3)), z, np.zeros((0, 3), bool))
+    cat = lambda f: np.concatenate([f(d) for d in parts])
+    screen = ScreenTriangles(cat(lambda d: d.screen.x), cat(lambda d: d.screen.y), cat(lambda d: d.screen.z),
+                             cat(lambda d: d.screen.inv_w), cat(lambda d: d.screen.prim),
+                             cat(lambda d: d.screen.area2))
+    return Batch(screen, np.concatenate([np.full(len(draws[i].screen), i, np.int64) for i in order]),
+                 cat(lambda d: d.triangles.weights[d.screen.prim]), cat(lambda d: d.triangles.source[d.screen.prim]),
+                 cat(lambda d: d.triangles.edges[d.screen.prim]))
+
+
+def shade(draws: list[Draw], b: Batch, index: np.ndarray, tri: np.ndarray, b1: np.ndarray, b2: np.ndarray):
+    """Run the fragment shaders over fragments ``index`` (rows of ``tri``, ``b1``, ``b2``; ``tri < 0`` is none).
+
+    Yields ``(indices, rgba)`` per draw: the fragments' rows and their float RGBA (n, 4).
+    """
+    sel = index if index is not None else np.arange(len(tri))
+    for d, rows in enumerate(group_by_draw(tri, b.draw, len(draws), sel)):
+        if len(rows) == 0:
+            continue
+        draw = draws[d]
+        v = interpolate(rows, tri, b1, b2, b.screen.inv_w, b.weights, b.source, draw.mesh.indices, draw.varyings)
+        yield rows, draw.shader.fragment(draw.uniforms, draw.shader.split(v))
+
+
+def rasterize_stream(scene: Scene, b: Batch, bound: np.ndarray, cap: int) -> FragmentStream:
+    """Every fragment of a batch nearer than ``bound`` (line or fill, as the scene says)."""
+    if scene.render.mode == "line":
+        return line_stream(b.screen, b.edges, bound, cap)
+    return fragment_stream(b.screen, bound, cap)
+
+
+def opaque_pass(scene: Scene, draws: list[Draw], order, fb: Framebuffer) -> None:
+    """Draw opaque draws through the visibility buffer into ``fb`` (colour and depth)."""
+    height, width = fb.depth.shape
+    b = batch(draws, order)
+    vis = VisibilityBuffer.empty(width, height)
+    if scene.render.mode == "line":
+        resolve_visibility(line_stream(b.screen, b.edges, vis.depth, cap=np.iinfo(np.int64).max), vis)
+    else:
+        rasterize_fill(b.screen, vis)
+    tri = vis.tri.ravel()
+    for pixels, rgba in shade(draws, b, np.flatnonzero(tri >= 0), tri, vis.b1.ravel(), vis.b2.ravel()):
+        fb.write(pixels, rgba)
+    fb.depth[...] = vis.depth
 
 
 def draw_frame(scene: Scene) -> Framebuffer:
     """Render ``scene`` into a new :class:`Framebuffer`."""
     width, height = scene.render.size
     draws = vertex_stage(scene)
-
-    # One stream of triangles for the frame, remembering which draw each came from.
-    clip = np.concatenate([d.triangles.clip for d in draws]) if draws else np.zeros((0, 3, 4))
-    draw_of = np.concatenate([np.full(len(d.triangles.source), i, np.int64) for i, d in enumerate(draws)]) \
-        if draws else np.zeros(0, np.int64)
-    screen = cull(to_window(clip, width, height), scene.render.cull)
-
-    vis = VisibilityBuffer.empty(width, height)
-    if scene.render.mode == "line":
-        edges = np.concatenate([d.triangles.edges for d in draws])[screen.prim] if draws else np.zeros((0, 3), bool)
-        rasterize_lines(screen, edges, vis)
-    else:
-        rasterize_fill(screen, vis)
-
-    fb = Framebuffer.cleared(width, height, scene.render.clear_color, depth=vis.depth)
-    shade(draws, screen, draw_of, vis, fb)
+    fb = Framebuffer.cleared(width, height, scene.render.clear_color)
+    method = get_method(scene.render.transparency)
+    order = method.order(scene, draws)
+    n_opaque = 0  # the leading run of opaque draws goes through the visibility buffer
+    while scene.render.depth_test and n_opaque < len(order) and draws[order[n_opaque]].opaque:
+        n_opaque += 1
+    opaque_pass(scene, draws, order[:n_opaque], fb)
+    if n_opaque < len(order):
+        (method.draw or get_method("ordered").draw)(scene, draws, order[n_opaque:], fb)
     return fb
-
-
-def shade(draws, screen, draw_of, vis: VisibilityBuffer, fb: Framebuffer) -> None:
-    """Run each draw's fragment shader over its visible fragments and write the colours."""
-    if not draws or len(screen) == 0:
-        return
-    tri_flat = vis.tri.ravel()
-    # Per screen triangle: the clip weights and the source triangle in its own draw's mesh.
-    weights = np.concatenate([d.triangles.weights for d in draws])[screen.prim]
-    source = np.concatenate([d.triangles.source for d in draws])[screen.prim]
-    b1, b2 = vis.b1.ravel(), vis.b2.ravel()
-    for d, pixels in zip(draws, group_by_draw(tri_flat, draw_of[screen.prim], len(draws))):
-        if len(pixels) == 0:
-            continue
-        v = interpolate(pixels, tri_flat, b1, b2, screen.inv_w, weights, source, d.mesh.indices, d.varyings)
-        fb.write(pixels, d.shader.fragment(d.uniforms, d.shader.split(v)))
 
 
 def render(scene: Scene) -> np.ndarray:

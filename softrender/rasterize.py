@@ -117,44 +117,96 @@ def _span(A, r, lo, hi):
     return lo, hi
 
 
+@nb.njit(cache=True, inline="always")
+def _setup(X, Y, Z, area2, t, tie_left_pos, tie_horiz_pos):
+    """Triangle setup: the three edge functions (edge i opposite vertex i), |area2| and the depth plane."""
+    s = 1 if area2[t] > 0 else -1
+    A0, B0, C0, t0 = _edge(X[t, 1], Y[t, 1], X[t, 2], Y[t, 2], s, tie_left_pos, tie_horiz_pos)
+    A1, B1, C1, t1 = _edge(X[t, 2], Y[t, 2], X[t, 0], Y[t, 0], s, tie_left_pos, tie_horiz_pos)
+    A2, B2, C2, t2 = _edge(X[t, 0], Y[t, 0], X[t, 1], Y[t, 1], s, tie_left_pos, tie_horiz_pos)
+    return (A0, B0, C0, t0, A1, B1, C1, t1, A2, B2, C2, t2,
+            float(area2[t] * s), Z[t, 0], Z[t, 1] - Z[t, 0], Z[t, 2] - Z[t, 0])
+
+
+@nb.njit(cache=True, inline="always")
+def _row(e, y, xlo, xhi):
+    """Row y of a set-up triangle ``e``: ``r1, r2`` (E_1, E_2 at x = 0 with their bias) and the covered span."""
+    A0, B0, C0, t0, A1, B1, C1, t1, A2, B2, C2, t2 = e[:12]
+    py = y * FIXED_ONE + FIXED_ONE // 2
+    # E_i at pixel x is A_i * (x * 256) + r_i, the tie bias included.
+    r0 = A0 * (FIXED_ONE // 2) + B0 * py + C0 + t0
+    r1 = A1 * (FIXED_ONE // 2) + B1 * py + C1 + t1
+    r2 = A2 * (FIXED_ONE // 2) + B2 * py + C2 + t2
+    xa, xb = _span(A0, r0, xlo, xhi)
+    xa, xb = _span(A1, r1, xa, xb)
+    xa, xb = _span(A2, r2, xa, xb)
+    return r1 - t1, r2 - t2, xa, xb
+
+
+@nb.njit(cache=True, inline="always")
+def _sample(e, x, r1, r2):
+    """Barycentrics of vertices 1 and 2 and the 24-bit depth at pixel x of a row."""
+    area = e[12]
+    l1 = (e[4] * (x * FIXED_ONE) + r1) / area
+    l2 = (e[8] * (x * FIXED_ONE) + r2) / area
+    return l1, l2, _depth24(e[13] + l1 * e[14] + l2 * e[15])
+
+
 @nb.njit(parallel=True, cache=True)
 def _fill_kernel(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
                  vis_tri, vis_depth, vis_b1, vis_b2):
     height = vis_tri.shape[0]
     n_bands = band_start.shape[0] - 1
-    half = FIXED_ONE // 2
     for band in nb.prange(n_bands):
         row_lo = band * band_rows
         row_hi = min(height, row_lo + band_rows) - 1
         for j in range(band_start[band], band_start[band + 1]):  # this band's triangles, in submission order
             t = band_tris[j]
-            s = 1 if area2[t] > 0 else -1
-            area = float(area2[t] * s)
-            # Edge i is opposite vertex i: from vertex i+1 to vertex i+2.
-            A0, B0, C0, t0 = _edge(X[t, 1], Y[t, 1], X[t, 2], Y[t, 2], s, tie_left_pos, tie_horiz_pos)
-            A1, B1, C1, t1 = _edge(X[t, 2], Y[t, 2], X[t, 0], Y[t, 0], s, tie_left_pos, tie_horiz_pos)
-            A2, B2, C2, t2 = _edge(X[t, 0], Y[t, 0], X[t, 1], Y[t, 1], s, tie_left_pos, tie_horiz_pos)
-            z0 = Z[t, 0]
-            dz1 = Z[t, 1] - z0
-            dz2 = Z[t, 2] - z0
+            e = _setup(X, Y, Z, area2, t, tie_left_pos, tie_horiz_pos)
             for y in range(max(y0[t], row_lo), min(y1[t], row_hi) + 1):
-                py = y * FIXED_ONE + half
-                # E_i at pixel x is A_i * (x * 256) + r_i, the tie bias included.
-                r0 = A0 * half + B0 * py + C0 + t0
-                r1 = A1 * half + B1 * py + C1 + t1
-                r2 = A2 * half + B2 * py + C2 + t2
-                xa, xb = _span(A0, r0, x0[t], x1[t])
-                xa, xb = _span(A1, r1, xa, xb)
-                xa, xb = _span(A2, r2, xa, xb)
+                r1, r2, xa, xb = _row(e, y, x0[t], x1[t])
                 for x in range(xa, xb + 1):
-                    l1 = (A1 * (x * FIXED_ONE) + r1 - t1) / area
-                    l2 = (A2 * (x * FIXED_ONE) + r2 - t2) / area
-                    d = _depth24(z0 + l1 * dz1 + l2 * dz2)
+                    l1, l2, d = _sample(e, x, r1, r2)
                     if d < vis_depth[y, x]:
                         vis_depth[y, x] = d
                         vis_tri[y, x] = t
                         vis_b1[y, x] = l1
                         vis_b2[y, x] = l2
+
+
+@nb.njit(parallel=True, cache=True)
+def _stream_kernel(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
+                   bound, write, offsets, counts, out_pixel, out_tri, out_b1, out_b2, out_depth):
+    """Every fragment (no depth test, except against ``bound``: fragments at or behind it cannot pass LESS).
+
+    With ``write`` False it only counts each band's fragments into ``counts``;
+    with ``write`` True it stores them from ``offsets[band]`` on.
+    """
+    height, width = bound.shape
+    n_bands = band_start.shape[0] - 1
+    for band in nb.prange(n_bands):
+        row_lo = band * band_rows
+        row_hi = min(height, row_lo + band_rows) - 1
+        k = offsets[band]
+        n = 0
+        for j in range(band_start[band], band_start[band + 1]):
+            t = band_tris[j]
+            e = _setup(X, Y, Z, area2, t, tie_left_pos, tie_horiz_pos)
+            for y in range(max(y0[t], row_lo), min(y1[t], row_hi) + 1):
+                r1, r2, xa, xb = _row(e, y, x0[t], x1[t])
+                for x in range(xa, xb + 1):
+                    l1, l2, d = _sample(e, x, r1, r2)
+                    if d >= bound[y, x]:
+                        continue
+                    if write:
+                        out_pixel[k] = y * width + x
+                        out_tri[k] = t
+                        out_b1[k] = l1
+                        out_b2[k] = l2
+                        out_depth[k] = d
+                        k += 1
+                    n += 1
+        counts[band] = n
 
 
 def bin_by_band(y0: np.ndarray, y1: np.ndarray, empty: np.ndarray, band_rows: int, height: int):
@@ -196,11 +248,71 @@ def rasterize_fill(tris: ScreenTriangles, vis: VisibilityBuffer, band_rows: int 
                  tie_left_pos, tie_horiz_pos, vis.tri, vis.depth, vis.b1, vis.b2)
 
 
+@dataclass(frozen=True)
+class FragmentStream:
+    """Every fragment of some triangles, before any depth test, in submission order within each band.
+
+    Attributes
+    ----------
+    pixel : (F,) int64, flat pixel index ``y * W + x`` (window coordinates, row 0 at the bottom)
+    tri : (F,) int32, index of the fragment's triangle in the ``ScreenTriangles``
+    b1, b2 : (F,) float32, screen-space barycentrics of vertices 1 and 2
+    depth : (F,) uint32, 24-bit depth
+    band_start : (n_bands + 1,) int64
+        Fragments of band ``i`` are ``band_start[i]:band_start[i + 1]``; bands own disjoint rows, so
+        fragments of one pixel are in one band, in the order OpenGL would produce them.
+    """
+
+    pixel: np.ndarray
+    tri: np.ndarray
+    b1: np.ndarray
+    b2: np.ndarray
+    depth: np.ndarray
+    band_start: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.pixel)
+
+
+class TooManyFragments(RuntimeError):
+    """A fragment stream would exceed its stated cap."""
+
+
+def fragment_stream(tris: ScreenTriangles, bound: np.ndarray, cap: int, band_rows: int = BAND_ROWS) -> FragmentStream:
+    """Rasterize ``tris`` keeping every fragment nearer than ``bound`` ((H, W) uint32 depth), in order.
+
+    Raises :class:`TooManyFragments` before allocating when there would be more than ``cap``.
+    """
+    height, width = bound.shape
+    n_bands = (height + band_rows - 1) // band_rows
+    counts = np.zeros(n_bands, np.int64)
+    empty_i64, empty_i32 = np.zeros(0, np.int64), np.zeros(0, np.int32)
+    empty_f32, empty_u32 = np.zeros(0, np.float32), np.zeros(0, np.uint32)
+    if len(tris) == 0:
+        return FragmentStream(empty_i64, empty_i32, empty_f32, empty_f32, empty_u32, np.zeros(n_bands + 1, np.int64))
+    x0, x1, y0, y1 = pixel_bounds(tris, width, height)
+    start, band_tris = bin_by_band(y0, y1, (x0 > x1) | (y0 > y1), band_rows, height)
+    args = (tris.x, tris.y, tris.z, tris.area2, x0, x1, y0, y1, band_rows, start, band_tris,
+            TIE_LEFT_A_POSITIVE, TIE_HORIZONTAL_B_POSITIVE, bound)
+    _stream_kernel(*args, False, np.zeros(n_bands, np.int64), counts, empty_i64, empty_i32, empty_f32, empty_f32,
+                   empty_u32)
+    offsets = np.zeros(n_bands + 1, np.int64)
+    np.cumsum(counts, out=offsets[1:])
+    total = int(offsets[-1])
+    if total > cap:
+        raise TooManyFragments(f"{total} fragments, more than the cap of {cap}")
+    out = (np.empty(total, np.int64), np.empty(total, np.int32), np.empty(total, np.float32),
+           np.empty(total, np.float32), np.empty(total, np.uint32))
+    _stream_kernel(*args, True, offsets[:-1], counts, *out)
+    return FragmentStream(*out, offsets)
+
+
 @nb.njit(cache=True)
-def _line_kernel(X, Y, Z, edges, vis_tri, vis_depth, vis_b1, vis_b2):
-    height, width = vis_tri.shape
+def _line_stream_kernel(X, Y, Z, edges, width, height, bound, write, out_pixel, out_tri, out_b1, out_b2, out_depth):
+    """Bresenham along every flagged edge, in submission order; counts (and with ``write``, stores) fragments."""
     half = FIXED_ONE / 2.0
     bary = np.zeros(3)
+    k = 0
     for t in range(X.shape[0]):
         for e in range(3):
             if not edges[t, e]:
@@ -230,14 +342,17 @@ def _line_kernel(X, Y, Z, edges, vis_tri, vis_depth, vis_b1, vis_b2):
                     tt = ((x * FIXED_ONE + half - X[t, i]) * ex + (y * FIXED_ONE + half - Y[t, i]) * ey) / len2
                     tt = min(max(tt, 0.0), 1.0)
                 d = _depth24(Z[t, i] + tt * (Z[t, j] - Z[t, i]))
-                if d < vis_depth[y, x]:
-                    bary[:] = 0.0
-                    bary[i] = 1.0 - tt
-                    bary[j] = tt
-                    vis_depth[y, x] = d
-                    vis_tri[y, x] = t
-                    vis_b1[y, x] = bary[1]
-                    vis_b2[y, x] = bary[2]
+                if d < bound[y, x]:
+                    if write:
+                        bary[:] = 0.0
+                        bary[i] = 1.0 - tt
+                        bary[j] = tt
+                        out_pixel[k] = y * width + x
+                        out_tri[k] = t
+                        out_b1[k] = bary[1]
+                        out_b2[k] = bary[2]
+                        out_depth[k] = d
+                    k += 1
                 if x == xb and y == yb:
                     break
                 e2 = 2 * err
@@ -247,13 +362,49 @@ def _line_kernel(X, Y, Z, edges, vis_tri, vis_depth, vis_b1, vis_b2):
                 if e2 <= dx:
                     err += dx
                     y += sy
+    return k
+
+
+def line_stream(tris: ScreenTriangles, edges: np.ndarray, bound: np.ndarray, cap: int) -> FragmentStream:
+    """The fragments of the flagged edges ``edges`` (k, 3) of the triangles, drawn with Bresenham, in order.
+
+    Lines are walked by one thread, so the stream is a single band in submission order.
+    """
+    height, width = bound.shape
+    args = (tris.x, tris.y, tris.z, edges, width, height, bound)
+    empty = (np.zeros(0, np.int64), np.zeros(0, np.int32), np.zeros(0, np.float32), np.zeros(0, np.float32),
+             np.zeros(0, np.uint32))
+    total = _line_stream_kernel(*args, False, *empty) if len(tris) else 0
+    if total > cap:
+        raise TooManyFragments(f"{total} fragments, more than the cap of {cap}")
+    out = (np.empty(total, np.int64), np.empty(total, np.int32), np.empty(total, np.float32),
+           np.empty(total, np.float32), np.empty(total, np.uint32))
+    if total:
+        _line_stream_kernel(*args, True, *out)
+    return FragmentStream(*out, np.array([0, total], np.int64))
+
+
+@nb.njit(parallel=True, cache=True)
+def _resolve_kernel(band_start, pixel, tri, b1, b2, depth, vis_tri, vis_depth, vis_b1, vis_b2):
+    for band in nb.prange(band_start.shape[0] - 1):
+        for f in range(band_start[band], band_start[band + 1]):
+            p = pixel[f]
+            if depth[f] < vis_depth[p]:
+                vis_depth[p] = depth[f]
+                vis_tri[p] = tri[f]
+                vis_b1[p] = b1[f]
+                vis_b2[p] = b2[f]
+
+
+def resolve_visibility(frags: FragmentStream, vis: VisibilityBuffer) -> None:
+    """Depth-test a fragment stream (LESS, in order) into the visibility buffer, in place."""
+    _resolve_kernel(frags.band_start, frags.pixel, frags.tri, frags.b1, frags.b2, frags.depth,
+                    vis.tri.reshape(-1), vis.depth.reshape(-1), vis.b1.reshape(-1), vis.b2.reshape(-1))
 
 
 def rasterize_lines(tris: ScreenTriangles, edges: np.ndarray, vis: VisibilityBuffer) -> None:
     """Draw the flagged edges ``edges`` (k, 3) of the triangles with Bresenham into ``vis`` (in place), in order."""
-    if len(tris) == 0:
-        return
-    _line_kernel(tris.x, tris.y, tris.z, edges, vis.tri, vis.depth, vis.b1, vis.b2)
+    resolve_visibility(line_stream(tris, edges, vis.depth, cap=np.iinfo(np.int64).max), vis)
 
 
 def rasterize_reference(tris: ScreenTriangles, width: int, height: int,

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+from .blend import EQUATIONS, FACTORS, BlendState
 from .errors import SceneError
 
 CULL_MODES = ("none", "back", "front")
@@ -84,6 +85,8 @@ class Object:
     scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
     params: dict[str, float] = field(default_factory=dict)
     visible: bool = True
+    blend: BlendState | None = None  # overrides the scene's blend state
+    render_order: int = 0            # bsp: objects are drawn by render_order, then far to near
 
 
 @dataclass
@@ -112,6 +115,11 @@ class RenderState:
     clear_color: tuple[float, float, float, float] = (0.95, 0.95, 0.95, 1.0)
     cull: str = "none"
     mode: str = "fill"
+    transparency: str = "ordered"
+    depth_test: bool = True
+    depth_write: bool = True  # for blended fragments
+    peel_layers: int = 0      # depth peeling passes; 0: until no fragment is peeled
+    blend: BlendState = field(default_factory=BlendState)
 
 
 def default_lights() -> list[Light]:
@@ -270,21 +278,47 @@ def _num(x) -> str:
     return {math.inf: "inf", -math.inf: "-inf"}.get(x, f"{x:g}")
 
 
-RENDER_KEYS = ("size", "clear_color", "cull", "mode")
+RENDER_KEYS = ("size", "clear_color", "cull", "mode", "transparency", "depth_test", "depth_write", "peel_layers",
+               "blend")
+BLEND_KEYS = ("src", "dst", "src_alpha", "dst_alpha", "equation", "equation_alpha", "color")
 CAMERA_KEYS = ("eye", "target", "up", "fov_y", "near", "far")
 LIGHT_KEYS = ("kind", "color", "intensity", "direction", "position", "attenuation")
-OBJECT_KEYS = ("name", "shape", "mesh", "part", "shape_params", "shader", "color", "alpha",
+OBJECT_KEYS = ("name", "shape", "mesh", "part", "shape_params", "shader", "color", "alpha", "blend", "render_order",
                "translate", "rotate", "scale", "params", "visible")
 TOLERANCE_KEYS = ("color", "within", "outlier", "outlier_fraction", "coverage_fraction")
 TOP_KEYS = ("render", "camera", "lights", "objects", "tolerance")
 
 
+def _read_blend(t: _Table, base: BlendState) -> BlendState:
+    """A blend table: keys not given keep ``base``'s values."""
+    factors, equations = tuple(FACTORS), tuple(EQUATIONS)
+    b = BlendState(
+        src=t.choice("src", base.src, factors),
+        dst=t.choice("dst", base.dst, factors),
+        src_alpha=t.choice("src_alpha", base.src_alpha, factors),
+        dst_alpha=t.choice("dst_alpha", base.dst_alpha, factors),
+        equation=t.choice("equation", base.equation, equations),
+        equation_alpha=t.choice("equation_alpha", base.equation_alpha, equations),
+        color=t.vector("color", base.color, 4, lo=0.0, hi=1.0),
+    )
+    t.finish(BLEND_KEYS)
+    return b
+
+
 def _read_render(t: _Table) -> RenderState:
+    from .transparency import METHODS
+
+    d = RenderState()
     r = RenderState(
-        size=t.vector("size", RenderState.size, 2, lo=1, hi=16384, integer=True),
-        clear_color=t.vector("clear_color", RenderState.clear_color, 4, lo=0.0, hi=1.0),
-        cull=t.choice("cull", "none", CULL_MODES),
-        mode=t.choice("mode", "fill", RENDER_MODES),
+        size=t.vector("size", d.size, 2, lo=1, hi=16384, integer=True),
+        clear_color=t.vector("clear_color", d.clear_color, 4, lo=0.0, hi=1.0),
+        cull=t.choice("cull", d.cull, CULL_MODES),
+        mode=t.choice("mode", d.mode, RENDER_MODES),
+        transparency=t.choice("transparency", d.transparency, tuple(METHODS)),
+        depth_test=t.boolean("depth_test", d.depth_test),
+        depth_write=t.boolean("depth_write", d.depth_write),
+        peel_layers=t.number("peel_layers", d.peel_layers, 0, 1024, integer=True),
+        blend=_read_blend(t.table("blend"), d.blend),
     )
     t.finish(RENDER_KEYS)
     return r
@@ -336,7 +370,7 @@ def _read_light(t: _Table) -> Light:
     return light
 
 
-def _read_object(t: _Table) -> Object:
+def _read_object(t: _Table, scene_blend: BlendState) -> Object:
     from .shading import get_shader  # the shader registry validates names and params
 
     shape = t.string("shape", None)
@@ -380,6 +414,8 @@ def _read_object(t: _Table) -> Object:
         rotate=t.vector("rotate", d.rotate, 3),
         scale=t.vector("scale", d.scale, 3, allow_scalar=True),
         params=params, visible=t.boolean("visible", True),
+        blend=_read_blend(t.table("blend"), scene_blend) if t.has("blend") else None,
+        render_order=t.number("render_order", 0, integer=True),
     )
     if any(s == 0.0 for s in obj.scale):
         raise t.error("scale", f"must not be zero, got {list(obj.scale)}")
@@ -421,10 +457,17 @@ def parse_scene(data: dict, file: str | None = None, expand_parts: bool = True) 
         if not isinstance(lights, list):
             raise SceneError("must be an array of tables ([[lights]])", file, "lights")
         scene.lights = [_read_light(_Table(x, file, f"lights[{i}]")) for i, x in enumerate(lights)]
+        from .shading import MAX_LIGHTS  # the GLSL twins size their light arrays with it
+
+        n = sum(light.kind != "ambient" for light in scene.lights)
+        if n > MAX_LIGHTS:
+            raise SceneError(f"at most {MAX_LIGHTS} directional and point lights are allowed (ambient lights do "
+                             f"not count), got {n}", file, "lights")
     objects = top.raw("objects", [])
     if not isinstance(objects, list):
         raise SceneError("must be an array of tables ([[objects]])", file, "objects")
-    scene.objects = [_read_object(_Table(x, file, f"objects[{i}]")) for i, x in enumerate(objects)]
+    scene.objects = [_read_object(_Table(x, file, f"objects[{i}]"), scene.render.blend)
+                     for i, x in enumerate(objects)]
     scene.tolerance = _read_tolerance(top.table("tolerance"))
     top.finish(TOP_KEYS)
 
@@ -500,8 +543,8 @@ def _dataclass_lines(obj, skip=()) -> list[str]:
     lines = []
     for f in fields(obj):
         v = getattr(obj, f.name)
-        if f.name in skip or v is None or isinstance(v, dict):
-            continue
+        if f.name in skip or v is None or isinstance(v, (dict, BlendState)):
+            continue  # None: unset; tables are written by the caller
         lines.append(f"{f.name} = {_toml_value(v)}")
     return lines
 
@@ -519,6 +562,7 @@ def dumps_scene(scene: Scene) -> str:
     if not scene.lights:
         out.append("lights = []")  # a top-level key: TOML wants it before the first table
     out += ["", "[render]", *_dataclass_lines(scene.render), "",
+            "[render.blend]", *_dataclass_lines(scene.render.blend), "",
             "[camera]", *_dataclass_lines(scene.camera), ""]
     tol = _dataclass_lines(scene.tolerance)
     if tol:
@@ -535,6 +579,8 @@ def dumps_scene(scene: Scene) -> str:
             out += ["[objects.shape_params]", *(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in obj.shape_params.items())]
         if obj.params:
             out += ["[objects.params]", *(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in obj.params.items())]
+        if obj.blend is not None:
+            out += ["[objects.blend]", *_dataclass_lines(obj.blend)]
         out.append("")
     return "\n".join(out)
 

@@ -88,6 +88,10 @@ class Shader:
         """Shade fragments: ``v`` maps each varying name to its (P, width) array; returns (P, 4) float32 RGBA."""
         raise NotImplementedError
 
+    def opaque(self, u: dict) -> bool:
+        """Whether every fragment this shader makes with uniforms ``u`` has alpha exactly 1."""
+        return float(u["alpha"]) >= 1.0
+
     @property
     def varying_width(self) -> int:
         return sum(w for _, w in self.varyings)
