@@ -58,7 +58,24 @@ def _load(args):
     scene = load_scene(args.scene)
     if getattr(args, "size", None):
         scene = scene.with_size(*args.size)
+    for choice in getattr(args, "variant", None) or ():
+        scene = with_variant(scene, choice)
     return scene
+
+
+def with_variant(scene, choice: str):
+    """The scene with one ``POINT=NAME`` algorithm choice applied (``--variant``)."""
+    from dataclasses import replace
+
+    from . import variants
+
+    point, _, name = choice.partition("=")
+    try:
+        variants.get(point, name or "?")
+    except KeyError as e:
+        raise SceneError(f"{e.args[0]} (the form is POINT=NAME, points: {', '.join(variants.POINTS)})",
+                         key="--variant") from None
+    return replace(scene, render=replace(scene.render, variants={**scene.render.variants, point: name}))
 
 
 def cmd_render(args) -> int:
@@ -145,6 +162,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("-o", "--output", help="output PNG (default: SCENE-BACKEND.png)")
     r.add_argument("--backend", choices=("soft", "gl"), default="soft")
     r.add_argument("--size", type=_size, help="WIDTHxHEIGHT, overrides the scene's size")
+    r.add_argument("--variant", action="append", metavar="POINT=NAME",
+                   help="choose an algorithm, e.g. line=dda (repeatable)")
     r.set_defaults(func=cmd_render)
 
     c = sub.add_parser("compare", help="render both ways and compare (exit 1 outside the tolerance)")
@@ -152,6 +171,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--out", default="out/compare", help="folder for soft.png, gl.png and diff.png")
     c.add_argument("--size", type=_size)
     c.add_argument("--side-by-side", action="store_true", help="also write side_by_side.png")
+    c.add_argument("--variant", action="append", metavar="POINT=NAME",
+                   help="choose an algorithm, e.g. line=dda (repeatable)")
     c.set_defaults(func=cmd_compare)
 
     b = sub.add_parser("bench", help="frames per second, software against OpenGL")

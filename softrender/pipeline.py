@@ -27,17 +27,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from .blend import BlendState
-from .clip import ClippedTriangles, clip_triangles
-from .cull import cull
+from .clip import ClippedTriangles
 from .fragment import group_by_draw, interpolate
 from .framebuffer import Framebuffer
 from .geometry import object_meshes
 from .mesh import Mesh
-from .rasterize import (FragmentStream, VisibilityBuffer, fragment_stream, line_stream, rasterize_fill,
-                        resolve_visibility)
+from .rasterize import FragmentStream, VisibilityBuffer, resolve_visibility
 from .scene import Scene
 from .shading import Shader, camera_matrices, get_shader, light_uniforms, object_uniforms
 from .transparency import get_method, is_opaque, object_blend
+from .variants import selected
 from .viewport import ScreenTriangles, to_window
 
 
@@ -98,6 +97,7 @@ def vertex_stage(scene: Scene) -> list[Draw]:
     width, height = scene.render.size
     view, proj = camera_matrices(scene)
     lights = light_uniforms(scene)
+    clipper, culler = selected(scene, "clip"), selected(scene, "cull")
     draws = []
     for i, obj in enumerate(scene.objects):
         if not obj.visible:
@@ -107,8 +107,9 @@ def vertex_stage(scene: Scene) -> list[Draw]:
         blend, opaque = object_blend(scene, obj), is_opaque(scene, obj, shader, u)
         for mesh in object_meshes(scene, obj, key=f"objects[{i}]"):
             clip, varyings = shader.vertex(u, mesh)
-            tris = clip_triangles(clip, mesh.indices)
-            screen = cull(to_window(tris.clip, width, height), scene.render.cull)
+            tris = clipper.clip(clip, mesh.indices, width, height)
+            screen = to_window(tris.clip, width, height)
+            screen = screen.take(culler.mask(screen, tris.clip, scene.render.cull))
             draws.append(Draw(i, shader, u, mesh, varyings, tris, screen, blend, opaque))
     return draws
 
@@ -146,8 +147,8 @@ def shade(draws: list[Draw], b: Batch, index: np.ndarray, tri: np.ndarray, b1: n
 def rasterize_stream(scene: Scene, b: Batch, bound: np.ndarray, cap: int) -> FragmentStream:
     """Every fragment of a batch nearer than ``bound`` (line or fill, as the scene says)."""
     if scene.render.mode == "line":
-        return line_stream(b.screen, b.edges, bound, cap)
-    return fragment_stream(b.screen, bound, cap)
+        return selected(scene, "line").stream(b.screen, b.edges, bound, cap)
+    return selected(scene, "fill").stream(b.screen, bound, cap)
 
 
 def opaque_pass(scene: Scene, draws: list[Draw], order, fb: Framebuffer) -> None:
@@ -156,9 +157,9 @@ def opaque_pass(scene: Scene, draws: list[Draw], order, fb: Framebuffer) -> None
     b = batch(draws, order)
     vis = VisibilityBuffer.empty(width, height)
     if scene.render.mode == "line":
-        resolve_visibility(line_stream(b.screen, b.edges, vis.depth, cap=np.iinfo(np.int64).max), vis)
+        resolve_visibility(selected(scene, "line").stream(b.screen, b.edges, vis.depth, np.iinfo(np.int64).max), vis)
     else:
-        rasterize_fill(b.screen, vis)
+        selected(scene, "fill").fill(b.screen, vis)
     tri = vis.tri.ravel()
     for pixels, rgba in shade(draws, b, np.flatnonzero(tri >= 0), tri, vis.b1.ravel(), vis.b2.ravel()):
         fb.write(pixels, rgba)

@@ -120,6 +120,7 @@ class RenderState:
     depth_write: bool = True  # for blended fragments
     peel_layers: int = 0      # depth peeling passes; 0: until no fragment is peeled
     blend: BlendState = field(default_factory=BlendState)
+    variants: dict[str, str] = field(default_factory=dict)  # variation point -> algorithm; unset: the default
 
 
 def default_lights() -> list[Light]:
@@ -279,7 +280,7 @@ def _num(x) -> str:
 
 
 RENDER_KEYS = ("size", "clear_color", "cull", "mode", "transparency", "depth_test", "depth_write", "peel_layers",
-               "blend")
+               "blend", "variants")
 BLEND_KEYS = ("src", "dst", "src_alpha", "dst_alpha", "equation", "equation_alpha", "color")
 CAMERA_KEYS = ("eye", "target", "up", "fov_y", "near", "far")
 LIGHT_KEYS = ("kind", "color", "intensity", "direction", "position", "attenuation")
@@ -305,6 +306,14 @@ def _read_blend(t: _Table, base: BlendState) -> BlendState:
     return b
 
 
+def _read_variants(t: _Table) -> dict[str, str]:
+    from . import variants
+
+    chosen = {p: t.choice(p, None, tuple(variants.names(p))) for p in variants.POINTS}
+    t.finish(variants.POINTS)
+    return {p: v for p, v in chosen.items() if v is not None}
+
+
 def _read_render(t: _Table) -> RenderState:
     from .transparency import METHODS
 
@@ -319,6 +328,7 @@ def _read_render(t: _Table) -> RenderState:
         depth_write=t.boolean("depth_write", d.depth_write),
         peel_layers=t.number("peel_layers", d.peel_layers, 0, 1024, integer=True),
         blend=_read_blend(t.table("blend"), d.blend),
+        variants=_read_variants(t.table("variants")),
     )
     t.finish(RENDER_KEYS)
     return r
@@ -356,7 +366,7 @@ def _read_light(t: _Table) -> Light:
                   intensity=t.number("intensity", 1.0, lo=0.0))
     if kind == "directional":
         light.direction = t.vector("direction", d.direction, 3)
-        if math.hypot(*light.direction) == 0.0:
+        if not math.hypot(*light.direction) > 1e-12:
             raise t.error("direction", "must not be the zero vector")
     if kind == "point":
         light.position = t.vector("position", d.position, 3)
@@ -563,6 +573,8 @@ def dumps_scene(scene: Scene) -> str:
         out.append("lights = []")  # a top-level key: TOML wants it before the first table
     out += ["", "[render]", *_dataclass_lines(scene.render), "",
             "[render.blend]", *_dataclass_lines(scene.render.blend), "",
+            *(["[render.variants]", *(f"{k} = {_toml_value(v)}" for k, v in scene.render.variants.items()), ""]
+              if scene.render.variants else []),
             "[camera]", *_dataclass_lines(scene.camera), ""]
     tol = _dataclass_lines(scene.tolerance)
     if tol:

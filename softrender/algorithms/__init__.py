@@ -1,0 +1,10 @@
+"""The registered algorithms of every variation point (see ``softrender.variants``).
+
+One import per algorithm module; each module registers itself. Within a
+point, the first imported is the default.
+"""
+
+from . import line_bresenham  # noqa: F401  (line: the default)
+from . import fill_barycentric  # noqa: F401  (fill: the default)
+from . import clip_sutherland_hodgman  # noqa: F401  (clip: the default)
+from . import cull_signed_area  # noqa: F401  (cull: the default)

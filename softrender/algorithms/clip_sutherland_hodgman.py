@@ -1,0 +1,12 @@
+"""Sutherland-Hodgman clipping in homogeneous clip space, iterative (the kernel is in ``clip``)."""
+
+from ..clip import clip_triangles
+from ..variants import ClipAlgorithm, register
+
+
+def clip(clip_positions, indices, width, height):
+    return clip_triangles(clip_positions, indices)
+
+
+register("clip", ClipAlgorithm("sutherland_hodgman", clip,
+                               "iterative Sutherland-Hodgman against the six planes of the view volume"))

@@ -1,0 +1,11 @@
+"""Culling by the sign of the snapped window-space area (the rule is in ``cull``)."""
+
+from ..cull import cull_mask
+from ..variants import CullAlgorithm, register
+
+
+def mask(screen, clip, mode):
+    return cull_mask(screen.area2, mode)
+
+
+register("cull", CullAlgorithm("signed_area", mask, "the sign of the triangle's area after snapping"))
