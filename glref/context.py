@@ -19,6 +19,7 @@ def get_context():
             raise GLUnavailable(f"moderngl is not installed ({e}); pip install -e '.[gl]'") from None
         try:
             _ctx = moderngl.create_standalone_context(backend="egl", require=330)
+            _ctx.gc_mode = "auto"  # release GL objects with their Python objects (per-frame BSP meshes)
         except Exception as e:  # moderngl raises plain Exception when EGL is missing
             raise GLUnavailable(f"cannot create a headless EGL OpenGL context: {e} "
                                 "(on Debian: apt-get install libegl1 libgl1)") from None

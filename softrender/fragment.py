@@ -63,6 +63,40 @@ def interpolate(pixels, vis_tri, vis_b1, vis_b2, inv_w, weights, source, indices
     return out
 
 
+def barycentric_gradients(x: np.ndarray, y: np.ndarray, area2: np.ndarray) -> np.ndarray:
+    """Screen-space gradients of the barycentrics of vertices 1 and 2, per pixel: (k, 4) float64.
+
+    Columns: d l1/dx, d l1/dy, d l2/dx, d l2/dy for fixed-point triangles ``x``, ``y`` (k, 3)
+    (1/256 pixel units, so a pixel step is 256 units) with doubled signed areas ``area2``.
+    """
+    scale = 256.0 / area2.astype(np.float64)
+    return np.stack([(y[:, 2] - y[:, 0]) * scale, (x[:, 0] - x[:, 2]) * scale,
+                     (y[:, 0] - y[:, 1]) * scale, (x[:, 1] - x[:, 0]) * scale], axis=1)
+
+
+@nb.njit(parallel=True, cache=True)
+def quad_barycentrics(pixel, width, tri, b1, b2, grad, dx, dy):
+    """Each fragment's triangle's barycentrics at pixel ``(x0 + dx, y0 + dy)`` of its 2 x 2 quad.
+
+    Per fragment: its flat pixel index, triangle and barycentrics (all (P,));
+    ``(x0, y0)`` is the quad's first pixel (even coordinates, window space).
+    The barycentrics are extended beyond the triangle as planes, as the helper
+    invocations of a GPU quad see them. Returns (b1, b2), each (P,) float32.
+    """
+    P = pixel.shape[0]
+    o1 = np.empty(P, np.float32)
+    o2 = np.empty(P, np.float32)
+    for p in nb.prange(P):
+        x = pixel[p] % width
+        y = pixel[p] // width
+        ox = dx - (x & 1)
+        oy = dy - (y & 1)
+        t = tri[p]
+        o1[p] = b1[p] + grad[t, 0] * ox + grad[t, 1] * oy
+        o2[p] = b2[p] + grad[t, 2] * ox + grad[t, 3] * oy
+    return o1, o2
+
+
 def group_by_draw(tri: np.ndarray, draw_of_tri: np.ndarray, n_draws: int, rows: np.ndarray) -> list[np.ndarray]:
     """Split fragment rows (indices into ``tri``, all with ``tri >= 0``) by the draw of their triangle.
 

@@ -28,14 +28,14 @@ import numpy as np
 
 from .blend import BlendState
 from .clip import ClippedTriangles
-from .fragment import group_by_draw, interpolate
+from .fragment import barycentric_gradients, group_by_draw, interpolate, quad_barycentrics
 from .framebuffer import Framebuffer
 from .geometry import object_meshes
 from .mesh import Mesh
 from .rasterize import FragmentStream, VisibilityBuffer, resolve_visibility
 from .scene import Scene
 from .shading import Shader, camera_matrices, get_shader, light_uniforms, object_uniforms
-from .transparency import get_method, is_opaque, object_blend
+from .transparency import get_method, is_opaque, mesh_to_draw, object_blend
 from .variants import selected
 from .viewport import ScreenTriangles, to_window
 
@@ -106,6 +106,7 @@ def vertex_stage(scene: Scene) -> list[Draw]:
         u = object_uniforms(scene, obj, view, proj, lights)
         blend, opaque = object_blend(scene, obj), is_opaque(scene, obj, shader, u)
         for mesh in object_meshes(scene, obj, key=f"objects[{i}]"):
+            mesh = mesh_to_draw(scene, mesh, opaque, u["model"])
             clip, varyings = shader.vertex(u, mesh)
             tris = clipper.clip(clip, mesh.indices, width, height)
             screen = to_window(tris.clip, width, height)
@@ -130,18 +131,35 @@ def batch(draws: list[Draw], order) -> Batch:
                  cat(lambda d: d.triangles.edges[d.screen.prim]))
 
 
-def shade(draws: list[Draw], b: Batch, index: np.ndarray, tri: np.ndarray, b1: np.ndarray, b2: np.ndarray):
+def shade(draws: list[Draw], b: Batch, index, tri, b1, b2, pixel=None, width: int = 0):
     """Run the fragment shaders over fragments ``index`` (rows of ``tri``, ``b1``, ``b2``; ``tri < 0`` is none).
 
-    Yields ``(indices, rgba)`` per draw: the fragments' rows and their float RGBA (n, 4).
+    ``pixel`` maps rows to flat pixel indices (None: the rows are pixel
+    indices). A shader that declares ``quad = True`` also receives its
+    varyings at the three reference pixels of each fragment's 2 x 2 quad,
+    ``v["quad"] = (at (x0, y0), at (x0 + 1, y0), at (x0, y0 + 1))``, from which
+    it takes screen-space derivatives (texture level of detail) the way a GPU
+    does.
+
+    Yields ``(rows, rgba)`` per draw: the fragments' rows and their float RGBA (n, 4).
     """
     sel = index if index is not None else np.arange(len(tri))
+    grad = None
     for d, rows in enumerate(group_by_draw(tri, b.draw, len(draws), sel)):
         if len(rows) == 0:
             continue
         draw = draws[d]
-        v = interpolate(rows, tri, b1, b2, b.screen.inv_w, b.weights, b.source, draw.mesh.indices, draw.varyings)
-        yield rows, draw.shader.fragment(draw.uniforms, draw.shader.split(v))
+        at = lambda which, t, l1, l2: draw.shader.split(interpolate(
+            which, t, l1, l2, b.screen.inv_w, b.weights, b.source, draw.mesh.indices, draw.varyings))
+        v = at(rows, tri, b1, b2)
+        if getattr(draw.shader, "quad", False):
+            if grad is None:
+                grad = barycentric_gradients(b.screen.x, b.screen.y, b.screen.area2)
+            t, px = tri[rows], rows if pixel is None else pixel[rows]
+            local = np.arange(len(rows))
+            v["quad"] = tuple(at(local, t, *quad_barycentrics(px, width, t, b1[rows], b2[rows], grad, dx, dy))
+                              for dx, dy in ((0, 0), (1, 0), (0, 1)))
+        yield rows, draw.shader.fragment(draw.uniforms, v)
 
 
 def rasterize_stream(scene: Scene, b: Batch, bound: np.ndarray, cap: int) -> FragmentStream:
@@ -161,7 +179,7 @@ def opaque_pass(scene: Scene, draws: list[Draw], order, fb: Framebuffer) -> None
     else:
         selected(scene, "fill").fill(b.screen, vis)
     tri = vis.tri.ravel()
-    for pixels, rgba in shade(draws, b, np.flatnonzero(tri >= 0), tri, vis.b1.ravel(), vis.b2.ravel()):
+    for pixels, rgba in shade(draws, b, np.flatnonzero(tri >= 0), tri, vis.b1.ravel(), vis.b2.ravel(), width=width):
         fb.write(pixels, rgba)
     fb.depth[...] = vis.depth
 

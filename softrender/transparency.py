@@ -32,7 +32,10 @@ One registry, read by the scene parser, the software pipeline, glref and the vie
     peeling; per-pixel linked lists in shader storage); the software path
     draws them with the A-buffer, whose result they must equal.
 ``bsp``
-    Transparent meshes drawn through a BSP tree per mesh (see ``bsp``).
+    Transparent meshes split and drawn back to front through a BSP tree per
+    mesh (see ``bsp``), objects by ``render_order`` then far to near, blended
+    in that order: exact within a mesh, wrong where transparent objects
+    interpenetrate.
 """
 
 from __future__ import annotations
@@ -121,6 +124,15 @@ def is_opaque(scene, obj, shader, uniforms) -> bool:
     return shader.opaque(uniforms) and object_blend(scene, obj).replaces_when_opaque()
 
 
+def mesh_to_draw(scene, mesh, opaque: bool, model):
+    """The mesh as the method draws it: under ``bsp`` a transparent mesh is split and ordered back to front."""
+    if scene.render.transparency == "bsp" and not opaque:
+        from .bsp import ordered_mesh
+
+        return ordered_mesh(mesh, model, scene.camera.eye)
+    return mesh
+
+
 def draw_items(scene) -> list[DrawItem]:
     """Every visible object's meshes, in submission order, with what the orders need."""
     from .geometry import object_meshes
@@ -134,7 +146,7 @@ def draw_items(scene) -> list[DrawItem]:
         u = object_uniforms(scene, obj)
         opaque, blend = is_opaque(scene, obj, shader, u), object_blend(scene, obj)
         for mesh in object_meshes(scene, obj, key=f"objects[{i}]"):
-            items.append(DrawItem(i, mesh, u["model"], opaque, blend))
+            items.append(DrawItem(i, mesh_to_draw(scene, mesh, opaque, u["model"]), u["model"], opaque, blend))
     return items
 
 
@@ -163,6 +175,14 @@ def eye_distance(scene, draw) -> float:
     return float(np.linalg.norm(centre[:3] - np.asarray(scene.camera.eye, np.float64)))
 
 
+def by_render_order(scene, draws) -> list[int]:
+    """Opaque draws first; then transparent ones by ``render_order``, then from the farthest to the nearest."""
+    opaque = [i for i, d in enumerate(draws) if d.opaque]
+    rest = [i for i, d in enumerate(draws) if not d.opaque]
+    return opaque + sorted(rest, key=lambda i: (scene.objects[draws[i].object_index].render_order,
+                                               -eye_distance(scene, draws[i])))
+
+
 def back_to_front(scene, draws) -> list[int]:
     """Opaque draws in submission order, then transparent ones from the farthest to the nearest (stable)."""
     opaque = [i for i, d in enumerate(draws) if d.opaque]
@@ -187,7 +207,7 @@ def transparent_fragments(scene, draws, order, fb, bound=None, cap=ABUFFER_CAP):
         raise SceneError(f"{scene.render.transparency}: the scene makes {e}; "
                          f"the A-buffer's cap is {cap} fragments", scene.path, "render.transparency") from None
     rgba = np.empty((len(frags), 4), np.float32)
-    for rows, colors in shade(draws, b, None, frags.tri, frags.b1, frags.b2):
+    for rows, colors in shade(draws, b, None, frags.tri, frags.b1, frags.b2, frags.pixel, fb.depth.shape[1]):
         rgba[rows] = colors
     return b, frags, rgba
 
@@ -273,7 +293,7 @@ for _m in (
     Method("ordered", submission_order, draw_ordered),
     Method("sorted", back_to_front, draw_ordered, exact=False),
     Method("abuffer", opaque_first, draw_abuffer),
-    Method("bsp", opaque_first, None, exact=False),
+    Method("bsp", by_render_order, draw_ordered, exact=False),
     Method("depth_peeling", opaque_first, draw_depth_peeling, blend_states="over"),
     Method("dual_depth_peeling", opaque_first, draw_abuffer, blend_states="over"),
     Method("linked_list", opaque_first, draw_abuffer),
