@@ -366,7 +366,8 @@ def _read_light(t: _Table) -> Light:
                   intensity=t.number("intensity", 1.0, lo=0.0))
     if kind == "directional":
         light.direction = t.vector("direction", d.direction, 3)
-        if not math.hypot(*light.direction) > 1e-12:
+        length = math.hypot(*light.direction)
+        if not (length > 0.0 and all(math.isfinite(c / length) for c in light.direction)):
             raise t.error("direction", "must not be the zero vector")
     if kind == "point":
         light.position = t.vector("position", d.position, 3)
