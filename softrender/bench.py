@@ -6,6 +6,11 @@ warm-up frame (which loads the compiled kernels); a frame is a complete
 includes reading the image back, as the software one includes producing it.
 The ratio soft / gl is the figure to read: machines here are shared and noisy,
 so compare only figures measured in the same run.
+
+``--transparent`` renders the same scenes with every object at alpha 0.5:
+the software A-buffer against OpenGL depth peeling with 8 layers, and reports
+how long the BSP trees of the helix and of the Stanford bunny (in
+``../shared/models/`` when present) take to build.
 """
 
 from __future__ import annotations
@@ -33,11 +38,24 @@ def scene_path(name: str) -> Path:
     return candidate
 
 
-def measure(backend: str, path: str, size: tuple[int, int], seconds: float) -> dict:
+TRANSPARENT = {"soft": "abuffer", "gl": "depth_peeling"}
+
+
+def transparent(scene, backend: str):
+    """The scene with every object at alpha 0.5, drawn with the back end's method of ``--transparent``."""
+    from dataclasses import replace
+
+    return replace(scene, render=replace(scene.render, transparency=TRANSPARENT[backend], peel_layers=8),
+                   objects=[replace(o, alpha=0.5) for o in scene.objects])
+
+
+def measure(backend: str, path: str, size: tuple[int, int], seconds: float, see_through: bool = False) -> dict:
     """Render in this process for ``seconds``; returns ``{"fps": ..., "frames": ...}``."""
     from .scene import load_scene
 
     scene = load_scene(path).with_size(*size)
+    if see_through:
+        scene = transparent(scene, backend)
     if backend == "gl":
         import glref
 
@@ -55,15 +73,34 @@ def measure(backend: str, path: str, size: tuple[int, int], seconds: float) -> d
     return {"fps": frames / elapsed, "frames": frames}
 
 
-def _in_subprocess(backend: str, path: Path, size, seconds: float) -> dict:
-    cmd = [sys.executable, "-m", "softrender.bench", backend, str(path), str(size[0]), str(size[1]), str(seconds)]
+def _in_subprocess(backend: str, path: Path, size, seconds: float, see_through: bool = False) -> dict:
+    cmd = [sys.executable, "-m", "softrender.bench", backend, str(path), str(size[0]), str(size[1]), str(seconds),
+           "transparent" if see_through else "opaque"]
     done = subprocess.run(cmd, capture_output=True, text=True)
     if done.returncode != 0:
         raise RuntimeError(f"{backend} benchmark of {path} failed:\n{done.stderr.strip()}")
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def run_bench(names: list[str], size: tuple[int, int], seconds: float) -> int:
+def bsp_build_times() -> list[tuple[str, int, int, float]]:
+    """(name, triangles, triangles after splitting, seconds) for the helix and, when present, the bunny."""
+    from .bsp import build
+    from .shapes import make_shape
+
+    meshes = [("helix", make_shape("helix", {}))]
+    bunny = Path(__file__).resolve().parent.parent.parent / "shared" / "models" / "stanford-bunny.obj"
+    if bunny.exists():
+        from .loaders import load_mesh_file
+
+        meshes.append(("stanford-bunny", load_mesh_file(bunny)[0]))
+    out = []
+    for name, mesh in meshes:
+        tree = build(mesh)
+        out.append((name, len(mesh.indices), len(tree.node_tris), tree.build_seconds))
+    return out
+
+
+def run_bench(names: list[str], size: tuple[int, int], seconds: float, see_through: bool = False) -> int:
     paths = [scene_path(n) for n in names]
     try:
         from glref.context import renderer_info
@@ -75,20 +112,26 @@ def run_bench(names: list[str], size: tuple[int, int], seconds: float) -> int:
 
     print(f"softrender bench: {size[0]}x{size[1]}, {seconds:g} s per measurement, "
           f"software threads {numba.config.NUMBA_NUM_THREADS}, GL: {gl_name}")
+    if see_through:
+        print("transparent: every object at alpha 0.5; software abuffer, GL depth_peeling with 8 layers")
     print(f"{'scene':<12} {'soft fps':>10} {'gl fps':>10} {'soft/gl':>8}")
     for name, path in zip(names, paths):
-        soft = _in_subprocess("soft", path, size, seconds)["fps"]
+        soft = _in_subprocess("soft", path, size, seconds, see_through)["fps"]
         try:
-            gl = _in_subprocess("gl", path, size, seconds)["fps"]
+            gl = _in_subprocess("gl", path, size, seconds, see_through)["fps"]
             ratio = f"{soft / gl:8.2f}"
             gl_text = f"{gl:10.1f}"
         except RuntimeError as e:
             gl_text, ratio = f"{'-':>10}", f"{'-':>8}"
             print(f"  (GL failed: {str(e).splitlines()[-1]})", file=sys.stderr)
         print(f"{Path(name).stem:<12} {soft:10.1f} {gl_text} {ratio}", flush=True)
+    if see_through:
+        print(f"{'BSP build':<16} {'triangles':>10} {'after splits':>13} {'seconds':>8}")
+        for name, n, split, secs in bsp_build_times():
+            print(f"{name:<16} {n:>10} {split:>13} {secs:8.2f}", flush=True)
     return 0
 
 
-if __name__ == "__main__":  # worker: python -m softrender.bench BACKEND SCENE W H SECONDS
-    backend, path, w, h, secs = sys.argv[1:6]
-    print(json.dumps(measure(backend, path, (int(w), int(h)), float(secs))))
+if __name__ == "__main__":  # worker: python -m softrender.bench BACKEND SCENE W H SECONDS opaque|transparent
+    backend, path, w, h, secs, kind = sys.argv[1:7]
+    print(json.dumps(measure(backend, path, (int(w), int(h)), float(secs), kind == "transparent")))

@@ -127,7 +127,19 @@ def cmd_bench(args) -> int:
         raise SceneError("must name at least one scene, e.g. cube,torus,helix", key="--scenes")
     for name in names:  # a bad scene is one line and exit 2 here, not a failure inside a worker process
         load_scene(scene_path(name))
-    return run_bench(names, args.size, args.seconds)
+    return run_bench(names, args.size, args.seconds, args.transparent)
+
+
+def cmd_blendgrid(args) -> int:
+    from .blendgrid import blend_grid
+    from .image_io import save_png
+
+    scene = _load(args)
+    grid, differing = blend_grid(scene, args.equation, args.cell)
+    save_png(args.output, grid)
+    print(f"wrote {args.output}: 15 x 15 factor pairs, equation {args.equation}; "
+          f"{differing} cell(s) where software and GL differ by more than 1/255")
+    return 0
 
 
 def cmd_export(args) -> int:
@@ -180,7 +192,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="comma-separated scene names in scenes/ or paths to scene files")
     b.add_argument("--size", type=_size, default=(800, 600))
     b.add_argument("--seconds", type=_seconds, default=3.0, help="measuring time per scene and back end")
+    b.add_argument("--transparent", action="store_true",
+                   help="alpha 0.5 everywhere: software abuffer against GL depth peeling (8 layers); BSP build times")
     b.set_defaults(func=cmd_bench)
+
+    g = sub.add_parser("blendgrid", help="a 15 x 15 grid of blend factor pairs on both paths, differences marked")
+    g.add_argument("scene")
+    g.add_argument("--equation", choices=("add", "subtract", "reverse_subtract", "min", "max"), default="add")
+    g.add_argument("-o", "--output", default="blendgrid.png")
+    g.add_argument("--cell", type=_size, default=(96, 72), help="WIDTHxHEIGHT of each cell")
+    g.set_defaults(func=cmd_blendgrid)
 
     e = sub.add_parser("export", help="export the scene's geometry to Collada or glTF")
     e.add_argument("scene")

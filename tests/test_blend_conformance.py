@@ -100,3 +100,16 @@ def test_the_scene_blends_at_all(base_scene, gl):
     over = softrender.render(with_blend(base_scene))
     add = softrender.render(with_blend(base_scene, src="one", dst="one"))
     assert np.abs(over.astype(int) - add.astype(int)).max() > 40
+
+
+def test_blendgrid_marks_no_cell_on_the_flat_scene_and_shows_every_pair(base_scene, gl, tmp_path):
+    from softrender.blendgrid import HEADER, LABEL, blend_grid, describe
+
+    grid, differing = blend_grid(base_scene, "add", (24, 24))
+    assert differing == 0
+    assert grid.shape[0] > HEADER + 15 * 24 and grid.shape[1] > LABEL + 15 * 24
+    # the cells differ from each other: the grid really shows different factor pairs
+    cells = {grid[HEADER + 2 + i * 28:HEADER + 2 + i * 28 + 24, LABEL + 2:LABEL + 26].tobytes() for i in range(15)}
+    assert len(cells) > 8
+    assert describe(BlendState())[0] == "R = clamp(Sr * Sa + Dr * (1 - Sa), 0, 1)"
+    assert describe(BlendState(src="src_alpha_saturate", dst="zero"))[3] == "A = clamp(Sa * 1 + Da * 0, 0, 1)"
