@@ -15,7 +15,7 @@ import numpy as np
 from softrender.shading import camera_matrices, get_shader, light_uniforms, object_uniforms
 
 from .context import get_context
-from .programs import build_program
+from .programs import build_program, build_variant
 
 
 class GLRenderer:
@@ -37,13 +37,16 @@ class GLRenderer:
 
     # -- resources ---------------------------------------------------------
 
-    def program(self, shader):
-        prog = self._programs.get(shader.name)
+    def program(self, shader, variant: str | None = None):
+        """The twin of ``shader``; with ``variant``, its fragment shader ending in ``shaders_glsl/oit_<variant>.glsl``."""
+        key = shader.name if variant is None else (shader.name, variant)
+        prog = self._programs.get(key)
         if prog is None:
-            prog = self._programs[shader.name] = build_program(self.ctx, shader)
+            prog = self._programs[key] = (build_program(self.ctx, shader) if variant is None
+                                          else build_variant(self.ctx, shader, variant))
         return prog
 
-    def vertex_array(self, shader, mesh):
+    def vertex_array(self, shader, mesh, variant: str | None = None):
         entry = self._meshes.get(mesh)
         if entry is None:
             colors = mesh.colors if mesh.colors is not None else np.ones_like(mesh.positions)
@@ -51,14 +54,33 @@ class GLRenderer:
                                  self.ctx.buffer(colors.astype(np.float32).tobytes()),
                                  self.ctx.buffer(mesh.indices.tobytes()))}
             self._meshes[mesh] = entry
-        vao = entry.get(shader.name)
+        key = shader.name if variant is None else (shader.name, variant)
+        vao = entry.get(key)
         if vao is None:
-            prog = self.program(shader)
+            prog = self.program(shader, variant)
             pos, nrm, col, ibo = entry["buffers"]
             content = [(b, "3f", name) for b, name in ((pos, "in_position"), (nrm, "in_normal"), (col, "in_color"))
                        if name in prog]
-            vao = entry[shader.name] = self.ctx.vertex_array(prog, content, ibo, index_element_size=4)
+            content += [(self._extra_buffer(entry, mesh, name), fmt, name)
+                        for name, fmt in (("in_uv", "2f"), ("in_tangent", "4f")) if name in prog]
+            vao = entry[key] = self.ctx.vertex_array(prog, content, ibo, index_element_size=4)
         return vao
+
+    def _extra_buffer(self, entry, mesh, name):
+        """The mesh's UVs (``in_uv``) or tangent frames (``in_tangent``, ``softrender.materials.tangents_of``)."""
+        buf = entry.get(name)
+        if buf is None:
+            n = len(mesh.positions)
+            if name == "in_uv":
+                data = mesh.uvs if mesh.uvs is not None else np.zeros((n, 2), np.float32)
+            elif mesh.uvs is not None or mesh.tangents is not None:
+                from softrender.materials import tangents_of
+
+                data = tangents_of(mesh)
+            else:
+                data = np.tile(np.float32([1.0, 0.0, 0.0, 1.0]), (n, 1))
+            buf = entry[name] = self.ctx.buffer(np.ascontiguousarray(data, np.float32).tobytes())
+        return buf
 
     def framebuffer(self, width: int, height: int):
         if self._fbo_size != (width, height):
@@ -153,15 +175,19 @@ class GLRenderer:
         blend_color(*blend.color)
         fbo.depth_mask = depth_write
 
-    def draw_item(self, scene, item, view=None, proj=None, lights=None, index_buffer=None, vertex_array=None):
-        """Draw one mesh of one object with its shader and uniforms (the blend state is the caller's)."""
+    def draw_item(self, scene, item, view=None, proj=None, lights=None, index_buffer=None, vertex_array=None,
+                  variant=None, extra_uniforms=None):
+        """Draw one mesh of one object with its shader and uniforms (the blend state is the caller's).
+
+        ``variant`` draws with a variant of the twin (``program``), ``extra_uniforms`` are its own.
+        """
         import moderngl
 
         obj = scene.objects[item.object_index]
         shader = get_shader(obj.shader)
-        prog = self.program(shader)
-        set_uniforms(prog, object_uniforms(scene, obj, view, proj, lights))
-        (vertex_array or self.vertex_array(shader, item.mesh)).render(moderngl.TRIANGLES)
+        prog = self.program(shader, variant)
+        set_uniforms(prog, {**object_uniforms(scene, obj, view, proj, lights), **(extra_uniforms or {})})
+        (vertex_array or self.vertex_array(shader, item.mesh, variant)).render(moderngl.TRIANGLES)
 
     def draw_items(self, scene, items, order, fbo) -> None:
         """Draw ``items[i] for i in order`` with OpenGL blending (opaque items replace, the others blend)."""
@@ -181,17 +207,27 @@ class GLRenderer:
         data = fbo.read(components=4, alignment=1)
         return np.frombuffer(data, np.uint8).reshape(height, width, 4)[::-1].copy()
 
-    def read_depth(self, scene) -> np.ndarray:
-        """The depth buffer of the last frame drawn at the scene's size, float in [0, 1], row 0 at the top."""
+    def read_depth(self, scene, fbo=None) -> np.ndarray:
+        """The depth buffer of the last frame drawn into ``fbo`` (default: the renderer's own), float in [0, 1],
+        row 0 at the top."""
         width, height = scene.render.size
-        data = self.framebuffer(width, height).read(attachment=-1, dtype="f4", alignment=1)
+        fbo = fbo or self.framebuffer(width, height)
+        data = fbo.read(attachment=-1, dtype="f4", alignment=1)
         return np.frombuffer(data, np.float32).reshape(height, width)[::-1].astype(np.float64)
 
 
 def set_uniforms(prog, uniforms: dict) -> None:
-    """Write every uniform the program uses; matrices go column-major, as GLSL reads them."""
+    """Write every uniform the program uses; matrices go column-major, as GLSL reads them.
+
+    ``uniforms["textures"]`` (slot -> ``softrender.texture.BoundTexture``) is no
+    uniform: those textures are bound to the units their sampler uniforms name.
+    """
+    if uniforms.get("textures"):
+        from .textures import bind_textures
+
+        bind_textures(prog.ctx, uniforms)
     for name, value in uniforms.items():
-        if name not in prog:
+        if name not in prog or name == "textures":
             continue  # unused uniforms are optimised away by the GLSL compiler
         value = np.asarray(value)
         if value.ndim == 2 and value.shape[0] == value.shape[1]:

@@ -26,6 +26,7 @@ Figure 6.1, next to the A-buffer getting it right, its Figure 6.2).
 from __future__ import annotations
 
 import sys
+import threading
 import time
 import weakref
 from dataclasses import dataclass
@@ -273,13 +274,15 @@ def build(mesh: Mesh, progress: bool = True) -> BSPTree:
 
 
 _trees: "weakref.WeakKeyDictionary[Mesh, BSPTree]" = weakref.WeakKeyDictionary()
+_building = threading.Lock()  # one build at a time: the viewer's two paths ask for the same tree together
 
 
 def tree_of(mesh: Mesh) -> BSPTree:
     """The cached tree of a mesh (built on first use)."""
-    tree = _trees.get(mesh)
-    if tree is None:
-        tree = _trees[mesh] = build(mesh)
+    with _building:
+        tree = _trees.get(mesh)
+        if tree is None:
+            tree = _trees[mesh] = build(mesh)
     return tree
 
 

@@ -8,6 +8,10 @@
     softrender export SCENE OUT.(dae|gltf|glb)
     softrender view [SCENE] [--frames N] [--screenshot OUT.png]
 
+``render``, ``compare`` and ``view`` take ``--shader-module FILE.py`` (repeatable):
+a Python file that registers shaders (``examples/cel_shading.py``), imported
+before the scene is read. Scene files only name shaders; no other path runs code.
+
 Bad input (a scene that does not parse, a missing mesh, a bad option) is one
 line on stderr and exit status 2, with nothing written.
 """
@@ -162,7 +166,20 @@ def cmd_view(args) -> int:
     except ImportError as e:
         print(f"softrender: error: the viewer needs its extras (pip install -e '.[viewer]'): {e}", file=sys.stderr)
         return 2
-    return run(args.scene, frames=args.frames, screenshot=args.screenshot)
+    return run(args.scene, frames=args.frames, screenshot=args.screenshot, size=args.size)
+
+
+def _shader_module_option(parser) -> None:
+    parser.add_argument("--shader-module", action="append", metavar="FILE.py", default=[],
+                        help="a Python file that registers custom shaders (repeatable); scenes only name shaders")
+
+
+def load_shader_modules(args) -> None:
+    """Import the ``--shader-module`` files (each once per process)."""
+    from .shading import load_shader_module
+
+    for path in getattr(args, "shader_module", None) or ():
+        load_shader_module(path)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -176,6 +193,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--size", type=_size, help="WIDTHxHEIGHT, overrides the scene's size")
     r.add_argument("--variant", action="append", metavar="POINT=NAME",
                    help="choose an algorithm, e.g. line=dda (repeatable)")
+    _shader_module_option(r)
     r.set_defaults(func=cmd_render)
 
     c = sub.add_parser("compare", help="render both ways and compare (exit 1 outside the tolerance)")
@@ -185,6 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--side-by-side", action="store_true", help="also write side_by_side.png")
     c.add_argument("--variant", action="append", metavar="POINT=NAME",
                    help="choose an algorithm, e.g. line=dda (repeatable)")
+    _shader_module_option(c)
     c.set_defaults(func=cmd_compare)
 
     b = sub.add_parser("bench", help="frames per second, software against OpenGL")
@@ -212,6 +231,8 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("scene", nargs="?")
     v.add_argument("--frames", type=int, help="render this many frames, then exit")
     v.add_argument("--screenshot", help="with --frames: write the window to this PNG before exiting")
+    v.add_argument("--size", type=_size, help="WIDTHxHEIGHT of the renders, overrides the scene's size")
+    _shader_module_option(v)
     v.set_defaults(func=cmd_view)
     return p
 
@@ -219,6 +240,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        load_shader_modules(args)
         return args.func(args)
     except SceneError as e:
         print(f"softrender: error: {e}", file=sys.stderr)

@@ -6,12 +6,11 @@ shown at the largest whole zoom that fits (1x, 2x, ...), so every window pixel
 shows exactly one image pixel and a screenshot of a half is the image itself;
 only an image larger than its area is shrunk (by a fraction, nearest pixel).
 
-:class:`Compositor` draws placements with one small program: a quad per
-placement whose fragment shader fetches the texel under each window pixel
-with ``texelFetch`` (no filtering, so no blur and no rounding), from
-a texture whose rows run top-down (an uploaded image) or bottom-up (a GL
-framebuffer's colour attachment). ``wipe`` shows image A left of the split
-line and B right of it.
+:class:`Compositor` draws placements with one small program: a textured quad per
+placement, sampled nearest (no blur, no rounding), from a texture whose rows
+run top-down (an uploaded image) or bottom-up (a GL framebuffer's colour
+attachment). ``wipe`` draws the software image left of the split line and the
+OpenGL image right of it.
 """
 
 from __future__ import annotations
@@ -122,41 +121,28 @@ def crop(window_image: np.ndarray, p: Placement) -> np.ndarray | None:
 _VERTEX = """
 #version 330
 uniform vec4 rect;      // x, y, w, h in window pixels, y down
+uniform vec4 uv_rect;   // u0, v0, u1, v1: the texture coordinates at the rectangle's top left and bottom right
 uniform vec2 window;    // window size in pixels
+out vec2 uv;
 void main() {
     vec2 corner = vec2(gl_VertexID & 1, gl_VertexID >> 1);      // triangle strip: (0,0) (1,0) (0,1) (1,1)
     vec2 p = rect.xy + corner * rect.zw;
+    uv = mix(uv_rect.xy, uv_rect.zw, corner);
     gl_Position = vec4(2.0 * p.x / window.x - 1.0, 1.0 - 2.0 * p.y / window.y, 0.0, 1.0);
 }
 """
 
+# Nearest sampling: at a whole zoom k a window pixel centre maps to u * w = i + (j + 0.5) / k, safely
+# inside texel i, so each image pixel lands on exactly k x k window pixels.
 _FRAGMENT = """
 #version 330
-uniform sampler2D tex_a;
-uniform sampler2D tex_b;
-uniform bool top_down_a;    // rows stored top first (an uploaded image) or bottom first (a GL framebuffer)
-uniform bool top_down_b;
-uniform int mode;           // 0: image A, 1: wipe (A left of split_x, B right), 2: solid colour
-uniform float split_x;      // window x of the wipe line
-uniform vec4 rect;
-uniform vec2 window;
+uniform sampler2D tex;
+uniform bool solid;
 uniform vec4 color;
+in vec2 uv;
 out vec4 frag;
-
-vec4 fetch(sampler2D t, bool top_down, vec2 local) {
-    ivec2 size = textureSize(t, 0);
-    vec2 scale = rect.zw / vec2(size);
-    ivec2 texel = clamp(ivec2(floor(local / scale)), ivec2(0), size - 1);
-    if (!top_down) texel.y = size.y - 1 - texel.y;
-    return texelFetch(t, texel, 0);
-}
-
 void main() {
-    if (mode == 2) { frag = color; return; }
-    vec2 p = vec2(gl_FragCoord.x, window.y - gl_FragCoord.y);   // window pixel centre, y down
-    vec2 local = p - rect.xy;
-    if (mode == 1 && p.x >= split_x) frag = fetch(tex_b, top_down_b, local);
-    else frag = fetch(tex_a, top_down_a, local);
+    frag = solid ? color : texture(tex, uv);
 }
 """
 
@@ -173,8 +159,7 @@ class Compositor:
         self.ctx = ctx
         self.prog = ctx.program(vertex_shader=_VERTEX, fragment_shader=_FRAGMENT)
         self.vao = ctx.vertex_array(self.prog, [])
-        self.prog["tex_a"] = 0
-        self.prog["tex_b"] = 1
+        self.prog["tex"] = 0
         self._textures: dict[str, object] = {}
 
     def upload(self, name: str, image: np.ndarray):
@@ -185,6 +170,7 @@ class Compositor:
             if tex is not None:
                 tex.release()
             tex = self.ctx.texture((w, h), 4, alignment=1)
+            tex.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
             self._textures[name] = tex
         tex.write(np.ascontiguousarray(image, np.uint8).tobytes())
         return tex
@@ -192,17 +178,27 @@ class Compositor:
     def texture(self, name: str):
         return self._textures.get(name)
 
-    def _quad(self, rect: Rect, window, mode: int, color=(0, 0, 0, 0)):
+    def _quad(self, rect: Rect, window, uv=(0.0, 0.0, 1.0, 1.0), color=None):
         self.prog["rect"] = (rect.x, rect.y, rect.w, rect.h)
+        self.prog["uv_rect"] = uv
         self.prog["window"] = window
-        self.prog["mode"] = mode
-        self.prog["color"] = color
+        self.prog["solid"] = color is not None
+        if color is not None:
+            self.prog["color"] = color
         self.vao.render(mode=self.ctx.TRIANGLE_STRIP, vertices=4)
+
+    def _image(self, rect: Rect, window, texture, top_down: bool, u0: float = 0.0, u1: float = 1.0):
+        texture.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
+        texture.use(0)
+        v_top, v_bottom = (0.0, 1.0) if top_down else (1.0, 0.0)
+        self._quad(rect, window, (u0, v_top, u1, v_bottom))
 
     def draw(self, fbo, window_size, placements, textures: dict, split_fraction: float = 0.5) -> None:
         """Clear ``fbo`` and draw each placement from ``textures`` (source name -> (texture, top_down)).
 
-        A placement whose texture is missing (no frame yet) is drawn as a dark box.
+        ``top_down``: the texture's first row is the image's top (an uploaded
+        image) rather than its bottom (a GL framebuffer). A placement whose
+        texture is missing (no frame yet) is drawn as a dark box.
         """
         ctx = self.ctx
         fbo.use()
@@ -211,19 +207,22 @@ class Compositor:
         ctx.wireframe = False
         fbo.clear(*BACKGROUND)
         for p in placements:
-            names = ("soft", "gl") if p.source == "wipe" else (p.source, p.source)
-            a, b = textures.get(names[0]), textures.get(names[1])
-            if a is None or b is None:
-                self._quad(p.rect, window_size, 2, (0.08, 0.08, 0.09, 1.0))
+            r = p.rect
+            names = ("soft", "gl") if p.source == "wipe" else (p.source,)
+            if any(textures.get(n) is None for n in names):
+                self._quad(r, window_size, color=(0.08, 0.08, 0.09, 1.0))
                 continue
-            a[0].use(0)
-            b[0].use(1)
-            self.prog["top_down_a"] = a[1]
-            self.prog["top_down_b"] = b[1]
-            split = p.rect.x + split_fraction * p.rect.w
-            self.prog["split_x"] = split
-            self._quad(p.rect, window_size, 1 if p.source == "wipe" else 0)
-            if p.source == "wipe":  # the split line the mouse drags, with a grip in the middle
-                self._quad(Rect(int(round(split)) - 1, p.rect.y, 2, p.rect.h), window_size, 2, (1.0, 0.85, 0.1, 1.0))
-                mid = p.rect.y + p.rect.h // 2
-                self._quad(Rect(int(round(split)) - 4, mid - 12, 8, 24), window_size, 2, (1.0, 0.85, 0.1, 1.0))
+            if p.source != "wipe":
+                self._image(r, window_size, *textures[p.source])
+                continue
+            # wipe: software left of the split line, OpenGL right of it, one texture mapping across both
+            split = int(round(r.x + split_fraction * r.w))
+            left_w = min(max(split - r.x, 0), r.w)
+            u = left_w / r.w
+            if left_w > 0:
+                self._image(Rect(r.x, r.y, left_w, r.h), window_size, *textures["soft"], 0.0, u)
+            if left_w < r.w:
+                self._image(Rect(r.x + left_w, r.y, r.w - left_w, r.h), window_size, *textures["gl"], u, 1.0)
+            yellow = (1.0, 0.85, 0.1, 1.0)
+            self._quad(Rect(split - 1, r.y, 2, r.h), window_size, color=yellow)
+            self._quad(Rect(split - 4, r.y + r.h // 2 - 12, 8, 24), window_size, color=yellow)

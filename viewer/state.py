@@ -14,6 +14,7 @@ and the last good scene stays. Values with a declared range (a shader's
 from __future__ import annotations
 
 import copy
+import dataclasses
 import os
 import time
 from dataclasses import dataclass, replace
@@ -40,6 +41,42 @@ def scene_files(folder: Path = SCENES_DIR) -> list[Path]:
         return sorted(folder.glob("*.toml"))
     except OSError:
         return []
+
+
+def _rebase(value, src: Path, dst: Path):
+    """``value`` with relative file paths (a ``mesh`` string, anything's ``path`` field) made relative to ``dst``."""
+    def move(p):
+        if not isinstance(p, str) or not p or Path(p).is_absolute():
+            return p
+        return os.path.relpath((src / p).resolve(), dst)
+    if isinstance(value, dict):
+        return {k: _rebase(v, src, dst) for k, v in value.items()}
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        changes = {}
+        for f in dataclasses.fields(value):
+            v = getattr(value, f.name)
+            if f.name in ("mesh", "path"):
+                changes[f.name] = move(v)
+            elif isinstance(v, dict) or (dataclasses.is_dataclass(v) and not isinstance(v, type)):
+                changes[f.name] = _rebase(v, src, dst)
+        return replace(value, **changes) if changes else value
+    return value
+
+
+def scene_for_file(scene: Scene, path) -> Scene:
+    """A copy of ``scene`` to be written to ``path``: relative file paths (meshes, images) rewritten to stay valid."""
+    out = copy.deepcopy(scene)
+    src, dst = scene.base_dir, Path(path).resolve().parent
+    if src.resolve() != dst:
+        out.objects = [_rebase(o, src, dst) for o in out.objects]
+    out.path = str(path)
+    return out
+
+
+def declarations(shader_name: str) -> tuple:
+    """A shader's declared parameters: its numeric ``params``, then its ``choices`` (declarations with ``options``)."""
+    shader = softrender.get_shader(shader_name)
+    return tuple(shader.params) + tuple(getattr(shader, "choices", ()))
 
 
 def validate(scene: Scene) -> None:
@@ -110,6 +147,10 @@ class Session:
     # -- messages ----------------------------------------------------------
 
     def report(self, level: str, text: str) -> None:
+        """Add a message; the same message again only refreshes the last one's time."""
+        if self.messages and self.messages[-1].level == level and self.messages[-1].text == text:
+            self.messages[-1] = Message(level, text, time.time())
+            return
         self.messages.append(Message(level, text, time.time()))
         del self.messages[:-MAX_MESSAGES]
 
@@ -159,6 +200,20 @@ class Session:
         self.scene = candidate
         self._changed()
         return True
+
+    def set_camera(self, camera) -> None:
+        """Install a camera from the navigation maths (:mod:`viewer.camera`), which only makes valid ones.
+
+        The fast path for dragging: no copy of the scene and no trip through
+        the reader, since orbit, pan and zoom keep eye != target, up off the
+        view direction and the values finite. Anything else goes through :meth:`edit`.
+        """
+        values = (*camera.eye, *camera.target, *camera.up)
+        if not all(isinstance(v, float) and v == v and abs(v) != float("inf") for v in values):
+            self.report("error", f"camera move rejected: not finite: {camera}")
+            return
+        self.scene.camera = camera
+        self._changed()
 
     def snapshot(self) -> Scene:
         """A deep copy of the current scene, safe to hand to another thread."""
@@ -232,17 +287,12 @@ class Session:
             self.report("error", "save: no file name given")
             return False
         try:
-            scene = copy.deepcopy(self.scene)
-            # Mesh paths are relative to the scene's folder: keep them valid in the new folder.
-            for obj in scene.objects:
-                if obj.mesh and not Path(obj.mesh).is_absolute() and self.scene.path:
-                    src = (Path(self.scene.path).parent / obj.mesh).resolve()
-                    obj.mesh = os.path.relpath(src, Path(path).resolve().parent)
+            scene = scene_for_file(self.scene, path)  # mesh paths stay valid from the new folder
             softrender.save_scene(scene, path)
         except (OSError, TypeError, ValueError) as e:
             self.report("error", f"save to {path} failed: {e}")
             return False
-        self.scene.path = path
+        self.scene = scene
         self.path = path
         self._stamp = self._file_stamp()
         self.report("info", f"saved {path}")
@@ -250,29 +300,39 @@ class Session:
 
     # -- edits with declared ranges --------------------------------------
 
-    def set_param(self, index: int, name: str, value: float) -> bool:
-        """Set shader parameter ``name`` of object ``index``, clamped to its declared range."""
+    def set_param(self, index: int, name: str, value) -> bool:
+        """Set the shader parameter (or choice) ``name`` of object ``index``.
+
+        A numeric :class:`softrender.Param` is clamped to its declared range
+        (and the clamping reported); a choice (a declaration with ``options``)
+        must name one of them.
+        """
         obj = self.scene.objects[index]
-        shader = softrender.get_shader(obj.shader)
-        param = next((p for p in shader.params if p.name == name), None)
-        if param is None:
+        decl = next((p for p in declarations(obj.shader) if p.name == name), None)
+        if decl is None:
             self.report("error", f"shader {obj.shader!r} has no parameter {name!r}")
             return False
-        try:
-            value = float(value)
-        except (TypeError, ValueError):
-            self.report("error", f"{name}: not a number: {value!r}")
-            return False
-        if value != value:  # NaN
-            self.report("error", f"{name}: not a number: {value!r}")
-            return False
-        clamped = param.clamp(value)
-        if clamped != value:
-            self.report("warning", f"{name} = {value:g} is outside [{param.min:g}, {param.max:g}]: "
-                                   f"clamped to {clamped:g}")
+        if hasattr(decl, "options"):
+            if value not in decl.options:
+                self.report("error", f"{name}: {value!r} is not one of {', '.join(map(repr, decl.options))}")
+                return False
+            new = value
+        else:
+            try:
+                value = float(value)
+            except (TypeError, ValueError):
+                self.report("error", f"{name}: not a number: {value!r}")
+                return False
+            if value != value:  # NaN
+                self.report("error", f"{name}: not a number: {value!r}")
+                return False
+            new = decl.clamp(value)
+            if new != value:
+                self.report("warning", f"{name} = {value:g} is outside [{decl.min:g}, {decl.max:g}]: "
+                                       f"clamped to {new:g}")
 
         def change(s):
-            s.objects[index].params[name] = clamped
+            s.objects[index].params[name] = new
         return self.edit(change, f"{name}")
 
     def set_shader(self, index: int, name: str) -> bool:
@@ -280,12 +340,16 @@ class Session:
         if name not in softrender.SHADERS:
             self.report("error", f"unknown shader {name!r}; valid: {', '.join(softrender.SHADERS)}")
             return False
-        declared = {p.name for p in softrender.get_shader(name).params}
+        declared = {p.name: p for p in declarations(name)}
+
+        def keeps(k, v):
+            d = declared.get(k)
+            return d is not None and (v in d.options if hasattr(d, "options") else isinstance(v, (int, float)))
 
         def change(s):
             obj = s.objects[index]
             obj.shader = name
-            obj.params = {k: v for k, v in obj.params.items() if k in declared}
+            obj.params = {k: v for k, v in obj.params.items() if keeps(k, v)}
         return self.edit(change, "shader")
 
     def add_light(self, kind: str = "directional") -> bool:

@@ -14,6 +14,7 @@ must not be entered from two threads at once.
 from __future__ import annotations
 
 import copy
+import os
 import threading
 import time
 import traceback
@@ -57,10 +58,12 @@ class SoftWorker:
     Parameters
     ----------
     draw : callable, ``scene -> (image, depth)``; the software pipeline by default (tests pass a stub)
+    nice : int, how much to lower the thread's scheduling priority (0: not at all)
     """
 
-    def __init__(self, draw=_draw):
+    def __init__(self, draw=_draw, nice: int = 10):
         self._draw = draw
+        self._nice = nice
         self._cond = threading.Condition()
         self._pending: tuple[int, object] | None = None
         self._latest: SoftFrame | None = None
@@ -106,6 +109,13 @@ class SoftWorker:
         self._thread.join(timeout)
 
     def _loop(self) -> None:
+        # Lower this thread's priority (Linux: per thread). numba's pool threads start from the first
+        # parallel call, made here, and inherit it: the interface and llvmpipe come first on 2 cores.
+        if self._nice and hasattr(os, "setpriority"):
+            try:
+                os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), self._nice)
+            except OSError:
+                pass
         while True:
             with self._cond:
                 while self._pending is None and not self._stop:

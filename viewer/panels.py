@@ -1,0 +1,546 @@
+"""The Dear ImGui panels: scene, view, camera, objects, lights, render state, timing, comparison, inspector, messages, keys.
+
+Immediate mode: each frame every widget shows the session's current value, and
+a changed widget becomes an edit through :meth:`viewer.state.Session.edit`
+(checked by the strict scene reader; a rejected edit snaps back and says why
+in the messages). Shader parameters are sliders built from each shader's
+declared :class:`softrender.Param` (name, range, default), clamped to the
+range; the render-state panel is generic over ``RenderState``'s fields (see
+:mod:`viewer.fields`).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import softrender
+from softrender.scene import LIGHT_KINDS
+
+from .compositor import LAYOUT_LABELS, LAYOUTS
+from .fields import probe_choices, set_path, specs
+from .keys import HELP, TARGETS
+from .state import declarations, scene_files
+
+SIDEBAR_W = 390   # framebuffer pixels: the side panel
+STATUS_H = 74     # framebuffer pixels: the status area under the images (3 lines)
+LEVEL_COLORS = {"info": (0.75, 0.85, 0.75, 1.0), "warning": (1.0, 0.8, 0.3, 1.0), "error": (1.0, 0.4, 0.35, 1.0)}
+_ui = {"open_path": "", "save_path": "", "dismissed": None, "new_light": 1}
+
+
+def draw(app) -> None:
+    """Build every panel for this frame."""
+    imgui = app.imgui
+    ratio = app._pixel_ratio()
+    io = imgui.get_io()
+    w, h = io.display_size.x, io.display_size.y
+    status_h = STATUS_H / ratio
+    if app.show_sidebar:
+        side_w = SIDEBAR_W / ratio
+        imgui.set_next_window_pos(imgui.ImVec2(0, 0))
+        imgui.set_next_window_size(imgui.ImVec2(side_w, h - status_h))
+        flags = imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_resize | imgui.WindowFlags_.no_collapse
+        imgui.begin("softrender viewer", None, flags)
+        sidebar(app)
+        imgui.end()
+    status_bar(app, w, h, status_h)
+    captions(app, ratio)
+    if app.show_help:
+        help_window(app)
+
+
+def _text_colored(imgui, level: str, text: str) -> None:
+    imgui.push_style_color(imgui.Col_.text, imgui.color_convert_float4_to_u32(imgui.ImVec4(*LEVEL_COLORS[level])))
+    imgui.text_wrapped(text)
+    imgui.pop_style_color()
+
+
+def sidebar(app) -> None:
+    imgui = app.imgui
+    s = app.session
+    err = s.last_message if s.last_message is not None and s.last_message.level == "error" else None
+    if err is not None and err is not _ui["dismissed"]:
+        _text_colored(imgui, "error", err.text)
+        if imgui.small_button("dismiss"):
+            _ui["dismissed"] = err
+        imgui.separator()
+    sections = (("Scene", scene_panel, True), ("View", view_panel, True), ("Objects", objects_panel, True),
+                ("Lights", lights_panel, False), ("Camera", camera_panel, False),
+                ("Render state", render_state_panel, True), ("Frame times", timing_panel, True),
+                ("Comparison", comparison_panel, True), ("Pixel inspector", inspector_panel, True),
+                ("Messages", messages_panel, False), ("Keys and mouse (F1)", lambda a: keys_table(a.imgui), False))
+    for title, panel, default_open in sections:
+        if app.expand_panels:  # every section open, every frame (the tests run every panel's code)
+            imgui.set_next_item_open(True, imgui.Cond_.always)
+        if imgui.collapsing_header(title, imgui.TreeNodeFlags_.default_open if default_open else 0):
+            panel(app)
+
+
+def messages_panel(app) -> None:
+    for m in reversed(app.session.messages[-12:]):
+        _text_colored(app.imgui, m.level, m.text)
+
+
+# -- scene -------------------------------------------------------------------
+
+_cache = {"files": [], "t": -1e9, "resolved": {}}
+
+
+def _scene_list():
+    """``scenes/*.toml`` (resolved), listed again every 2 seconds rather than every frame."""
+    now = time.monotonic()
+    if now - _cache["t"] > 2.0:
+        _cache["files"] = [f.resolve() for f in scene_files()]
+        _cache["t"] = now
+    return _cache["files"]
+
+
+def _resolved(path):
+    if path is None:
+        return None
+    r = _cache["resolved"].get(path)
+    if r is None:
+        r = _cache["resolved"][path] = Path(path).resolve()
+    return r
+
+
+
+def scene_panel(app) -> None:
+    imgui = app.imgui
+    s = app.session
+    imgui.text_wrapped(f"file: {s.path or '(built-in, not saved)'}")
+    imgui.text_disabled("reloads by itself when the file changes")
+    files = _scene_list()
+    current = _resolved(s.path)
+    if files and imgui.begin_list_box("##scenes", imgui.ImVec2(-1, 110)):
+        for f in files:
+            chosen = current == f
+            clicked, _ = imgui.selectable(f.name, chosen)
+            if clicked and not chosen:
+                app.open_scene(str(f))
+        imgui.end_list_box()
+    imgui.set_next_item_width(-70)
+    enter, _ui["open_path"] = imgui.input_text_with_hint("##open", "path/to/scene.toml", _ui["open_path"],
+                                                         imgui.InputTextFlags_.enter_returns_true)
+    imgui.same_line()
+    if (imgui.button("Open") or enter) and _ui["open_path"].strip():
+        app.open_scene(_ui["open_path"].strip())
+    if imgui.button("Save") and s.path:
+        s.save()
+    imgui.same_line()
+    if imgui.button("Reload"):
+        s.reload()
+    imgui.set_next_item_width(-70)
+    enter, _ui["save_path"] = imgui.input_text_with_hint("##saveas", "save as .toml", _ui["save_path"],
+                                                         imgui.InputTextFlags_.enter_returns_true)
+    imgui.same_line()
+    if (imgui.button("Save as") or enter) and _ui["save_path"].strip():
+        if s.save(_ui["save_path"].strip()):
+            app.glfw.set_window_title(app.window, app._title())
+
+
+# -- view ----------------------------------------------------------------------
+
+
+def view_panel(app) -> None:
+    imgui = app.imgui
+    for i, name in enumerate(LAYOUTS):
+        if i % 2:
+            imgui.same_line()
+        if imgui.radio_button(f"{LAYOUT_LABELS[name]} ({i + 1})", app.layout == name):
+            app.set_layout(name)
+    if app.layout == "wipe":
+        _, app.split = imgui.slider_float("wipe line", app.split, 0.0, 1.0)
+    if app.layout == "flip":
+        _, app.flip_auto = imgui.checkbox("flip automatically", app.flip_auto)
+        imgui.same_line()
+        imgui.set_next_item_width(100)
+        _, app.flip_every = imgui.slider_int("frames", app.flip_every, 1, 240)
+        if imgui.button("flip now (Space)"):
+            app.key("SPACE")
+        imgui.same_line()
+        imgui.text("showing " + ("OpenGL" if app.flip_shows_gl else "software"))
+    imgui.text("keys move:")
+    for t in TARGETS:
+        imgui.same_line()
+        if imgui.radio_button(t, app.target == t):
+            app.target = t
+    imgui.set_next_item_width(150)
+    _, app.move_fraction = imgui.slider_float("step (x distance)", app.move_fraction, 0.005, 0.5, "%.3f",
+                                              imgui.SliderFlags_.logarithmic)
+    imgui.set_next_item_width(150)
+    _, app.angle_step = imgui.slider_float("angle step", app.angle_step, 0.5, 45.0, "%.1f deg")
+
+
+# -- camera --------------------------------------------------------------------
+
+
+def camera_panel(app) -> None:
+    imgui = app.imgui
+    s = app.session
+    c = s.scene.camera
+    for name in ("eye", "target", "up"):
+        changed, v = imgui.drag_float3(name, list(getattr(c, name)), 0.01)
+        if changed:
+            s.edit(lambda sc, n=name, v=v: setattr(sc.camera, n, tuple(float(x) for x in v)), f"camera.{name}")
+    changed, v = imgui.slider_float("fov_y", c.fov_y, 1.0, 179.0, "%.1f", imgui.SliderFlags_.always_clamp)
+    if changed:
+        s.edit(lambda sc: setattr(sc.camera, "fov_y", float(v)), "camera.fov_y")
+    changed, v = imgui.drag_float("near", c.near, 0.005, 1e-4, 1e4, "%.4f", imgui.SliderFlags_.always_clamp)
+    if changed:
+        s.edit(lambda sc: setattr(sc.camera, "near", float(v)), "camera.near")
+    changed, v = imgui.drag_float("far", c.far, 0.1, 1e-3, 1e6, "%.2f", imgui.SliderFlags_.always_clamp)
+    if changed:
+        s.edit(lambda sc: setattr(sc.camera, "far", float(v)), "camera.far")
+    if imgui.button("reset camera (R)"):
+        app.key("R")
+
+
+# -- objects -------------------------------------------------------------------
+
+
+def objects_panel(app) -> None:
+    imgui = app.imgui
+    s = app.session
+    objs = s.scene.objects
+    if not objs:
+        imgui.text_disabled("no objects in this scene")
+        return
+    if imgui.begin_list_box("##objects", imgui.ImVec2(-1, min(24 * len(objs), 110) + 6)):
+        for i, o in enumerate(objs):
+            label = o.name or (o.shape or Path(o.mesh).name)
+            clicked, _ = imgui.selectable(f"{i}: {label}  [{o.shader}]##obj{i}", i == s.selected_object)
+            if clicked:
+                s.selected_object = i
+        imgui.end_list_box()
+    i = min(s.selected_object, len(objs) - 1)
+    o = objs[i]
+    imgui.push_id(f"object{i}")
+    changed, v = imgui.checkbox("visible", o.visible)
+    if changed:
+        s.edit(lambda sc: setattr(sc.objects[i], "visible", v), "visible")
+    names = list(softrender.SHADERS)
+    cur = names.index(o.shader) if o.shader in names else 0
+    changed, k = imgui.combo("shader", cur, names)
+    if changed:
+        s.set_shader(i, names[k])
+    decls = declarations(o.shader)
+    for p in decls:  # built from the declarations: a slider per Param, a combo per choice
+        if hasattr(p, "options"):
+            options = list(p.options)
+            cur = o.params.get(p.name, p.default)
+            changed, k = imgui.combo(p.name, options.index(cur) if cur in options else 0, options)
+            if changed:
+                s.set_param(i, p.name, options[k])
+            tip = f"{p.doc} (default {p.default})"
+        else:
+            value = float(o.params.get(p.name, p.default))
+            changed, v = imgui.slider_float(p.name, value, p.min, p.max, "%.3f", imgui.SliderFlags_.always_clamp)
+            if changed:
+                s.set_param(i, p.name, v)
+            tip = f"{p.doc} (default {p.default:g}, range [{p.min:g}, {p.max:g}])"
+        if imgui.is_item_hovered():
+            imgui.set_tooltip(tip)
+        imgui.same_line()
+        if imgui.small_button(f"default##{p.name}"):
+            s.set_param(i, p.name, p.default)
+    if not decls:
+        imgui.text_disabled(f"{o.shader} declares no parameters")
+    changed, v = imgui.color_edit3("color", list(o.color))
+    if changed:
+        s.edit(lambda sc: setattr(sc.objects[i], "color", tuple(min(max(float(x), 0.0), 1.0) for x in v)), "color")
+    changed, v = imgui.slider_float("alpha", o.alpha, 0.0, 1.0, "%.3f", imgui.SliderFlags_.always_clamp)
+    if changed:
+        s.edit(lambda sc: setattr(sc.objects[i], "alpha", float(v)), "alpha")
+    for name, speed in (("translate", 0.01), ("rotate", 0.5), ("scale", 0.01)):
+        changed, v = imgui.drag_float3(name, list(getattr(o, name)), speed)
+        if changed:
+            s.edit(lambda sc, n=name, v=v: setattr(sc.objects[i], n, tuple(float(x) for x in v)), name)
+    # Whatever else an object has (fields later issues add), generically.
+    dataclass_widgets(app, o, f"objects[{i}]", skip=OBJECT_FIELDS_BY_HAND)
+    imgui.pop_id()
+
+
+# -- lights ----------------------------------------------------------------------
+
+
+def lights_panel(app) -> None:
+    imgui = app.imgui
+    s = app.session
+    lights = s.scene.lights
+    imgui.set_next_item_width(130)
+    _, _ui["new_light"] = imgui.combo("##newkind", _ui["new_light"], list(LIGHT_KINDS))
+    imgui.same_line()
+    if imgui.button("add light"):
+        s.add_light(LIGHT_KINDS[_ui["new_light"]])
+    if lights:
+        imgui.same_line()
+        if imgui.button("remove"):
+            s.remove_light(min(s.selected_light, len(lights) - 1))
+            return
+    if not lights:
+        imgui.text_disabled("no lights: lit shaders show black")
+        return
+    if imgui.begin_list_box("##lights", imgui.ImVec2(-1, min(24 * len(lights), 110) + 6)):
+        for i, light in enumerate(lights):
+            clicked, _ = imgui.selectable(f"{i}: {light.kind}##light{i}", i == s.selected_light)
+            if clicked:
+                s.selected_light = i
+        imgui.end_list_box()
+    i = min(s.selected_light, len(lights) - 1)
+    light = lights[i]
+    imgui.push_id(f"light{i}")
+    kinds = list(LIGHT_KINDS)
+    changed, k = imgui.combo("kind", kinds.index(light.kind), kinds)
+    if changed:
+        s.set_light_kind(i, kinds[k])
+    changed, v = imgui.color_edit3("color", list(light.color))
+    if changed:
+        s.edit(lambda sc: setattr(sc.lights[i], "color", tuple(max(float(x), 0.0) for x in v)), "light color")
+    changed, v = imgui.drag_float("intensity", light.intensity, 0.01, 0.0, 100.0, "%.3f",
+                                  imgui.SliderFlags_.always_clamp)
+    if changed:
+        s.edit(lambda sc: setattr(sc.lights[i], "intensity", float(v)), "intensity")
+    fields = {"directional": (("direction", 0.01),), "point": (("position", 0.02), ("attenuation", 0.01))}
+    for name, speed in fields.get(light.kind, ()):
+        changed, v = imgui.drag_float3(name, list(getattr(light, name)), speed)
+        if changed:
+            s.edit(lambda sc, n=name, v=v: setattr(sc.lights[i], n, tuple(float(x) for x in v)), f"light {name}")
+    imgui.pop_id()
+
+
+# -- render state (generic) --------------------------------------------------
+
+
+def render_state_panel(app) -> None:
+    """One widget per field of ``RenderState``, chosen by :func:`viewer.fields.specs`."""
+    dataclass_widgets(app, app.session.scene.render, "render")
+
+
+UNSET = "(unset)"
+OBJECT_FIELDS_BY_HAND = ("shape", "mesh", "part", "shape_params", "name", "shader", "color", "alpha", "translate",
+                         "rotate", "scale", "params", "visible")
+
+
+def dataclass_widgets(app, obj, path: str, skip=()) -> None:
+    """Widgets for the fields of the dataclass ``obj`` found at ``path`` in the scene; edits go through the session."""
+    imgui = app.imgui
+    s = app.session
+    for spec in specs(obj, s.scene, path, skip):
+        value = getattr(obj, spec.name)
+        full = f"{path}.{spec.name}"
+        label = f"{spec.name}##{full}"
+        changed, new = False, value
+        if spec.widget in ("group", "dict", "groups") and app.expand_panels:
+            imgui.set_next_item_open(True, imgui.Cond_.always)
+        if spec.widget == "group":
+            if imgui.tree_node(f"{spec.name}##{full}"):
+                if spec.factory is not None and imgui.small_button(f"remove {spec.name}##{full}"):
+                    s.edit(lambda sc, f=full: set_path(sc, f, None), full)
+                dataclass_widgets(app, value, full)
+                imgui.tree_pop()
+            continue
+        if spec.widget == "choice":
+            items = list(spec.choices)
+            changed, k = imgui.combo(label, items.index(value) if value in items else 0, items)
+            new = items[k]
+        elif spec.widget == "optional" and spec.factory is not None:
+            changed, on = imgui.checkbox(f"{spec.name} (override)##{full}", False)
+            new = spec.factory() if on else None
+        elif spec.widget == "optional" and spec.choices:
+            items = [UNSET] + list(spec.choices)
+            changed, k = imgui.combo(label, 0, items)
+            new = None if k == 0 else items[k]
+        elif spec.widget == "groups":
+            if imgui.tree_node(f"{spec.name}##{full}"):
+                for key in spec.keys:
+                    if app.expand_panels:
+                        imgui.set_next_item_open(True, imgui.Cond_.always)
+                    if imgui.tree_node(f"{key}##{full}.{key}"):
+                        dataclass_widgets(app, value[key], f"{full}.{key}")
+                        imgui.tree_pop()
+                imgui.tree_pop()
+            continue
+        elif spec.widget == "dict":
+            if imgui.tree_node(f"{spec.name}##{full}"):
+                for key in spec.keys:
+                    allowed = probe_choices(s.scene, f"{full}.{key}") or ()
+                    items = [f"{UNSET} (default)"] + list(allowed)
+                    cur = value.get(key)
+                    c, k = imgui.combo(f"{key}##{full}.{key}", items.index(cur) if cur in items else 0, items)
+                    if c:
+                        s.edit(lambda sc, f=f"{full}.{key}", v=(None if k == 0 else items[k]): set_path(sc, f, v),
+                               f"{full}.{key}")
+                imgui.tree_pop()
+            continue
+        elif spec.widget == "choices" and spec.choices:
+            items = list(spec.choices)
+            new = list(value)
+            for j, v in enumerate(value):
+                c, k = imgui.combo(f"{spec.name}[{j}]##{full}{j}", items.index(v) if v in items else 0, items)
+                if c:
+                    changed, new[j] = True, items[k]
+            new = tuple(new)
+        elif spec.widget == "bool":
+            changed, new = imgui.checkbox(label, value)
+        elif spec.widget == "int":
+            changed, new = imgui.input_int(label, value, 1, 10, imgui.InputTextFlags_.enter_returns_true)
+        elif spec.widget == "float":
+            lo, hi = spec.min or 0.0, spec.max or 0.0
+            changed, new = imgui.drag_float(label, value, 0.01, lo, hi, "%.4f",
+                                            imgui.SliderFlags_.always_clamp if hi > lo else 0)
+        elif spec.widget == "ints" and spec.length in (2, 3, 4):
+            fn = {2: imgui.input_int2, 3: imgui.input_int3, 4: imgui.input_int4}[spec.length]
+            changed, new = fn(label, list(value), imgui.InputTextFlags_.enter_returns_true)
+            new = tuple(int(x) for x in new)
+            if imgui.is_item_hovered() and not spec.doc:
+                imgui.set_tooltip("press Enter to apply")
+        elif spec.widget == "color" and spec.length == 3:
+            changed, new = imgui.color_edit3(label, list(value))
+            new = tuple(float(x) for x in new)
+        elif spec.widget == "color" and spec.length == 4:
+            changed, c4 = imgui.color_edit4(label, imgui.ImVec4(*value))
+            new = (float(c4.x), float(c4.y), float(c4.z), float(c4.w))
+        elif spec.widget == "floats" and spec.length in (2, 3, 4):
+            fn = {2: imgui.drag_float2, 3: imgui.drag_float3, 4: imgui.drag_float4}[spec.length]
+            changed, new = fn(label, list(value), 0.01)
+            new = tuple(float(x) for x in new)
+        elif spec.widget == "text":
+            changed, new = imgui.input_text(label, value, imgui.InputTextFlags_.enter_returns_true)
+        else:
+            imgui.text_disabled(f"{spec.name}: {value!r}")
+        if spec.doc and imgui.is_item_hovered():
+            imgui.set_tooltip(spec.doc)
+        if changed and new != value:
+            s.edit(lambda sc, f=full, v=new: set_path(sc, f, v), full)
+
+
+# -- numbers -----------------------------------------------------------------------
+
+
+def _ms(x) -> str:
+    return "-" if x is None else f"{1000 * x:.1f} ms"
+
+
+def _avg(q):
+    return sum(q) / len(q) if q else None
+
+
+def timing_panel(app) -> None:
+    imgui = app.imgui
+    soft_avg, gl_avg, ui_avg = _avg(app.soft_times), _avg(app.gl_times), _avg(app.ui_times)
+    soft_last = app.soft_times[-1] if app.soft_times else None
+    imgui.text(f"software  {_ms(soft_last)}  (avg {_ms(soft_avg)}"
+               + (f", {1 / soft_avg:.1f} fps)" if soft_avg else ")"))
+    imgui.text(f"OpenGL    {_ms(app.gl_seconds)}  (avg {_ms(gl_avg)}" + (f", {1 / gl_avg:.1f} fps)" if gl_avg else ")"))
+    shown = _avg(app.ui_intervals)
+    imgui.text(f"interface {_ms(ui_avg)} of work per frame" + (f" (up to {1 / ui_avg:.0f} fps)" if ui_avg else ""))
+    if shown:
+        imgui.text_disabled(f"shown at {1 / shown:.0f} fps (it waits for events when nothing moves)")
+    behind = app.session.generation - (app.shown_soft.generation if app.shown_soft else -1)
+    imgui.text_disabled("software frame is current" if behind == 0 else
+                        f"software frame {behind} edit(s) behind (rendering on the worker thread)")
+
+
+def comparison_panel(app) -> None:
+    imgui = app.imgui
+    c = app.comparison
+    if c is None:
+        imgui.text_disabled("waiting for both frames" if app.compare_images else "softrender.compare is missing")
+    else:
+        stale = app.comparison_gen != app.session.generation
+        _text_colored(imgui, "info" if c.passed else "error", c.summary() + ("  (previous frame)" if stale else ""))
+        imgui.text(f"max diff {c.max_diff}/255, within {100 * c.within_fraction:.3f}%, outliers "
+                   f"{100 * c.outlier_fraction:.4f}%, coverage mismatch {100 * c.coverage_fraction:.4f}%")
+    _, app.auto_compare = imgui.checkbox("compare every frame", app.auto_compare)
+
+
+def inspector_panel(app) -> None:
+    imgui = app.imgui
+    if app.pixel is None:
+        imgui.text_disabled("move the cursor over an image")
+        return
+    for line in app.pixel.lines():
+        imgui.text(line)
+
+
+def keys_table(imgui) -> None:
+    if imgui.begin_table("keys", 2):
+        for keys, what in HELP:
+            imgui.table_next_row()
+            imgui.table_next_column()
+            imgui.text(keys)
+            imgui.table_next_column()
+            imgui.text_wrapped(what)
+        imgui.end_table()
+
+
+def help_window(app) -> None:
+    imgui = app.imgui
+    imgui.set_next_window_size(imgui.ImVec2(620, 0), imgui.Cond_.appearing)
+    opened, keep = imgui.begin("Keys and mouse", True)
+    if opened:
+        keys_table(imgui)
+    imgui.end()
+    if keep is False:
+        app.show_help = False
+
+
+# -- overlays ----------------------------------------------------------------------
+
+
+def captions(app, ratio: float) -> None:
+    """Captions above the images, and the error figures on the difference view."""
+    imgui = app.imgui
+    dl = imgui.get_background_draw_list()
+    white = imgui.color_convert_float4_to_u32(imgui.ImVec4(0.9, 0.9, 0.9, 1.0))
+    for p in app.placements:
+        text = p.label
+        if p.scale != 1:
+            text += f"  ({p.scale:g}x)" if p.scale == int(p.scale) else f"  ({100 * p.scale:.0f}%)"
+        if p.source == "diff" and app.comparison is not None:
+            text += "  " + app.comparison.summary()
+        dl.add_text(imgui.ImVec2(p.rect.x / ratio, (p.rect.y - 20) / ratio), white, text)
+
+
+def status_bar(app, w: float, h: float, status_h: float) -> None:
+    """Three lines under the images: state and the latest message; frame times and the comparison; the pixel."""
+    imgui = app.imgui
+    imgui.set_next_window_pos(imgui.ImVec2(0, h - status_h))
+    imgui.set_next_window_size(imgui.ImVec2(w, status_h))
+    flags = (imgui.WindowFlags_.no_decoration | imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_saved_settings
+             | imgui.WindowFlags_.no_focus_on_appearing | imgui.WindowFlags_.no_nav)
+    imgui.begin("##status", None, flags)
+    s = app.session
+    sel = ""
+    if app.target == "object" and s.scene.objects:
+        o = s.scene.objects[min(s.selected_object, len(s.scene.objects) - 1)]
+        sel = f" {s.selected_object}: {o.name or o.shape or o.mesh}"
+    elif app.target == "light" and s.scene.lights:
+        sel = f" {s.selected_light}: {s.scene.lights[min(s.selected_light, len(s.scene.lights) - 1)].kind}"
+    imgui.text(f"{LAYOUT_LABELS[app.layout]} | keys move: {app.target}{sel} | F1 help |")
+    m = s.last_message
+    if m is not None:
+        imgui.same_line()
+        imgui.push_style_color(imgui.Col_.text, imgui.color_convert_float4_to_u32(imgui.ImVec4(*LEVEL_COLORS[m.level])))
+        imgui.text(m.text)
+        imgui.pop_style_color()
+    soft_last = app.soft_times[-1] if app.soft_times else None
+    ui_avg = _avg(app.ui_times)
+    line = f"software {_ms(soft_last)} | OpenGL {_ms(app.gl_seconds)} | interface {_ms(ui_avg)}/frame" + \
+        (f" (up to {1 / ui_avg:.0f} fps)" if ui_avg else "")
+    c = app.comparison
+    if c is not None:
+        line += " | " + c.summary()
+    imgui.text(line)
+    p = app.pixel
+    if p is None:
+        imgui.text_disabled("pixel inspector: move the cursor over an image")
+    else:
+        fmt = lambda v: "-" if v is None else "(" + ",".join(str(x) for x in v) + ")"
+        dd = p.depth_diff
+        imgui.text(f"pixel ({p.col},{p.row}): soft {fmt(p.soft)} z {p.soft_depth if p.soft_depth is None else round(p.soft_depth, 6)}"
+                   f" | GL {fmt(p.gl)} z {p.gl_depth if p.gl_depth is None else round(p.gl_depth, 6)}"
+                   f" | diff {fmt(p.color_diff)} dz {'-' if dd is None else f'{dd:+.2e}'}"
+                   + ("  [software frame pending]" if p.stale else ""))
+    imgui.end()
