@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from conftest import dump_images
+from support import dump_images
 from softrender.blend import EQUATIONS, FACTORS, BlendState
 from softrender.scene import Camera, Object, RenderState, Scene
 

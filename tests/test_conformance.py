@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import SCENES, assert_matches_gl
+from support import SCENES, assert_matches_gl
 
 SCENE_FILES = sorted(SCENES.glob("*.toml"))
 

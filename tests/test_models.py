@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import assert_matches_gl
+from support import assert_matches_gl
 from softrender.scene import Camera, Light, Object, RenderState, Scene
 
 pytestmark = pytest.mark.gl

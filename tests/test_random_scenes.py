@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import assert_matches_gl
+from support import assert_matches_gl
 from softrender.scene import Camera, Light, Object, RenderState, Scene
 from softrender.shading import SHADERS
 

@@ -92,7 +92,7 @@ def test_along_any_ray_farther_triangles_come_first():
 
 
 def test_bsp_agrees_with_the_abuffer_without_intersections_and_not_with_them():
-    from conftest import SCENES
+    from support import SCENES
 
     separate = softrender.load_scene(SCENES / "transparency_bsp.toml")
     a = softrender.render(separate)

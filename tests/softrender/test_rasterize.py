@@ -99,7 +99,7 @@ sys.stdout.buffer.write(img.tobytes())
 
 @pytest.mark.parametrize("scene", ["overlap", "shared_edges_flat", "lines"])
 def test_same_image_whatever_the_number_of_threads(scene):
-    from conftest import SCENES
+    from support import SCENES
 
     out = [subprocess.run([sys.executable, "-c", SCRIPT, str(n), str(SCENES / f"{scene}.toml")],
                           capture_output=True, check=True,

@@ -1,0 +1,251 @@
+"""The transparency methods against each other, on both paths, on the three transparency scenes.
+
+The exact methods (software ``abuffer`` and ``depth_peeling``; OpenGL
+``depth_peeling``, ``dual_depth_peeling`` and ``linked_list``) must give the
+software A-buffer's image within ``TOLERANCE`` = 2/255 per channel on at
+least ``WITHIN`` = 99.9 % of the covered pixels (covered: different from the
+clear colour in either image). The scenes blend with the over operator and
+premultiplied alpha (``src_alpha = "one"``), so that the four channels are
+comparable for the over-only methods too. ``weighted`` is approximate: its
+two paths must agree within the same figures, and its error against the
+A-buffer is reported (``record_property`` and stdout), not asserted.
+
+On a failure the soft/gl/diff PNGs go to ``test-output/<test name>/``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import numpy as np
+import pytest
+
+from support import SCENES, assert_matches_gl, dump_images
+
+TOLERANCE = 2      # per channel, in 1/255
+WITHIN = 0.999     # of the covered pixels
+
+SCENE_NAMES = ["helix", "intersecting", "layers"]
+GL_EXACT = ["depth_peeling", "dual_depth_peeling", "linked_list"]
+
+
+def with_render(scene, **changes):
+    return dataclasses.replace(scene, render=dataclasses.replace(scene.render, **changes))
+
+
+@functools.lru_cache(maxsize=None)
+def load(name: str):
+    import softrender
+
+    return softrender.load_scene(SCENES / f"transparency_{name}.toml")
+
+
+@functools.lru_cache(maxsize=None)
+def soft_image(name: str, method: str, peel_layers: int = 0) -> np.ndarray:
+    import softrender
+
+    img = softrender.render(with_render(load(name), transparency=method, peel_layers=peel_layers))
+    img.setflags(write=False)
+    return img
+
+
+def gl_image(name: str, method: str, peel_layers: int = 0) -> np.ndarray:
+    import glref
+
+    return glref.render(with_render(load(name), transparency=method, peel_layers=peel_layers))
+
+
+def agreement(a: np.ndarray, b: np.ndarray, scene) -> tuple[float, int, int]:
+    """(fraction of covered pixels within TOLERANCE, max channel difference, covered pixels)."""
+    from softrender.compare import coverage
+    from softrender.framebuffer import to_unorm8
+
+    clear = to_unorm8(scene.render.clear_color)
+    covered = coverage(a, clear) | coverage(b, clear)
+    diff = np.abs(a.astype(np.int16) - b.astype(np.int16)).max(axis=2)
+    n = int(covered.sum())
+    return float((diff[covered] <= TOLERANCE).sum() / max(n, 1)), int(diff.max()), n
+
+
+def assert_agree(test: str, a, b, scene, what: str):
+    within, max_diff, covered = agreement(a, b, scene)
+    assert covered > 1000, f"{what}: only {covered} covered pixels; the scene proves nothing"
+    if within < WITHIN:
+        folder = dump_images(test, a, b, scene)
+        pytest.fail(f"{what}: {100 * within:.3f}% of {covered} covered pixels within {TOLERANCE}/255 "
+                    f"(need {100 * WITHIN:.1f}%), max diff {max_diff}/255; images in {folder}", pytrace=False)
+    return within, max_diff
+
+
+# ---------------------------------------------------------------------------
+# The exact methods
+
+
+@pytest.mark.parametrize("name", SCENE_NAMES)
+def test_soft_depth_peeling_equals_abuffer(name, record_property):
+    within, max_diff = assert_agree(f"transparency-{name}-soft-depth_peeling", soft_image(name, "abuffer"),
+                                    soft_image(name, "depth_peeling"), load(name), "software depth_peeling")
+    record_property("within", within)
+    record_property("max_diff", max_diff)
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("method", GL_EXACT)
+@pytest.mark.parametrize("name", SCENE_NAMES)
+def test_gl_exact_method_equals_soft_abuffer(name, method, gl, record_property):
+    within, max_diff = assert_agree(f"transparency-{name}-gl-{method}", soft_image(name, "abuffer"),
+                                    gl_image(name, method), load(name), f"GL {method} against software abuffer")
+    record_property("within", within)
+    record_property("max_diff", max_diff)
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("name", SCENE_NAMES)
+def test_gl_abuffer_is_drawn_as_linked_list(name, gl):
+    assert np.array_equal(gl_image(name, "abuffer"), gl_image(name, "linked_list"))
+
+
+@pytest.mark.gl
+def test_gl_peeling_used_many_layers(gl):
+    """The helix really is a many-layer scene: depth peeling needed more than 8 layers."""
+    from glref.renderer import GLRenderer
+
+    r = GLRenderer()
+    r.render(with_render(load("helix"), transparency="depth_peeling"))
+    assert r.last_oit.layers >= 8
+    assert r.last_oit.passes == r.last_oit.layers + 1  # the last pass found nothing
+
+
+# ---------------------------------------------------------------------------
+# Weighted blended OIT: both paths agree, its error is reported
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("name", SCENE_NAMES)
+def test_weighted_soft_equals_gl_and_reports_its_error(name, gl, record_property, capsys):
+    soft = soft_image(name, "weighted")
+    assert_agree(f"transparency-{name}-weighted", soft, gl_image(name, "weighted"), load(name), "weighted")
+    exact = soft_image(name, "abuffer")
+    within, max_diff, covered = agreement(exact, soft, load(name))
+    diff = np.abs(exact.astype(np.int16) - soft.astype(np.int16)).max(axis=2)
+    mean = float(diff.mean())
+    record_property("weighted_within_2_of_exact", within)
+    record_property("weighted_max_diff_to_exact", max_diff)
+    record_property("weighted_mean_diff_to_exact", mean)
+    with capsys.disabled():
+        print(f"\n  weighted vs abuffer on {name}: {100 * within:.2f}% of {covered} covered pixels within "
+              f"{TOLERANCE}/255, max diff {max_diff}/255, mean {mean:.2f}/255 (approximate, not asserted)")
+    # only that it is an approximation of the right image, not a different picture
+    assert 0 < max_diff and mean < 16
+
+
+# ---------------------------------------------------------------------------
+# Ordered methods, peel_layers, determinism
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("method", ["ordered", "sorted"])
+@pytest.mark.parametrize("name", SCENE_NAMES)
+def test_ordered_methods_match_gl(name, method, gl):
+    assert_matches_gl(with_render(load(name), transparency=method), f"transparency-{name}-{method}",
+                      soft=soft_image(name, method))
+
+
+def test_order_dependent_methods_differ_from_abuffer():
+    """ordered blends in submission order: on intersecting objects it must not be the A-buffer's image."""
+    within, _, _ = agreement(soft_image("intersecting", "ordered"), soft_image("intersecting", "abuffer"),
+                             load("intersecting"))
+    assert within < 0.9
+
+
+def visibly_different(a, b) -> float:
+    """Fraction of pixels more than 8/255 apart."""
+    return float((np.abs(a.astype(np.int16) - b.astype(np.int16)).max(axis=2) > 8).mean())
+
+
+def test_soft_one_peel_layer_differs_from_all():
+    assert visibly_different(soft_image("helix", "depth_peeling", 1), soft_image("helix", "depth_peeling")) > 0.05
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("method", ["depth_peeling", "dual_depth_peeling"])
+def test_gl_one_peel_layer_differs_from_all(method, gl):
+    assert visibly_different(gl_image("helix", method, 1), gl_image("helix", method)) > 0.05
+
+
+@pytest.mark.gl
+def test_gl_one_peel_layer_is_the_softwares(gl):
+    """peel_layers = 1 is the same truncated image on both paths (the nearest layer only)."""
+    assert_agree("transparency-helix-peel1", soft_image("helix", "depth_peeling", 1),
+                 gl_image("helix", "depth_peeling", 1), load("helix"), "depth_peeling with one layer")
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("method", ["depth_peeling", "dual_depth_peeling", "linked_list", "weighted"])
+def test_gl_deterministic(method, gl):
+    """The same frame twice, bit for bit (the linked lists fill in whatever order the atomics give)."""
+    first = gl_image("intersecting", method)
+    assert np.array_equal(first, gl_image("intersecting", method))
+
+
+@pytest.mark.parametrize("method", ["abuffer", "depth_peeling", "weighted"])
+def test_soft_deterministic_for_any_thread_count(method):
+    import numba
+
+    import softrender
+
+    scene = with_render(load("intersecting"), transparency=method)
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = softrender.render(scene)
+    finally:
+        numba.set_num_threads(before)
+    assert np.array_equal(one, softrender.render(scene))
+    assert np.array_equal(one, soft_image("intersecting", method))
+
+
+# ---------------------------------------------------------------------------
+# Raster state: culling, polygon mode, depth test
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("method", GL_EXACT)
+@pytest.mark.parametrize("state", [{"cull": "front"}, {"depth_test": False}], ids=["cull_front", "no_depth_test"])
+def test_gl_exact_methods_honour_raster_state(state, method, gl):
+    """Culled faces are not layers; without the depth test the opaque objects are sorted in with the
+    transparent ones, as in software (drawing the cube first, untested, and the transparent objects
+    over it would put the torus behind it in front of it)."""
+    import softrender
+
+    scene = with_render(load("intersecting"), **state)
+    soft = softrender.render(with_render(scene, transparency="abuffer"))
+    if "cull" in state:
+        plain = soft_image("intersecting", "abuffer")
+        assert visibly_different(soft, plain) > 0.01, "culling changes nothing here: the test proves nothing"
+    assert_agree(f"transparency-intersecting-{'-'.join(state)}-{method}", soft,
+                 gl_image_of(with_render(scene, transparency=method)), scene, f"GL {method} with {state}")
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("method", GL_EXACT)
+def test_gl_exact_methods_draw_lines_in_line_mode(method, gl):
+    """mode = "line": the layers are the edges; compared as line scenes are (coverage within one pixel)."""
+    import softrender
+    from softrender.compare import compare_images
+
+    scene = with_render(load("layers"), mode="line")
+    soft = softrender.render(with_render(scene, transparency="abuffer"))
+    image = gl_image_of(with_render(scene, transparency=method))
+    result = compare_images(soft, image, scene)
+    if not result.passed:
+        folder = dump_images(f"transparency-layers-line-{method}", soft, image, scene)
+        pytest.fail(f"{method} in line mode: {result.summary()}; images in {folder}", pytrace=False)
+    assert visibly_different(image, gl_image("layers", method)) > 0.1  # not the filled image
+
+
+def gl_image_of(scene):
+    import glref
+
+    return glref.render(scene)
