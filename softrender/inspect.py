@@ -1,0 +1,85 @@
+"""The fragments at one pixel, and each blend step: what the viewer's pixel inspector lists.
+
+:func:`pixel_fragments` renders the scene's opaque part, rasterizes and
+shades the transparent draws, keeps the fragments at the pixel, puts them in
+the order the scene's transparency method blends them (back to front for the
+A-buffer and the exact order-independent methods, submission order for
+``ordered``, the method's drawing order otherwise), and replays the blend
+stage on that pixel one fragment at a time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class FragmentStep:
+    """One transparent fragment at the pixel and what blending it did.
+
+    Attributes
+    ----------
+    object_index : int, the object in ``scene.objects``
+    depth : float, window depth in [0, 1]
+    color : (4,) float, the shaded RGBA
+    before, after : (4,) uint8, the framebuffer before and after blending it
+    dropped : bool, behind the opaque depth (or failing the depth test): not blended
+    equation : list of str, the blend equation written out per channel
+    """
+
+    object_index: int
+    depth: float
+    color: tuple
+    before: tuple
+    after: tuple
+    dropped: bool
+    equation: list
+
+
+def pixel_fragments(scene, x: int, y: int) -> tuple[tuple, list[FragmentStep]]:
+    """``(opaque colour, steps)`` at image pixel ``(x, y)`` (row 0 at the top)."""
+    from .blendgrid import describe
+    from .framebuffer import Framebuffer
+    from .merge import blend_into
+    from .pipeline import opaque_pass, vertex_stage
+    from .rasterize import DEPTH_MAX
+    from .transparency import draw_states, get_method, transparent_fragments
+
+    width, height = scene.render.size
+    if not (0 <= x < width and 0 <= y < height):
+        raise ValueError(f"pixel ({x}, {y}) is outside the {width} x {height} image")
+    draws = vertex_stage(scene)
+    fb = Framebuffer.cleared(width, height, scene.render.clear_color)
+    method = get_method(scene.render.transparency)
+    order = method.order(scene, draws)
+    n_opaque = 0
+    while scene.render.depth_test and n_opaque < len(order) and draws[order[n_opaque]].opaque:
+        n_opaque += 1
+    opaque_pass(scene, draws, order[:n_opaque], fb)
+    p = (height - 1 - y) * width + x  # window coordinates: row 0 at the bottom
+    color = fb.color.reshape(-1, 4)
+    opaque = tuple(int(c) for c in color[p])
+    rest = order[n_opaque:]
+    if not rest:
+        return opaque, []
+    bound = fb.depth if scene.render.depth_test else np.full(fb.depth.shape, np.iinfo(np.uint32).max, np.uint32)
+    b, frags, rgba = transparent_fragments(scene, draws, rest, fb, bound=bound)
+    here = np.flatnonzero(frags.pixel == p)
+    if method.name in ("abuffer", "linked_list", "depth_peeling", "dual_depth_peeling", "weighted"):
+        here = here[np.argsort(-frags.depth[here].astype(np.int64), kind="stable")]  # back to front
+    codes, constant, _ = draw_states(scene, draws)
+    zbuf = fb.depth.reshape(-1)
+    pixel = color[p:p + 1].copy()
+    steps = []
+    for f in here:
+        d = int(b.draw[frags.tri[f]])
+        before = tuple(int(c) for c in pixel[0])
+        dropped = bool(scene.render.depth_test and frags.depth[f] >= zbuf[p])
+        if not dropped:
+            blend_into(pixel, 0, rgba[f], codes[d], constant[d])
+        steps.append(FragmentStep(draws[d].object_index, float(frags.depth[f]) / DEPTH_MAX,
+                                  tuple(float(c) for c in rgba[f]), before, tuple(int(c) for c in pixel[0]),
+                                  dropped, describe(draws[d].blend)))
+    return opaque, steps
