@@ -45,7 +45,9 @@ def pixel_fragments(scene, x: int, y: int) -> tuple[tuple, list[FragmentStep]]:
     from .merge import blend_into
     from .pipeline import opaque_pass, vertex_stage
     from .rasterize import DEPTH_MAX
-    from .transparency import draw_states, get_method, transparent_fragments
+    from .framebuffer import to_unorm8
+    from .merge import BLEND, WRITE_DEPTH
+    from .transparency import draw_ordered, draw_states, get_method, transparent_fragments
 
     width, height = scene.render.size
     if not (0 <= x < width and 0 <= y < height):
@@ -69,16 +71,22 @@ def pixel_fragments(scene, x: int, y: int) -> tuple[tuple, list[FragmentStep]]:
     here = np.flatnonzero(frags.pixel == p)
     if method.name in ("abuffer", "linked_list", "depth_peeling", "dual_depth_peeling", "weighted"):
         here = here[np.argsort(-frags.depth[here].astype(np.int64), kind="stable")]  # back to front
-    codes, constant, _ = draw_states(scene, draws)
-    zbuf = fb.depth.reshape(-1)
+    codes, constant, flags = draw_states(scene, draws)
+    in_order = method.draw in (None, draw_ordered)  # blended in order, each fragment tested and maybe written
+    z = int(fb.depth.reshape(-1)[p])
     pixel = color[p:p + 1].copy()
     steps = []
     for f in here:
         d = int(b.draw[frags.tri[f]])
         before = tuple(int(c) for c in pixel[0])
-        dropped = bool(scene.render.depth_test and frags.depth[f] >= zbuf[p])
+        dropped = bool(scene.render.depth_test and frags.depth[f] >= z)
         if not dropped:
-            blend_into(pixel, 0, rgba[f], codes[d], constant[d])
+            if flags[d] & BLEND:
+                blend_into(pixel, 0, rgba[f], codes[d], constant[d])
+            else:  # an opaque draw after a transparent one: it replaces
+                pixel[0] = to_unorm8(rgba[f])
+            if in_order and flags[d] & WRITE_DEPTH:
+                z = int(frags.depth[f])
         steps.append(FragmentStep(draws[d].object_index, float(frags.depth[f]) / DEPTH_MAX,
                                   tuple(float(c) for c in rgba[f]), before, tuple(int(c) for c in pixel[0]),
                                   dropped, describe(draws[d].blend)))
