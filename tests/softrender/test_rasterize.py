@@ -97,7 +97,8 @@ sys.stdout.buffer.write(img.tobytes())
 """
 
 
-@pytest.mark.parametrize("scene", ["overlap", "shared_edges_flat", "lines"])
+@pytest.mark.parametrize("scene", ["overlap", "shared_edges_flat", "lines", "transparency_helix",
+                                   "transparency_intersecting"])
 def test_same_image_whatever_the_number_of_threads(scene):
     from support import SCENES
 
