@@ -212,7 +212,7 @@ class GLRenderer:
         row 0 at the top."""
         width, height = scene.render.size
         fbo = fbo or self.framebuffer(width, height)
-        data = fbo.read(attachment=-1, dtype="f4", alignment=1)
+        data = fbo.read(components=1, attachment=-1, dtype="f4", alignment=1)
         return np.frombuffer(data, np.float32).reshape(height, width)[::-1].astype(np.float64)
 
 

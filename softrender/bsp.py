@@ -29,7 +29,7 @@ import sys
 import threading
 import time
 import weakref
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numba as nb
 import numpy as np
@@ -148,6 +148,8 @@ class _Builder:
             self.attrs["colors"] = _Growing(mesh.colors.astype(np.float64))
         if mesh.uvs is not None:
             self.attrs["uvs"] = _Growing(mesh.uvs.astype(np.float64))
+        if mesh.tangents is not None:
+            self.attrs["tangents"] = _Growing(mesh.tangents.astype(np.float64))
         self.tris = _Growing(mesh.indices.astype(np.int64))
         self.rng = np.random.default_rng(seed)
         span = np.ptp(mesh.positions, axis=0) if len(mesh.positions) else np.ones(3)
@@ -158,6 +160,8 @@ class _Builder:
             v = (1.0 - t) * arr.data[a] + t * arr.data[b]
             if name == "normals":
                 v = v / max(np.linalg.norm(v), 1e-30)
+            elif name == "tangents":  # keep the handedness w of the first vertex, renormalise the direction
+                v = np.append(v[:3] / max(np.linalg.norm(v[:3]), 1e-30), arr.data[a][3])
             k = arr.append(v)
         return k
 
@@ -266,7 +270,7 @@ def build(mesh: Mesh, progress: bool = True) -> BSPTree:
         sys.stderr.write(f"built the BSP tree of {mesh.name} in {seconds:.1f} s\n")
     a = {k: v.rows for k, v in b.attrs.items()}
     split_mesh = make_mesh(a["positions"], a["normals"], b.tris.rows, colors=a.get("colors"), uvs=a.get("uvs"),
-                           name=f"{mesh.name} (bsp)")
+                           name=f"{mesh.name} (bsp)", tangents=a.get("tangents"), textures=mesh.textures)
     as_i64 = lambda x: np.array(x, np.int64)
     return BSPTree(split_mesh, np.array(planes, np.float64).reshape(-1, 4), as_i64(fronts), as_i64(backs),
                    as_i64(starts), as_i64(counts), as_i64(node_tris), 0 if planes else -1,
@@ -292,5 +296,4 @@ def ordered_mesh(mesh: Mesh, model: np.ndarray, eye) -> Mesh:
     inv = np.linalg.inv(np.asarray(model, np.float64))
     eye_model = (inv @ np.append(np.asarray(eye, np.float64), 1.0))[:3]
     order = tree.back_to_front(eye_model) if tree.root >= 0 else np.zeros(0, np.int64)
-    m = tree.mesh
-    return Mesh(m.positions, m.normals, np.ascontiguousarray(m.indices[order]), m.colors, m.uvs, m.name)
+    return replace(tree.mesh, indices=np.ascontiguousarray(tree.mesh.indices[order]))

@@ -95,3 +95,107 @@ def with_alpha(rgb, alpha):
         out[p, 2] = rgb[p, 2]
         out[p, 3] = alpha
     return out
+
+
+# ---------------------------------------------------------------------------
+# Reflectance models beyond Blinn-Phong (softrender.materials documents them)
+
+OREN_NAYAR, COOK_TORRANCE = 2, 3
+
+
+@nb.njit(cache=True, inline="always")
+def oren_nayar_factor(a, b, ndl, ndv, ldv):
+    """The simplified Oren-Nayar factor ``A + B max(0, L.V - (n.L)(n.V)) / max(n.L, n.V)``, for n.L > 0.
+
+    ``max(0, cos(phi_r - phi_i)) sin(alpha) tan(beta)`` in vector form: with
+    alpha, beta the larger and smaller of the two polar angles,
+    ``sin(theta_i) sin(theta_r) cos(phi_r - phi_i) = L.V - (n.L)(n.V)`` and
+    ``cos(beta) = max(n.L, n.V)``.
+    """
+    return a + b * (max(0.0, ldv - ndl * ndv) / max(ndl, ndv))
+
+
+@nb.njit(cache=True)
+def beckmann(ndh, m):
+    """Beckmann's microfacet distribution ``exp(-tan^2(a) / m^2) / (pi m^2 cos^4(a))``, ``cos(a) = n.h``."""
+    if not (ndh > 0.0):
+        return 0.0
+    c2 = ndh * ndh
+    x = (c2 - 1.0) / (c2 * m * m)
+    if x < -80.0:  # exp underflows long before cos^4 does (and keeps float32 twins away from 0 / 0)
+        return 0.0
+    return math.exp(x) / (math.pi * m * m * c2 * c2)
+
+
+@nb.njit(cache=True)
+def cook_torrance_brdf(ndl, ndv, ndh, vdh, m, f0):
+    """The Cook-Torrance specular BRDF ``D F G / (4 (n.l)(n.v))``: Beckmann D, Schlick F, Cook-Torrance G.
+
+    Zero unless n.l > 0 and n.v > 0. ``F = f0 + (1 - f0)(1 - v.h)^5``;
+    ``G = min(1, 2 (n.h)(n.v) / (v.h), 2 (n.h)(n.l) / (v.h))``. Symmetric in
+    l and v (h, and v.h = l.h, are).
+    """
+    if not (ndl > 0.0 and ndv > 0.0):
+        return 0.0
+    vdh = max(vdh, 1e-30)
+    x = 1.0 - vdh
+    x2 = x * x
+    fresnel = f0 + (1.0 - f0) * (x2 * x2 * x)
+    g = min(1.0, min(2.0 * ndh * ndv / vdh, 2.0 * ndh * ndl / vdh))
+    return beckmann(ndh, m) * fresnel * g / (4.0 * ndl * ndv)
+
+
+@nb.njit(parallel=True, cache=True)
+def brdf_points(model, world, normal, color, ambient, lights, eye, p0, p1, p2, alpha):
+    """Lit, clamped colour (P, 4) float32 under ``OREN_NAYAR`` or ``COOK_TORRANCE`` (or ``LAMBERT``).
+
+    ``OREN_NAYAR``: ``p0, p1 = A, B``; each light adds ``light * (n.L) * factor``
+    to the diffuse sum (:func:`oren_nayar_factor`; where n.L > 0). At
+    sigma = 0, A = 1 and B = 0 exactly, and this is ``light_points``'s
+    Lambert, bit for bit.
+
+    ``COOK_TORRANCE``: ``p0, p1, p2 = m, f0, ks``; the colour is
+    ``color * (ambient + (1 - ks) sum_l light_l (n.L)) + ks sum_l light_l (n.L) pi f_s``
+    with ``f_s`` :func:`cook_torrance_brdf` (pi: the lights are irradiance / pi,
+    the convention under which Lambert's ``color * light * n.L`` is ``(rho / pi) E cos``).
+    """
+    P = world.shape[0]
+    out = np.empty((P, 4), np.float32)
+    for p in nb.prange(P):
+        px, py, pz = world[p, 0], world[p, 1], world[p, 2]
+        nx, ny, nz = _normalize3(normal[p, 0], normal[p, 1], normal[p, 2])
+        vx, vy, vz = _normalize3(eye[0] - px, eye[1] - py, eye[2] - pz)
+        ndv = nx * vx + ny * vy + nz * vz
+        # the diffuse sum starts at the ambient light, in light_points' order (bit-equal Lambert);
+        # Cook-Torrance weights the lights' part by (1 - ks), so it starts at zero
+        if model == COOK_TORRANCE:
+            dr, dg, db = 0.0, 0.0, 0.0
+        else:
+            dr, dg, db = ambient[0], ambient[1], ambient[2]
+        sr, sg, sb = 0.0, 0.0, 0.0
+        for i in range(lights.shape[0]):
+            lx, ly, lz, cr, cg, cb = _light_at(lights, i, px, py, pz)
+            ndl = nx * lx + ny * ly + nz * lz
+            k = max(ndl, 0.0)
+            if model == OREN_NAYAR and ndl > 0.0:
+                k = k * oren_nayar_factor(p0, p1, ndl, ndv, lx * vx + ly * vy + lz * vz)
+            dr += cr * k
+            dg += cg * k
+            db += cb * k
+            if model == COOK_TORRANCE and ndl > 0.0 and ndv > 0.0:
+                hx, hy, hz = _normalize3(lx + vx, ly + vy, lz + vz)
+                ndh = nx * hx + ny * hy + nz * hz
+                vdh = vx * hx + vy * hy + vz * hz
+                s = k * math.pi * cook_torrance_brdf(ndl, ndv, ndh, vdh, p0, p1)
+                sr += cr * s
+                sg += cg * s
+                sb += cb * s
+        if model == COOK_TORRANCE:
+            kd = 1.0 - p2
+            dr, dg, db = ambient[0] + kd * dr, ambient[1] + kd * dg, ambient[2] + kd * db
+            sr, sg, sb = p2 * sr, p2 * sg, p2 * sb
+        out[p, 0] = min(max(color[p, 0] * dr + sr, 0.0), 1.0)
+        out[p, 1] = min(max(color[p, 1] * dg + sg, 0.0), 1.0)
+        out[p, 2] = min(max(color[p, 2] * db + sb, 0.0), 1.0)
+        out[p, 3] = alpha
+    return out

@@ -25,6 +25,15 @@ geometry *instance* in the scene graph becomes one :class:`Mesh`, in world space
   colour, or whose colour is plain white everywhere, gets ``colors=None``.
   trimesh stores colours as 8-bit values, so they come back to within 1/255.
 * UVs are kept when the file has them (origin bottom left, as in OpenGL).
+* tangents: a glTF primitive's ``TANGENT`` attribute (which trimesh does not
+  read: it is taken from the file's accessors, matched to the geometry by its
+  positions) becomes ``Mesh.tangents``, transformed by ``M`` and renormalised,
+  its handedness flipped under a mirror. Other meshes derive theirs from the
+  UVs when a shader needs them (``materials.tangents_of``).
+* textures: the material's images become ``Mesh.textures`` (slot ``"base"``:
+  OBJ ``map_Kd``, glTF ``baseColorTexture``; ``"normal"``: glTF
+  ``normalTexture``), decoded by ``softrender.texture`` (8-bit RGBA, linear);
+  an image of an unsupported pixel format makes the file an error.
 
 Results are cached on (absolute path, modification time, size); the meshes
 are shared, so their arrays are read-only.
@@ -135,11 +144,13 @@ def _load(abspath: str) -> list[Mesh]:
         raise _FileProblem("holds no triangles")
     instances.sort(key=lambda item: item[:2])  # file order of the geometry, then node name
 
+    tangents = _gltf_tangents(abspath) if abspath.lower().endswith((".gltf", ".glb")) else []
     parts = []
     for _, node, transform, geometry in instances:
         name = stem if len(instances) == 1 else f"{stem}:{node}"
         mesh = _to_mesh(geometry, np.asarray(transform, dtype=np.float64), name,
-                        multiply_colours=not abspath.lower().endswith(".dae"))
+                        multiply_colours=not abspath.lower().endswith(".dae"),
+                        file_tangents=_matching_tangents(geometry, tangents))
         if mesh is not None:
             parts.append(mesh)
     if not parts:
@@ -171,7 +182,8 @@ def _trimesh_scene(abspath: str):
     return load_scene(abspath, process=False)
 
 
-def _to_mesh(geometry, transform: np.ndarray, name: str, multiply_colours: bool = True) -> Mesh | None:
+def _to_mesh(geometry, transform: np.ndarray, name: str, multiply_colours: bool = True,
+             file_tangents: np.ndarray | None = None) -> Mesh | None:
     """Turn one trimesh geometry instance into a world-space Mesh, or None if no triangle is left."""
     file_normals = _file_normals(geometry)
     positions = np.asarray(geometry.vertices, dtype=np.float64)
@@ -192,6 +204,16 @@ def _to_mesh(geometry, transform: np.ndarray, name: str, multiply_colours: bool 
             uvs = None
         elif not np.isfinite(uvs).all():
             raise _FileProblem(f"has NaN or infinite texture coordinates {where}")
+
+    tangents = None
+    if file_tangents is not None and file_tangents.shape == (len(positions), 4) and np.isfinite(file_tangents).all():
+        # a direction in the surface: transformed by M itself; the bitangent's side flips under a mirror
+        t = np.asarray(file_tangents[:, :3], np.float64) @ transform[:3, :3].T
+        length = np.linalg.norm(t, axis=1, keepdims=True)
+        if (length > 0).all():
+            flip = -1.0 if np.linalg.det(transform[:3, :3]) < 0 else 1.0
+            w = np.where(np.asarray(file_tangents[:, 3]) < 0, -1.0, 1.0) * flip
+            tangents = np.hstack([t / length, w[:, None]])
 
     positions = positions @ transform[:3, :3].T + transform[:3, 3]
     if np.linalg.det(transform[:3, :3]) < 0:  # a mirror: keep the front faces in front
@@ -222,6 +244,7 @@ def _to_mesh(geometry, transform: np.ndarray, name: str, multiply_colours: bool 
         corners = faces.reshape(-1)
         positions, normals = positions[corners], normals[corners]
         uvs = None if uvs is None else uvs[corners]
+        tangents = None if tangents is None else tangents[corners]
         colours = np.repeat(face_rgb, 3, axis=0)
         if vertex_rgb is not None:  # the material's colour, one row per vertex
             colours = colours * vertex_rgb[corners]
@@ -231,11 +254,116 @@ def _to_mesh(geometry, transform: np.ndarray, name: str, multiply_colours: bool 
     if colours is not None and np.allclose(colours, 1.0, atol=0.5 / 255):
         colours = None
 
-    mesh = make_mesh(positions, normals, faces, colors=colours, uvs=uvs, name=name)
-    for array in (mesh.positions, mesh.normals, mesh.indices, mesh.colors, mesh.uvs):
+    textures = _material_textures(geometry, name) if uvs is not None else None
+    mesh = make_mesh(positions, normals, faces, colors=colours, uvs=uvs, name=name, textures=textures,
+                     tangents=tangents if uvs is not None else None)
+    for array in (mesh.positions, mesh.normals, mesh.indices, mesh.colors, mesh.uvs, mesh.tangents):
         if array is not None:
             array.flags.writeable = False
     return mesh
+
+
+def _gltf_tangents(abspath: str) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``(POSITION, TANGENT)`` float32 arrays of every glTF primitive that has tangents.
+
+    Reads the JSON (``.gltf``, or a ``.glb``'s JSON chunk) and the float
+    accessors it needs from the buffers (the GLB's BIN chunk, data URIs or
+    files beside it). Anything unusual (sparse or non-float accessors, a
+    buffer that cannot be read) just yields no tangents: trimesh has already
+    read the file, and tangents then come from the UVs.
+    """
+    import base64
+    import json
+    import struct
+    import urllib.parse
+
+    try:
+        with open(abspath, "rb") as f:
+            data = f.read()
+        binary = None
+        if data[:4] == b"glTF":
+            doc, offset = None, 12
+            while offset + 8 <= len(data):
+                length, kind = struct.unpack_from("<II", data, offset)
+                chunk = data[offset + 8:offset + 8 + length]
+                if kind == 0x4E4F534A:  # JSON
+                    doc = json.loads(chunk)
+                elif kind == 0x004E4942:  # BIN
+                    binary = chunk
+                offset += 8 + length
+        else:
+            doc = json.loads(data)
+        if not isinstance(doc, dict):
+            return []
+        prims = [p for m in doc.get("meshes", []) for p in m.get("primitives", [])
+                 if "TANGENT" in p.get("attributes", {}) and "POSITION" in p.get("attributes", {})]
+        if not prims:
+            return []
+        buffers = []
+        for b in doc.get("buffers", []):
+            uri = b.get("uri")
+            if uri is None:
+                buffers.append(binary)
+            elif uri.startswith("data:"):
+                buffers.append(base64.b64decode(uri.split(",", 1)[1]))
+            else:
+                with open(os.path.join(os.path.dirname(abspath), urllib.parse.unquote(uri)), "rb") as f:
+                    buffers.append(f.read())
+
+        def accessor(i: int, width: int):
+            a = doc["accessors"][i]
+            if a.get("componentType") != 5126 or "bufferView" not in a or "sparse" in a:
+                return None
+            view = doc["bufferViews"][a["bufferView"]]
+            start = view.get("byteOffset", 0) + a.get("byteOffset", 0)
+            stride = view.get("byteStride", 4 * width)
+            arr = np.ndarray((a["count"], width), dtype="<f4", buffer=buffers[view["buffer"]], offset=start,
+                             strides=(stride, 4))
+            return np.array(arr, dtype=np.float32)
+
+        out = []
+        for p in prims:
+            pos, tan = accessor(p["attributes"]["POSITION"], 3), accessor(p["attributes"]["TANGENT"], 4)
+            if pos is not None and tan is not None and len(pos) == len(tan):
+                out.append((pos, tan))
+        return out
+    except Exception:  # noqa: BLE001 - optional data: see the docstring
+        return []
+
+
+def _matching_tangents(geometry, tangents) -> np.ndarray | None:
+    """The file tangents of the primitive whose positions are exactly this geometry's (unprocessed) vertices."""
+    if not tangents:
+        return None
+    v = np.asarray(geometry.vertices, dtype=np.float32)
+    for pos, tan in tangents:
+        if pos.shape == v.shape and np.array_equal(pos, v):
+            return tan
+    return None
+
+
+def _material_textures(geometry, name: str) -> dict | None:
+    """The images of a trimesh geometry's material by slot (``"base"``, ``"normal"``), or None."""
+    from trimesh.visual.material import PBRMaterial, SimpleMaterial
+
+    from softrender.texture import texture_from_image
+
+    material = getattr(geometry.visual, "material", None)
+    images = {}
+    if isinstance(material, PBRMaterial):
+        images = {"base": material.baseColorTexture, "normal": material.normalTexture}
+    elif isinstance(material, SimpleMaterial):
+        images = {"base": getattr(material, "image", None)}
+    out = {}
+    for slot, image in images.items():
+        if image is None or not hasattr(image, "mode"):
+            continue
+        shown = image.info.get("file_path") if hasattr(image, "info") else None
+        try:
+            out[slot] = texture_from_image(image, shown or f"{name} {slot} texture")
+        except SceneError as e:
+            raise _FileProblem(f"has a {slot} texture that cannot be used: {e.message}") from None
+    return out or None
 
 
 def _file_normals(geometry) -> np.ndarray | None:

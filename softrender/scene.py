@@ -30,6 +30,8 @@ from .errors import SceneError
 CULL_MODES = ("none", "back", "front")
 RENDER_MODES = ("fill", "line")
 LIGHT_KINDS = ("ambient", "directional", "point")
+TEXTURE_FILTERS = ("nearest", "linear", "linear_mipmap_linear")
+TEXTURE_WRAPS = ("repeat", "mirrored_repeat", "clamp_to_edge")
 
 
 @dataclass
@@ -64,6 +66,20 @@ class Light:
 
 
 @dataclass
+class TextureSpec:
+    """An image an object's shader samples, and how (see ``softrender.texture``).
+
+    ``path`` is relative to the scene file; None takes the image from the
+    mesh file's material (OBJ ``map_Kd``, glTF ``baseColorTexture`` and
+    ``normalTexture``).
+    """
+
+    path: str | None = None
+    filter: str = "linear_mipmap_linear"  # one of TEXTURE_FILTERS
+    wrap: str = "repeat"                  # one of TEXTURE_WRAPS
+
+
+@dataclass
 class Object:
     """One drawable: a built-in shape or a part of a mesh file, a shader and its parameters.
 
@@ -83,7 +99,8 @@ class Object:
     translate: tuple[float, float, float] = (0.0, 0.0, 0.0)
     rotate: tuple[float, float, float] = (0.0, 0.0, 0.0)
     scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    params: dict[str, float] = field(default_factory=dict)
+    params: dict[str, float] = field(default_factory=dict)  # a declared choice holds its string
+    textures: dict[str, TextureSpec] = field(default_factory=dict)  # texture slot -> image and sampling
     visible: bool = True
     blend: BlendState | None = None  # overrides the scene's blend state
     render_order: int = 0            # bsp: objects are drawn by render_order, then far to near
@@ -285,7 +302,8 @@ BLEND_KEYS = ("src", "dst", "src_alpha", "dst_alpha", "equation", "equation_alph
 CAMERA_KEYS = ("eye", "target", "up", "fov_y", "near", "far")
 LIGHT_KEYS = ("kind", "color", "intensity", "direction", "position", "attenuation")
 OBJECT_KEYS = ("name", "shape", "mesh", "part", "shape_params", "shader", "color", "alpha", "blend", "render_order",
-               "translate", "rotate", "scale", "params", "visible")
+               "translate", "rotate", "scale", "params", "textures", "visible")
+TEXTURE_KEYS = ("path", "filter", "wrap")
 TOLERANCE_KEYS = ("color", "within", "outlier", "outlier_fraction", "coverage_fraction")
 TOP_KEYS = ("render", "camera", "lights", "objects", "tolerance")
 
@@ -411,11 +429,15 @@ def _read_object(t: _Table, scene_blend: BlendState) -> Object:
     params_t = t.table("params")
     params = {}
     declared = {p.name: p for p in shader.params}
+    choices = {c.name: c for c in getattr(shader, "choices", ())}
     for name in list(params_t.data):  # in the file's order, so that dumping again gives the same text
         if name in declared:
             p = declared[name]
             params[name] = params_t.number(name, p.default, p.min, p.max)
-    params_t.finish([p.name for p in shader.params] or ["(this shader has no parameters)"])
+        elif name in choices:
+            params[name] = params_t.choice(name, choices[name].default, choices[name].options)
+    params_t.finish([*declared, *choices] or ["(this shader has no parameters)"])
+    textures = _read_textures(t.table("textures"), shader) if t.has("textures") else {}
     obj = Object(
         shape=shape, mesh=mesh, part=part, shape_params=dict(shape_params),
         name=t.string("name", ""), shader=shader_name,
@@ -424,7 +446,7 @@ def _read_object(t: _Table, scene_blend: BlendState) -> Object:
         translate=t.vector("translate", d.translate, 3),
         rotate=t.vector("rotate", d.rotate, 3),
         scale=t.vector("scale", d.scale, 3, allow_scalar=True),
-        params=params, visible=t.boolean("visible", True),
+        params=params, textures=textures, visible=t.boolean("visible", True),
         blend=_read_blend(t.table("blend"), scene_blend) if t.has("blend") else None,
         render_order=t.number("render_order", 0, integer=True),
     )
@@ -432,6 +454,32 @@ def _read_object(t: _Table, scene_blend: BlendState) -> Object:
         raise t.error("scale", f"must not be zero, got {list(obj.scale)}")
     t.finish(OBJECT_KEYS)
     return obj
+
+
+def _read_textures(t: _Table, shader) -> dict[str, TextureSpec]:
+    """``[objects.textures]``: per slot the shader declares, a path string or a table of TEXTURE_KEYS."""
+    slots = tuple(getattr(shader, "texture_slots", ()))
+    out = {}
+    for slot in list(t.data):
+        if slot not in slots:
+            continue
+        v = t.data[slot]
+        if isinstance(v, str):
+            out[slot] = TextureSpec(path=t.string(slot, None))
+            if not out[slot].path:
+                raise t.error(slot, "must not be empty: a path to an image file, relative to this scene file")
+            continue
+        if not isinstance(v, dict):
+            raise t.error(slot, f"must be a path (a string) or a table with {', '.join(TEXTURE_KEYS)}, got {_show(v)}")
+        s = t.table(slot)
+        d = TextureSpec()
+        out[slot] = TextureSpec(path=s.string("path", None), filter=s.choice("filter", d.filter, TEXTURE_FILTERS),
+                                wrap=s.choice("wrap", d.wrap, TEXTURE_WRAPS))
+        if out[slot].path == "":
+            raise s.error("path", "must not be empty: a path to an image file, relative to this scene file")
+        s.finish(TEXTURE_KEYS)
+    t.finish(slots or [f"(the {shader.name} shader samples no textures)"])
+    return out
 
 
 def _read_tolerance(t: _Table) -> Tolerance:
@@ -486,11 +534,16 @@ def parse_scene(data: dict, file: str | None = None, expand_parts: bool = True) 
     from .geometry import object_meshes
 
     expanded = []
+    from .materials import check_object_inputs
+
     for i, obj in enumerate(scene.objects):
         meshes = object_meshes(scene, obj, key=f"objects[{i}]")
+        check_object_inputs(scene, obj, meshes, key=f"objects[{i}]")  # UVs, images: reported at load time
         if expand_parts and obj.mesh is not None and obj.part is None and len(meshes) > 1:
             expanded += [replace(obj, part=j, name=obj.name or m.name, params=dict(obj.params),
-                                 shape_params=dict(obj.shape_params)) for j, m in enumerate(meshes)]
+                                 shape_params=dict(obj.shape_params),
+                                 textures={k: replace(v) for k, v in obj.textures.items()})
+                         for j, m in enumerate(meshes)]
         else:
             expanded.append(obj)
     scene.objects = expanded
@@ -592,6 +645,8 @@ def dumps_scene(scene: Scene) -> str:
             out += ["[objects.shape_params]", *(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in obj.shape_params.items())]
         if obj.params:
             out += ["[objects.params]", *(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in obj.params.items())]
+        for slot, spec in obj.textures.items():
+            out += [f"[objects.textures.{_toml_key(slot)}]", *_dataclass_lines(spec)]
         if obj.blend is not None:
             out += ["[objects.blend]", *_dataclass_lines(obj.blend)]
         out.append("")

@@ -55,6 +55,22 @@ class Param:
         return float(min(max(value, self.min), self.max))
 
 
+@dataclass(frozen=True)
+class Choice:
+    """A declared shader choice: one of a few named options (a scene gives the name, the twin an int uniform).
+
+    The uniform of the same name is the option's index in ``options``.
+    """
+
+    name: str
+    options: tuple[str, ...]
+    default: str
+    doc: str = ""
+
+    def index(self, value) -> int:
+        return self.options.index(value) if value in self.options else self.options.index(self.default)
+
+
 class Shader:
     """Base class of the shaders.
 
@@ -73,6 +89,14 @@ class Shader:
     params: ClassVar[tuple[Param, ...]] = ()
     varyings: ClassVar[tuple[tuple[str, int], ...]] = ()
     doc: ClassVar[str] = ""
+    choices: ClassVar[tuple[Choice, ...]] = ()   # declared choices, set by name under [objects.params]
+    texture_slots: ClassVar[tuple[str, ...]] = ()  # texture slots, set under [objects.textures]
+    needs_uvs: ClassVar[bool] = False            # its meshes need UVs (when it has a texture bound)
+    quad: ClassVar[bool] = False                 # fragment() also gets v["quad"] (see pipeline.shade)
+
+    def extra_uniforms(self, scene, obj) -> dict:
+        """Uniforms beyond the common ones and the declared params and choices (textures, ...); by GLSL name."""
+        return {}
 
     def vertex(self, u: dict, mesh) -> tuple[np.ndarray, np.ndarray]:
         """Shade all vertices.
@@ -179,6 +203,9 @@ def object_uniforms(scene, obj, view=None, proj=None, lights=None) -> dict:
     u.update(lights if lights is not None else light_uniforms(scene))
     for p in shader.params:
         u[p.name] = np.float32(p.clamp(obj.params.get(p.name, p.default)))
+    for c in shader.choices:
+        u[c.name] = np.int32(c.index(obj.params.get(c.name, c.default)))
+    u.update(shader.extra_uniforms(scene, obj))
     return u
 
 
@@ -230,6 +257,27 @@ def blinn(u: dict, n: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 # ---------------------------------------------------------------------------
 # The shaders
+
+
+def common_vertex(u: dict, mesh):
+    """What most vertex shaders start from: ``(world, normal, color, clip)`` per vertex, all float32.
+
+    World positions (n, 3), unit world normals (n, 3), the unlit colour (base
+    colour times vertex colour, (n, 3)) and clip positions (n, 4), computed as
+    the built-in shaders (and ``common.glsl``) compute them.
+    """
+    return _vertex_common(u, mesh)
+
+
+def light_directions(u: dict, p: np.ndarray):
+    """Yield ``(L, light)`` per directional or point light at points ``p`` (P, 3): unit directions towards
+    the light (P, 3) and the light arriving (P or 1, 3), attenuation included (numpy, for custom shaders)."""
+    yield from _light_dirs(u, p)
+
+
+def normalize(v: np.ndarray) -> np.ndarray:
+    """Rows of ``v`` (P, 3) scaled to unit length (zero rows stay zero)."""
+    return _normalize(v)
 
 
 def _vertex_common(u: dict, mesh):
@@ -365,5 +413,66 @@ def get_shader(name: str) -> Shader:
         raise KeyError(f"unknown shader {name!r}; valid shaders: {', '.join(SHADERS)}") from None
 
 
+def unregister_shader(name: str) -> None:
+    """Remove a shader from the registry (tests that register one clean up with it)."""
+    SHADERS.pop(name, None)
+    for path, names in list(_SHADER_MODULES.items()):
+        if name in names:
+            del _SHADER_MODULES[path]
+
+
+_SHADER_MODULES: dict[str, tuple[str, ...]] = {}  # resolved path -> names of the shaders it registered
+
+
+def load_shader_module(path) -> tuple[str, ...]:
+    """Run a user's Python file that registers shaders (``softrender --shader-module FILE.py``).
+
+    The file is imported by its path, once: loading it again returns the
+    names it registered the first time. This is the only way code outside the
+    package becomes a shader; a scene file only names shaders.
+
+    Returns
+    -------
+    tuple of str, the names of the shaders the file registered.
+
+    Raises
+    ------
+    SceneError
+        When the file is missing, not a ``.py`` file, fails to import, or
+        registers no shader (key ``--shader-module``).
+    """
+    import importlib.util
+    from pathlib import Path
+
+    from .errors import SceneError
+
+    shown = str(path)
+    p = Path(path).expanduser()
+    if p.suffix != ".py":
+        raise SceneError("must be a Python file (FILE.py)", shown, "--shader-module")
+    if not p.is_file():
+        raise SceneError("no such file" if not p.exists() else "is not a file", shown, "--shader-module")
+    key = str(p.resolve())
+    if key in _SHADER_MODULES:
+        return _SHADER_MODULES[key]
+    before = set(SHADERS)
+    spec = importlib.util.spec_from_file_location(f"softrender_shader_module_{len(_SHADER_MODULES)}_{p.stem}", key)
+    module = importlib.util.module_from_spec(spec)
+    try:
+        spec.loader.exec_module(module)
+    except SceneError:
+        raise
+    except Exception as e:  # noqa: BLE001 - a user's file: any failure is one clear line
+        raise SceneError(f"cannot be loaded: {type(e).__name__}: {e}", shown, "--shader-module") from None
+    names = tuple(n for n in SHADERS if n not in before)
+    if not names:
+        raise SceneError("registers no shader (it should call softrender.register_shader(...))", shown,
+                         "--shader-module")
+    _SHADER_MODULES[key] = names
+    return names
+
+
 for _cls in (ColorShader, LambertGouraud, BlinnGouraud, LambertPhong, BlinnPhong):
     register_shader(_cls)
+
+from . import materials  # noqa: E402,F401 - registers the texture and reflectance shaders
