@@ -23,6 +23,6 @@ void main() {
     vec3 n = normalize(v_normal);
     vec3 diffuse, spec;
     blinn(n, v_world, diffuse, spec);
-    frag_color = clamp(vec4(v_color * diffuse + spec, alpha), 0.0, 1.0);
+    frag_color = clamp(vec4(v_color * diffuse + spec, surface_alpha(alpha, n, v_world)), 0.0, 1.0);
 }
 #endif

@@ -11,6 +11,15 @@ uniform mat3 normal_matrix;
 uniform vec3 eye;
 uniform vec3 base_color;
 uniform float alpha;
+uniform int alpha_mode;  // 0: constant, 1: view_angle
+
+// The fragment's alpha: the object's, or under alpha_mode = "view_angle" more opaque at grazing angles,
+// 1 - (1 - alpha) |n.V| with V towards the eye (twin of softrender.shading.surface_alpha).
+float surface_alpha(float a, vec3 n, vec3 p) {
+    if (alpha_mode == 1)
+        return 1.0 - (1.0 - a) * abs(dot(normalize(n), normalize(eye - p)));
+    return a;
+}
 
 uniform vec3 ambient;
 uniform int light_count;

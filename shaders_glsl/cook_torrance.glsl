@@ -64,6 +64,6 @@ void main() {
         }
     }
     vec3 rgb = v_color * (ambient + (1.0 - specular) * dsum) + specular * ssum;
-    frag_color = clamp(vec4(rgb, alpha), 0.0, 1.0);
+    frag_color = clamp(vec4(rgb, surface_alpha(alpha, n, v_world)), 0.0, 1.0);
 }
 #endif

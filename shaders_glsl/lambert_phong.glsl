@@ -21,6 +21,6 @@ in vec3 v_color;
 out vec4 frag_color;
 void main() {
     vec3 n = normalize(v_normal);
-    frag_color = clamp(vec4(v_color * lambert(n, v_world), alpha), 0.0, 1.0);
+    frag_color = clamp(vec4(v_color * lambert(n, v_world), surface_alpha(alpha, n, v_world)), 0.0, 1.0);
 }
 #endif

@@ -39,6 +39,6 @@ void main() {
             k *= A + B * (max(0.0, dot(L, V) - ndl * ndv) / max(ndl, ndv));
         total += c * k;
     }
-    frag_color = clamp(vec4(v_color * total, alpha), 0.0, 1.0);
+    frag_color = clamp(vec4(v_color * total, surface_alpha(alpha, n, v_world)), 0.0, 1.0);
 }
 #endif

@@ -66,6 +66,6 @@ void main() {
         blinn(n, v_world, diffuse, spec);
         rgb = color * diffuse + spec;
     }
-    frag_color = clamp(vec4(rgb, a), 0.0, 1.0);
+    frag_color = clamp(vec4(rgb, surface_alpha(a, n, v_world)), 0.0, 1.0);
 }
 #endif

@@ -47,7 +47,8 @@ import numpy as np
 
 from .errors import SceneError
 from .lighting import BLINN, COOK_TORRANCE, LAMBERT, OREN_NAYAR, brdf_points, light_table, with_alpha
-from .shading import BLINN_PARAMS, Choice, Param, Shader, _normalize, _Phong, _vertex_common, get_shader, light
+from .shading import (ALPHA_MODES, BLINN_PARAMS, Choice, Param, Shader, _normalize, _Phong, _vertex_common, get_shader,
+                      light, surface_alpha)
 from .texture import BoundTexture, Sampler, load_texture, sample
 
 TEXTURE_UNIT0 = 4  # GL texture unit of the first slot (units 0-3 are left to other passes, e.g. depth peeling)
@@ -222,6 +223,7 @@ class TextureShader(Shader):
                       "lighting model: unlit, Lambert diffuse, or Lambert plus Blinn specular (shininess, specular)"),)
     texture_slots = ("base", "normal")
     needs_uvs = True  # when it has a texture to sample
+    alpha_modes = ALPHA_MODES
     quad = True
     varyings = (("world", 3), ("normal", 3), ("color", 3), ("uv", 2), ("tangent", 4))
 
@@ -272,7 +274,7 @@ class TextureShader(Shader):
                         np.ascontiguousarray(color, np.float32))
         if texel_alpha is not None:
             out[:, 3] = np.clip(np.float32(u["alpha"]) * texel_alpha, 0.0, 1.0)
-        return out
+        return surface_alpha(u, out, normal, v["world"])
 
 
 def oren_nayar_ab(sigma: float) -> tuple[float, float]:
@@ -299,7 +301,8 @@ class OrenNayar(_Phong):
     params = (Param("sigma", 0.3, 0.0, 1.0, "roughness: standard deviation of the facet slope angle (radians)"),)
 
     def fragment(self, u, v):
-        return brdf_light(OREN_NAYAR, u, v["world"], v["normal"], v["color"])
+        return surface_alpha(u, brdf_light(OREN_NAYAR, u, v["world"], v["normal"], v["color"]), v["normal"],
+                             v["world"])
 
 
 class CookTorrance(_Phong):
@@ -312,7 +315,8 @@ class CookTorrance(_Phong):
     )
 
     def fragment(self, u, v):
-        return brdf_light(COOK_TORRANCE, u, v["world"], v["normal"], v["color"])
+        return surface_alpha(u, brdf_light(COOK_TORRANCE, u, v["world"], v["normal"], v["color"]), v["normal"],
+                             v["world"])
 
 
 # ---------------------------------------------------------------------------

@@ -96,6 +96,7 @@ class Object:
     shader: str = "lambert_phong"
     color: tuple[float, float, float] = (0.8, 0.8, 0.8)
     alpha: float = 1.0
+    alpha_mode: str = "constant"     # "constant" | "view_angle" (more opaque at grazing angles)
     translate: tuple[float, float, float] = (0.0, 0.0, 0.0)
     rotate: tuple[float, float, float] = (0.0, 0.0, 0.0)
     scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
@@ -301,7 +302,8 @@ RENDER_KEYS = ("size", "clear_color", "cull", "mode", "transparency", "depth_tes
 BLEND_KEYS = ("src", "dst", "src_alpha", "dst_alpha", "equation", "equation_alpha", "color")
 CAMERA_KEYS = ("eye", "target", "up", "fov_y", "near", "far")
 LIGHT_KEYS = ("kind", "color", "intensity", "direction", "position", "attenuation")
-OBJECT_KEYS = ("name", "shape", "mesh", "part", "shape_params", "shader", "color", "alpha", "blend", "render_order",
+OBJECT_KEYS = ("name", "shape", "mesh", "part", "shape_params", "shader", "color", "alpha", "alpha_mode", "blend",
+               "render_order",
                "translate", "rotate", "scale", "params", "textures", "visible")
 TEXTURE_KEYS = ("path", "filter", "wrap")
 TOLERANCE_KEYS = ("color", "within", "outlier", "outlier_fraction", "coverage_fraction")
@@ -443,6 +445,7 @@ def _read_object(t: _Table, scene_blend: BlendState) -> Object:
         name=t.string("name", ""), shader=shader_name,
         color=t.vector("color", d.color, 3, lo=0.0, hi=1.0),
         alpha=t.number("alpha", 1.0, 0.0, 1.0),
+        alpha_mode=t.choice("alpha_mode", "constant", shader.alpha_modes),
         translate=t.vector("translate", d.translate, 3),
         rotate=t.vector("rotate", d.rotate, 3),
         scale=t.vector("scale", d.scale, 3, allow_scalar=True),

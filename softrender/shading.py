@@ -39,6 +39,22 @@ from .lighting import BLINN, LAMBERT, LIGHT_DIRECTIONAL, LIGHT_POINT, light_poin
 from .transform import look_at, model_matrix, normal_matrix, perspective
 
 MAX_LIGHTS = 16  # the GLSL twins size their light arrays with this
+ALPHA_MODES = ("constant", "view_angle")  # the uniform alpha_mode is the index
+
+
+def surface_alpha(u: dict, rgba: np.ndarray, normal: np.ndarray, world: np.ndarray) -> np.ndarray:
+    """Apply the object's alpha mode to shaded RGBA (P, 4) in place and return it.
+
+    ``constant``: the alpha as shaded. ``view_angle``: more opaque at grazing
+    angles, ``1 - (1 - alpha) |n.V|`` with ``V`` the unit direction towards
+    the eye (the twin of ``surface_alpha`` in ``shaders_glsl/common.glsl``).
+    """
+    if int(u.get("alpha_mode", 0)) == 1:
+        n = _normalize(np.asarray(normal, np.float32))
+        view = _normalize(u["eye"][None, :] - np.asarray(world, np.float32))
+        facing = np.abs(np.einsum("ij,ij->i", n, view))
+        rgba[:, 3] = np.clip(1.0 - (1.0 - rgba[:, 3]) * facing, 0.0, 1.0)
+    return rgba
 
 
 @dataclass(frozen=True)
@@ -89,6 +105,7 @@ class Shader:
     params: ClassVar[tuple[Param, ...]] = ()
     varyings: ClassVar[tuple[tuple[str, int], ...]] = ()
     doc: ClassVar[str] = ""
+    alpha_modes: ClassVar[tuple[str, ...]] = ("constant",)  # see ALPHA_MODES; "view_angle" needs a fragment normal
     choices: ClassVar[tuple[Choice, ...]] = ()   # declared choices, set by name under [objects.params]
     texture_slots: ClassVar[tuple[str, ...]] = ()  # texture slots, set under [objects.textures]
     needs_uvs: ClassVar[bool] = False            # its meshes need UVs (when it has a texture bound)
@@ -199,6 +216,7 @@ def object_uniforms(scene, obj, view=None, proj=None, lights=None) -> dict:
         "eye": np.asarray(scene.camera.eye, np.float32),
         "base_color": np.asarray(obj.color, np.float32),
         "alpha": np.float32(obj.alpha),
+        "alpha_mode": np.int32(ALPHA_MODES.index(obj.alpha_mode)),
     }
     u.update(lights if lights is not None else light_uniforms(scene))
     for p in shader.params:
@@ -349,8 +367,10 @@ class _Phong(Shader):
         world, n, color, clip = _vertex_common(u, mesh)
         return clip, np.hstack([world, n, color])
 
+    alpha_modes = ALPHA_MODES
+
     def fragment(self, u, v):
-        return light(self.model, u, v["world"], v["normal"], v["color"])
+        return surface_alpha(u, light(self.model, u, v["world"], v["normal"], v["color"]), v["normal"], v["world"])
 
 
 BLINN_PARAMS = (

@@ -59,3 +59,25 @@ def test_every_shader_declares_params_with_sane_ranges():
         for p in shader.params:
             assert isinstance(p, Param) and p.min <= p.default <= p.max, (shader.name, p)
         assert shader.varying_width > 0
+
+
+def test_view_angle_alpha_is_opaque_at_grazing_angles():
+    from softrender.shading import surface_alpha
+
+    u = uniforms("lambert_phong")
+    u["alpha_mode"] = np.int32(1)
+    eye = u["eye"].astype(np.float32)
+    world = np.zeros((3, 3), np.float32)
+    to_eye = eye / np.linalg.norm(eye)
+    side = np.cross(to_eye, [0.0, 0.0, 1.0]).astype(np.float32)
+    normals = np.stack([to_eye, side / np.linalg.norm(side), -to_eye]).astype(np.float32)
+    rgba = np.full((3, 4), 0.25, np.float32)
+    out = surface_alpha(u, rgba, normals, world)
+    np.testing.assert_allclose(out[:, 3], [0.25, 1.0, 0.25], atol=1e-6)  # facing, grazing, facing away
+    u["alpha_mode"] = np.int32(0)
+    assert (surface_alpha(u, np.full((3, 4), 0.25, np.float32), normals, world)[:, 3] == 0.25).all()
+
+
+def test_view_angle_needs_a_fragment_normal():
+    with pytest.raises(softrender.SceneError, match="alpha_mode.*constant"):
+        softrender.loads_scene('[[objects]]\nshape = "cube"\nshader = "lambert_gouraud"\nalpha_mode = "view_angle"\n')
