@@ -401,7 +401,7 @@ def _read_light(t: _Table) -> Light:
     return light
 
 
-def _read_object(t: _Table, scene_blend: BlendState) -> Object:
+def _read_object(t: _Table) -> Object:
     from .shading import get_shader  # the shader registry validates names and params
 
     shape = t.string("shape", None)
@@ -450,7 +450,8 @@ def _read_object(t: _Table, scene_blend: BlendState) -> Object:
         rotate=t.vector("rotate", d.rotate, 3),
         scale=t.vector("scale", d.scale, 3, allow_scalar=True),
         params=params, textures=textures, visible=t.boolean("visible", True),
-        blend=_read_blend(t.table("blend"), scene_blend) if t.has("blend") else None,
+        # a whole blend state of its own: keys it leaves out take the defaults, as in [render.blend]
+        blend=_read_blend(t.table("blend"), BlendState()) if t.has("blend") else None,
         render_order=t.number("render_order", 0, integer=True),
     )
     if any(s == 0.0 for s in obj.scale):
@@ -528,8 +529,7 @@ def parse_scene(data: dict, file: str | None = None, expand_parts: bool = True) 
     objects = top.raw("objects", [])
     if not isinstance(objects, list):
         raise SceneError("must be an array of tables ([[objects]])", file, "objects")
-    scene.objects = [_read_object(_Table(x, file, f"objects[{i}]"), scene.render.blend)
-                     for i, x in enumerate(objects)]
+    scene.objects = [_read_object(_Table(x, file, f"objects[{i}]")) for i, x in enumerate(objects)]
     scene.tolerance = _read_tolerance(top.table("tolerance"))
     top.finish(TOP_KEYS)
 

@@ -9,7 +9,9 @@
 - ``compositor``: the layouts and the textured quads that show them
 - ``camera`` / ``motion``: orbit, pan, zoom, keyboard moves (pure maths)
 - ``panels`` / ``fields``: the Dear ImGui panels, the render-state panel generic over ``RenderState``
-- ``inspector``: the pixel under the cursor, both ways
+- ``inspector``: the pixel under the cursor, both ways; the fragments at a pixel and each blend step
+- ``blending``: blend-state edits (the scene's, an object's override, presets) for the panel and scripts
+- ``grid``: the blend grid in a child process, and its cells <-> factor pairs
 - ``keys``: the key table the help panel shows
 
 Importing this package does not import glfw, moderngl or imgui.

@@ -28,12 +28,23 @@ keys: :meth:`App.step_script` runs one action per frame, e.g.
 ``["drag", "left", 40, 10]`` (from the centre of the first image),
 ``["key", "W", "shift"]``, ``["shader", 0, "blinn_phong"]``,
 ``["param", 0, "shininess", 64]``, ``["set", "render.cull", "back"]``,
-``["layout", "wipe"]``, ``["screenshot", "out/a.png"]``; see ``ACTIONS``.
+``["layout", "wipe"]``, ``["screenshot", "out/a.png"]``; see ``ACTIONS``. For blending:
+``["blend", "scene", "dst", "one"]``, ``["blend_override", 2, true]``, ``["blend", 2, "src", "one"]``,
+``["blend_preset", "scene", "additive"]``, ``["wait_fragments"]`` (until the inspector's fragment list
+is that of the pixel under the cursor in the current scene), ``["fragment", 1]`` (select one),
+``["grid", "add", 16, 12]``, ``["wait_grid"]``, ``["grid_click", x, y]`` (grid-image pixels) and
+``["dump", "out/state.json"]`` (what the inspector, the blend panel and the grid show, as JSON).
+
+The pixel inspector's fragment list (:func:`softrender.inspect.pixel_fragments`)
+is computed as a job on the software worker's thread once the cursor rests on
+a pixel for ``INSPECT_REST`` seconds, and again whenever the scene changes;
+the blend grid runs in a child process (:mod:`viewer.grid`).
 """
 
 from __future__ import annotations
 
 import ctypes
+import json
 import os
 import sys
 import time
@@ -46,17 +57,21 @@ import numpy as np
 from softrender.framebuffer import to_unorm8
 from softrender.image_io import save_png
 
+from . import blending
 from . import camera as cam
+from . import grid as bgrid
 from . import motion
 from .compositor import LAYOUTS, Compositor, Rect, crop, place
 from .fields import set_path
-from .inspector import probe, read_gl_pixel
+from .inspector import fragments_job, probe, read_gl_pixel
 from .keys import LAYOUT_KEYS, MOVE_KEYS, ROTATE_KEYS, TARGETS
 from .panels import SIDEBAR_W, STATUS_H
 from .state import Session, scene_for_file
 from .worker import SoftWorker
 
 SCREENSHOT_TIMEOUT = 120.0
+INSPECT_REST = 0.25      # seconds the cursor rests on a pixel before its fragments are computed
+WAIT_TIMEOUT = 90.0      # scripted waits (fragments, grid) give up after this long
 MAX_FPS = 60.0
 GL_THROTTLE = 3.0   # interactive: after a GL redraw taking t, the next waits t * GL_THROTTLE
 NO_DISPLAY = ("softrender view: no display (DISPLAY and WAYLAND_DISPLAY are unset or no window system answered); "
@@ -177,6 +192,7 @@ class App:
         self.show_help = False
         self.show_sidebar = True
         self.expand_panels = False      # open every panel section (scripts and tests)
+        self.sidebar_scroll = None      # scroll the side panel to this (scripts: screenshots of its lower panels)
         self.quit = False
         self.auto_compare = True
 
@@ -213,6 +229,25 @@ class App:
         self.script: deque = deque()
         self._last_exception = None
         self._script_wait = 0
+        self._script_until = None       # (predicate, deadline, what): a scripted wait for a condition
+
+        # the pixel inspector's fragment list (computed on the worker thread)
+        self.fragments = None           # FragmentList shown
+        self.fragments_error = None
+        self.selected_fragment = 0
+        self.inspect_pinned = False     # keep the inspected pixel while the cursor moves
+        self.inspect_at = None          # (col, row) whose fragments are listed
+        self._rest = None               # ((col, row), since): the pixel the cursor rests on
+        self._frag_token = None         # (generation, col, row) last requested
+        self._frag_seen = None          # the last JobResult taken in
+
+        # the blend grid (child process)
+        self.grid_job = None            # GridJob running (or the last one)
+        self.grid = None                # the last finished GridJob with an image
+        self.grid_equation = "add"
+        self.grid_cell = bgrid.DEFAULT_CELL
+        self.show_grid = False          # the grid window
+        self.grid_window_rect = None    # where it was last frame (framebuffer pixels), None when hidden
 
     # -- setup helpers -------------------------------------------------------
 
@@ -233,6 +268,8 @@ class App:
         return max(min(want_w, max_w), min(1000, max_w)), max(min(want_h, max_h), min(640, max_h))
 
     def close(self) -> None:
+        if self.grid_job is not None:
+            self.grid_job.cancel()
         self.worker.close()
         imgui, glfw = self.imgui, self.glfw
         try:
@@ -467,7 +504,8 @@ class App:
 
     ACTIONS = ("drag", "drag_from", "mouse", "scroll", "key", "layout", "shader", "param", "set", "select",
                "target", "open", "save", "reload", "split", "flip", "add_light", "remove_light", "expand_panels",
-               "wait", "screenshot")
+               "wait", "screenshot", "blend", "blend_override", "blend_preset", "fragment", "pin",
+               "wait_fragments", "grid", "wait_grid", "grid_click", "dump", "scroll_sidebar")
 
     def step_script(self) -> None:
         """Run the next scripted action, unless a screenshot or a wait is still pending."""
@@ -476,6 +514,15 @@ class App:
         if self._script_wait > 0:
             self._script_wait -= 1
             return
+        if self._script_until is not None:
+            predicate, deadline, what = self._script_until
+            if predicate():
+                self._script_until = None
+            elif time.monotonic() > deadline:
+                self._script_until = None
+                self.session.report("error", f"script: gave up waiting for {what} after {WAIT_TIMEOUT:.0f} s")
+            else:
+                return
         if not self.script:
             return
         if not self.placements:  # nothing laid out yet (first frame): mouse actions need the images' places
@@ -543,6 +590,31 @@ class App:
             self._script_wait = int(args[0])
         elif name == "screenshot":
             self.request_screenshot(args[0])
+        elif name == "blend":
+            blending.set_blend(s, args[0], args[1], args[2])
+        elif name == "blend_override":
+            blending.set_override(s, int(args[0]), bool(args[1]) if len(args) > 1 else True)
+        elif name == "blend_preset":
+            blending.apply_preset(s, args[0], args[1])
+        elif name == "fragment":
+            self.selected_fragment = int(args[0])
+        elif name == "pin":
+            self.inspect_pinned = bool(args[0]) if args else True
+        elif name == "wait_fragments":
+            if self.pixel is None:
+                s.report("error", "script: wait_fragments: the cursor is over no image pixel")
+            else:
+                self._wait_until(self.fragments_current, "the pixel inspector's fragments")
+        elif name == "grid":
+            self.start_grid(args[0] if args else None, (int(args[1]), int(args[2])) if len(args) > 2 else None)
+        elif name == "wait_grid":
+            self._wait_until(lambda: self.grid_job is None or self.grid_job.state != "running", "the blend grid")
+        elif name == "grid_click":
+            self.click_grid(float(args[0]), float(args[1]))
+        elif name == "dump":
+            self.dump(args[0])
+        elif name == "scroll_sidebar":
+            self.sidebar_scroll = float(args[0])  # pixels; -1: to the bottom
         else:
             s.report("error", f"unknown script action {name!r}; valid: {', '.join(self.ACTIONS)}")
 
@@ -672,6 +744,8 @@ class App:
         size = self.session.scene.render.size
         self.placements = place(self.layout, self.view_rect(), size, self.flip_shows_gl)
         self._update_pixel()
+        self._update_fragments()
+        self._update_grid()
 
         # The panels come after the renderers so that they show this frame's numbers; their edits
         # reach the renderers next frame.
@@ -751,6 +825,173 @@ class App:
         soft = self.shown_soft
         self.pixel = probe(at[0], at[1], soft, gl_px, stale=soft is None or soft.generation != self.gl_gen)
 
+    # -- the fragments at the pixel (pixel inspector) ----------------------------------
+
+    def _update_fragments(self) -> None:
+        """Pick the pixel to list (the cursor rested on it), ask the worker for its fragments when it or the
+        scene changed, take in a finished list. Never waits: the list shows when the worker has it."""
+        s = self.session
+        now = time.monotonic()
+        p = self.pixel
+        r = self.grid_window_rect
+        if p is not None and r is not None and Rect(*r).contains(*self.cursor):
+            p = None  # the cursor is on the grid window, not on the image under it
+        if p is not None and not self.inspect_pinned:
+            at = (p.col, p.row)
+            if self._rest is None or self._rest[0] != at:
+                self._rest = (at, now)
+            elif now - self._rest[1] >= INSPECT_REST and self.inspect_at != at:
+                self.inspect_at = at
+                self.selected_fragment = 0
+        elif p is None:
+            self._rest = None
+        w, h = s.scene.render.size
+        if self.inspect_at is not None and not (0 <= self.inspect_at[0] < w and 0 <= self.inspect_at[1] < h):
+            self.inspect_at = None  # the image shrank
+        if self.inspect_at is not None and self.drag is None:  # not while dragging: once it stops
+            token = (s.generation, *self.inspect_at)
+            if token != self._frag_token:
+                self._frag_token = token
+                self.worker.submit_job("fragments", token,
+                                       lambda sc=s.snapshot(), g=token[0], c=token[1], r=token[2]:
+                                       fragments_job(sc, c, r, g))
+        r = self.worker.result("fragments")
+        if r is not None and r is not self._frag_seen:
+            self._frag_seen = r
+            if r.error:
+                self.fragments_error = f"pixel inspector: {r.error}"
+                s.report("error", self.fragments_error)
+            else:
+                self.fragments, self.fragments_error = r.value, None
+                n = len(r.value.steps)
+                self.selected_fragment = min(max(self.selected_fragment, 0), max(n - 1, 0))
+
+    def fragments_current(self) -> bool:
+        """The fragment list (or its error) is that of the pixel under the cursor in the current scene."""
+        p = self.pixel
+        if p is None or self.inspect_at != (p.col, p.row):
+            return False
+        token = (self.session.generation, p.col, p.row)
+        r = self._frag_seen
+        return r is not None and r.token == token
+
+    # -- the blend grid --------------------------------------------------------------
+
+    def start_grid(self, equation: str | None = None, cell=None) -> None:
+        """Compute the blend grid of the current scene in a child process (cancelling one still running)."""
+        if self.grid_job is not None:
+            self.grid_job.cancel()
+        self.grid_equation = equation or self.grid_equation
+        self.grid_cell = tuple(cell) if cell else self.grid_cell
+        try:
+            self.grid_job = bgrid.GridJob(self.session.snapshot(), self.grid_equation, self.grid_cell,
+                                          self.session.generation)
+        except (OSError, ValueError, TypeError) as e:
+            self.grid_job = None
+            self.session.report("error", f"blend grid: {e}")
+            return
+        self.show_grid = True
+        self.session.report("info", f"blend grid: computing 225 cells of {self.grid_cell[0]} x "
+                                    f"{self.grid_cell[1]} ({self.grid_equation}) on both paths")
+
+    def cancel_grid(self) -> None:
+        if self.grid_job is not None and self.grid_job.state == "running":
+            self.grid_job.cancel()
+            self.session.report("info", "blend grid cancelled")
+
+    def _update_grid(self) -> None:
+        job = self.grid_job
+        if job is None or not job.poll():
+            return
+        if job.state == "done":
+            self.grid = job
+            self.compositor.upload("grid", job.image)
+            self.session.report("info", f"blend grid: {job.differing} of 225 cells differ between software and "
+                                        f"OpenGL by more than 1/255 ({job.seconds:.1f} s)")
+        else:
+            self.session.report("error", f"blend grid failed: {job.error}")
+
+    def click_grid(self, x: float, y: float) -> bool:
+        """A click at grid-image pixel ``(x, y)``: set the scene's blend state to that cell's factor pair."""
+        g = self.grid
+        if g is None:
+            self.session.report("warning", "no blend grid yet: compute one first")
+            return False
+        ij = bgrid.cell_at(x, y, g.cell)
+        if ij is None:
+            return False
+        src, dst = bgrid.pair(*ij)
+        notes = []
+
+        def change(sc):
+            notes[:] = bgrid.select_cell(sc, src, dst, g.equation)
+        ok = self.session.edit(change, f"blend grid cell {src} / {dst}")
+        if ok:
+            self.session.report("info", f"blend: src {src}, dst {dst}, {g.equation}" +
+                                ("".join(f"; {n}" for n in notes)))
+        return ok
+
+    # -- what the inspector, the blend panel and the grid show, for scripts ------------------
+
+    def state_dump(self) -> dict:
+        """The blend-related state the panels show, as plain values."""
+        s = self.session
+        sc = s.scene
+        f = self.fragments
+        out = {"generation": s.generation, "inspect_at": list(self.inspect_at) if self.inspect_at else None,
+               "fragments": None, "fragments_error": self.fragments_error, "selected_fragment": None,
+               "selected_equation": None, "soft_pixel": None,
+               "blend": {"scene": blending.equation_lines(sc.render.blend), "object_index": None,
+                         "object_override": None, "object": None},
+               "grid": None}
+        if f is not None:
+            out["fragments"] = {"col": f.col, "row": f.row, "generation": f.generation, "opaque": list(f.opaque),
+                                "final": list(f.final), "steps": f.rows()}
+            if f.steps:
+                k = min(self.selected_fragment, len(f.steps) - 1)
+                out["selected_fragment"] = k
+                out["selected_equation"] = list(f.steps[k].equation)
+            soft = self.shown_soft
+            if soft is not None and soft.image is not None and soft.generation == f.generation:
+                out["soft_pixel"] = [int(v) for v in soft.image[f.row, f.col]]
+        if sc.objects:
+            i = min(s.selected_object, len(sc.objects) - 1)
+            o = sc.objects[i]
+            out["blend"].update(object_index=i, object_override=o.blend is not None,
+                                object=blending.equation_lines(blending.effective_blend(sc, i)))
+        job = self.grid_job
+        if job is not None:
+            g = self.grid
+            cell = bgrid.current_cell(sc.render.blend, g.equation) if g is not None else None
+            out["grid"] = {"state": job.state, "done": job.done, "total": bgrid.TOTAL, "error": job.error,
+                           "equation": job.equation, "cell": list(job.cell),
+                           "shape": list(g.image.shape) if g is not None else None,
+                           "differing": g.differing if g is not None else None,
+                           "selected": list(bgrid.pair(*cell)) if cell is not None else None,
+                           "selected_equation": blending.equation_lines(sc.render.blend) if cell is not None
+                           else None}
+        return out
+
+    def dump(self, path: str) -> None:
+        """Write :meth:`state_dump` to ``path`` (JSON), the scene to ``PATH-scene.toml`` and the grid image
+        (if any) to ``PATH-grid.png``."""
+        from softrender import save_scene
+
+        p = Path(path)
+        stem = p.with_suffix("")
+        try:
+            p.parent.mkdir(parents=True, exist_ok=True)
+            p.write_text(json.dumps(self.state_dump(), indent=1))
+            scene_path = Path(f"{stem}-scene.toml")
+            save_scene(scene_for_file(self.session.scene, scene_path), scene_path)
+            if self.grid is not None:
+                save_png(f"{stem}-grid.png", self.grid.image)
+        except (OSError, TypeError, ValueError) as e:
+            self.session.report("error", f"dump {path} failed: {e}")
+
+    def _wait_until(self, predicate, what: str) -> None:
+        self._script_until = (predicate, time.monotonic() + WAIT_TIMEOUT, what)
+
     def _capture_images(self, window_image: np.ndarray) -> dict:
         """The two images of a screenshot: cut from the window when shown side by side at a whole zoom,
         otherwise the frames themselves."""
@@ -787,6 +1028,8 @@ class App:
     def _idle(self) -> bool:
         return (self.drag is None and not self.worker.busy and not self.script and not self.screenshot_pending
                 and not (self.layout == "flip" and self.flip_auto))
+        # (a running blend grid or a resting cursor need no more than the idle rate: 20 frames a second
+        # show the progress and start the inspector in time, and leave the cores to the grid's process)
 
     def loop(self, frames: int | None = None, screenshot: str | None = None) -> int:
         """Run until the window closes (interactive) or ``frames`` frames and the script are done; the exit status."""
@@ -821,7 +1064,10 @@ class App:
             if self.screenshot_pending and not self._screenshot_ready():
                 # scripted: let the worker finish instead of spinning (the interactive loop never waits)
                 self.worker.wait_for(self.session.generation, 0.02)
-            done = self.frame_index >= frames and not self.script and self._script_wait == 0
+            if self._script_until is not None:
+                time.sleep(0.05)  # scripted wait: leave the cores to the worker and the grid process
+            done = (self.frame_index >= frames and not self.script and self._script_wait == 0
+                    and self._script_until is None)
             if done and screenshot and not final_requested:
                 self.request_screenshot(screenshot)
                 final_requested = True
@@ -829,7 +1075,8 @@ class App:
             if done and not self.screenshot_pending:
                 break
             now_progress = (min(self.frame_index, frames), len(self.script), self._script_wait,
-                            len(self.screenshots_written), self._screenshot)
+                            len(self.screenshots_written), self._screenshot,
+                            self.grid_job.done if self.grid_job is not None else None)
             if now_progress != progress:
                 progress, stalled_since = now_progress, time.monotonic()
             elif time.monotonic() - stalled_since > SCREENSHOT_TIMEOUT + 10:

@@ -79,3 +79,82 @@ def probe(col: int, row: int, soft_frame, gl_pixel, stale: bool = False) -> Pixe
             soft_depth = float(soft_frame.depth[row, col])
     gl, gl_depth = gl_pixel if gl_pixel is not None else (None, None)
     return PixelProbe(col, row, soft, gl, soft_depth, gl_depth, stale)
+
+
+# -- the fragments at the pixel: the A-buffer list and each blend step ---------------------------------
+
+
+def object_label(obj) -> str:
+    """What the panels call an object: its name, else its shape or mesh file."""
+    from pathlib import Path
+
+    return obj.name or obj.shape or (Path(obj.mesh).name if obj.mesh else "?")
+
+
+def fmt_rgba8(c) -> str:
+    return " ".join(f"{int(v):3d}" for v in c)
+
+
+def fmt_rgbaf(c) -> str:
+    return " ".join(f"{float(v):.3f}" for v in c)
+
+
+@dataclass(frozen=True)
+class FragmentList:
+    """The transparent fragments at one pixel, in the order they are blended, with each blend step.
+
+    What :func:`softrender.inspect.pixel_fragments` returns for the scene of
+    ``generation``, plus the objects' names; computed on the software worker's
+    thread (:func:`fragments_job`), never on the interface's.
+
+    Attributes
+    ----------
+    col, row : int, the image pixel, row 0 at the top
+    generation : int, the session generation of the scene it was computed for
+    opaque : tuple of 4 ints, the framebuffer after the opaque pass (before the first step)
+    steps : tuple of ``softrender.inspect.FragmentStep``
+    names : tuple of str, the object of each step
+    seconds : float, what computing it took
+    """
+
+    col: int
+    row: int
+    generation: int
+    opaque: tuple
+    steps: tuple
+    names: tuple
+    seconds: float = 0.0
+
+    @property
+    def final(self) -> tuple:
+        """The pixel after the last step: what the software image shows there."""
+        return tuple(self.steps[-1].after) if self.steps else tuple(self.opaque)
+
+    def rows(self) -> list[dict]:
+        """One record per fragment, plain values (the panel's lines and the scripted dump)."""
+        return [{"index": k, "object_index": st.object_index, "object": name, "depth": st.depth,
+                 "color": list(st.color), "before": list(st.before), "after": list(st.after),
+                 "dropped": st.dropped, "equation": list(st.equation)}
+                for k, (st, name) in enumerate(zip(self.steps, self.names))]
+
+    def lines(self, k: int) -> tuple[str, str, str]:
+        """Fragment ``k`` in three lines: object, depth and fate; shaded RGBA; framebuffer before -> after."""
+        st = self.steps[k]
+        fate = "DROPPED" if st.dropped else "blended"
+        return (f"{k}: {self.names[k]}  (object {st.object_index})  z {st.depth:.6f}  {fate}",
+                f"    shaded  {fmt_rgbaf(st.color)}",
+                f"    {fmt_rgba8(st.before)} -> {fmt_rgba8(st.after)}")
+
+
+def fragments_job(scene, col: int, row: int, generation: int) -> FragmentList:
+    """Compute the :class:`FragmentList` at ``(col, row)`` of ``scene`` (a snapshot): a software render
+    of the scene's transparent part, so it runs on the software worker's thread."""
+    import time
+
+    from softrender.inspect import pixel_fragments
+
+    t0 = time.perf_counter()
+    opaque, steps = pixel_fragments(scene, col, row)
+    names = tuple(object_label(scene.objects[st.object_index]) for st in steps)
+    return FragmentList(col, row, generation, tuple(int(v) for v in opaque), tuple(steps), names,
+                        time.perf_counter() - t0)

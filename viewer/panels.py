@@ -1,4 +1,5 @@
-"""The Dear ImGui panels: scene, view, camera, objects, lights, render state, timing, comparison, inspector, messages, keys.
+"""The Dear ImGui panels: scene, view, camera, objects, lights, render state, blend, blend grid, timing, comparison,
+inspector, messages, keys; the blend grid's own window.
 
 Immediate mode: each frame every widget shows the session's current value, and
 a changed widget becomes an edit through :meth:`viewer.state.Session.edit`
@@ -6,7 +7,9 @@ a changed widget becomes an edit through :meth:`viewer.state.Session.edit`
 in the messages). Shader parameters are sliders built from each shader's
 declared :class:`softrender.Param` (name, range, default), clamped to the
 range; the render-state panel is generic over ``RenderState``'s fields (see
-:mod:`viewer.fields`).
+:mod:`viewer.fields`). The blend panel lays the blend state out by hand (the
+scene's and the selected object's override, each equation written out per
+channel); its widgets call :mod:`viewer.blending`, as the scripts do.
 """
 
 from __future__ import annotations
@@ -17,8 +20,11 @@ from pathlib import Path
 import softrender
 from softrender.scene import LIGHT_KINDS
 
+from . import blending
+from . import grid as bgrid
 from .compositor import LAYOUT_LABELS, LAYOUTS
 from .fields import probe_choices, set_path, specs
+from .inspector import fmt_rgba8, object_label
 from .keys import HELP, TARGETS
 from .state import declarations, scene_files
 
@@ -42,9 +48,15 @@ def draw(app) -> None:
         flags = imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_resize | imgui.WindowFlags_.no_collapse
         imgui.begin("softrender viewer", None, flags)
         sidebar(app)
+        if app.sidebar_scroll is not None:
+            imgui.set_scroll_y(imgui.get_scroll_max_y() if app.sidebar_scroll < 0 else app.sidebar_scroll)
+            app.sidebar_scroll = None
         imgui.end()
     status_bar(app, w, h, status_h)
     captions(app, ratio)
+    app.grid_window_rect = None
+    if app.show_grid:
+        grid_window(app, ratio)
     if app.show_help:
         help_window(app)
 
@@ -66,7 +78,8 @@ def sidebar(app) -> None:
         imgui.separator()
     sections = (("Scene", scene_panel, True), ("View", view_panel, True), ("Objects", objects_panel, True),
                 ("Lights", lights_panel, False), ("Camera", camera_panel, False),
-                ("Render state", render_state_panel, True), ("Frame times", timing_panel, True),
+                ("Render state", render_state_panel, True), ("Blend", blend_panel, True),
+                ("Blend grid", grid_panel, False), ("Frame times", timing_panel, True),
                 ("Comparison", comparison_panel, True), ("Pixel inspector", inspector_panel, True),
                 ("Messages", messages_panel, False), ("Keys and mouse (F1)", lambda a: keys_table(a.imgui), False))
     for title, panel, default_open in sections:
@@ -415,6 +428,170 @@ def dataclass_widgets(app, obj, path: str, skip=()) -> None:
             s.edit(lambda sc, f=full, v=new: set_path(sc, f, v), full)
 
 
+# -- blending ----------------------------------------------------------------------
+
+_PRESET_PROMPT = "preset..."
+
+
+def blend_panel(app) -> None:
+    """The transparency method, the scene's blend state and the selected object's override, each written out."""
+    from softrender.transparency import METHODS
+
+    imgui = app.imgui
+    s = app.session
+    sc = s.scene
+    methods = list(METHODS)
+    cur = sc.render.transparency
+    changed, k = imgui.combo("transparency", methods.index(cur) if cur in methods else 0, methods)
+    if changed and methods[k] != cur:
+        s.edit(lambda x, m=methods[k]: set_path(x, "render.transparency", m), "render.transparency")
+    imgui.separator_text("scene (render.blend)")
+    blend_widgets(app, "scene", sc.render.blend)
+    if not sc.objects:
+        return
+    i = min(s.selected_object, len(sc.objects) - 1)
+    o = sc.objects[i]
+    imgui.separator_text(f"object {i}: {object_label(o)}")
+    changed, on = imgui.checkbox(f"own blend state (override)##override{i}", o.blend is not None)
+    if changed:
+        blending.set_override(s, i, on)
+    if imgui.is_item_hovered():
+        imgui.set_tooltip("objects[i].blend: this object blends with its own state (starting as a copy of the "
+                          "scene's); select the object in the Objects panel or with [ ]")
+    if o.blend is not None:
+        blend_widgets(app, i, o.blend)
+    else:
+        imgui.text_disabled("blends with the scene's state")
+
+
+def blend_widgets(app, target, blend) -> None:
+    """Combos for the factors and equations, the blend colour, a preset, the equation per channel."""
+    imgui = app.imgui
+    s = app.session
+    imgui.push_id(f"blend-{target}")
+    presets = [_PRESET_PROMPT] + list(blending.PRESETS)
+    changed, k = imgui.combo("##preset", 0, presets)
+    if changed and k > 0:
+        blending.apply_preset(s, target, presets[k])
+    for name in blending.FACTOR_FIELDS + blending.EQUATION_FIELDS:
+        values = blending.allowed(name)
+        labels = [blending.SAME if v is None else v for v in values]
+        cur = getattr(blend, name)
+        changed, k = imgui.combo(name, values.index(cur) if cur in values else 0, labels)
+        if changed and values[k] != cur:
+            blending.set_blend(s, target, name, values[k])
+    changed, c4 = imgui.color_edit4("color", imgui.ImVec4(*blend.color))
+    if changed:
+        new = (float(c4.x), float(c4.y), float(c4.z), float(c4.w))
+        if new != tuple(blend.color):
+            blending.set_blend(s, target, "color", new)
+    if imgui.is_item_hovered():
+        imgui.set_tooltip("glBlendColor: K in the equations")
+    for line in blending.equation_lines(blend):
+        imgui.text(line)
+    imgui.pop_id()
+
+
+_grid_key = {"generation": None, "key": None}
+
+
+def _grid_scene_key(app):
+    """What the grid depends on in the current scene (everything but the blend state), once per generation."""
+    s = app.session
+    if _grid_key["generation"] != s.generation:
+        _grid_key["generation"] = s.generation
+        _grid_key["key"] = bgrid.scene_key(s.scene)
+    return _grid_key["key"]
+
+
+def grid_panel(app) -> None:
+    """Start the blend grid (equation, cell size), its progress, and a way back to its window."""
+    imgui = app.imgui
+    equations = list(bgrid.EQUATIONS)
+    _, k = imgui.combo("equation##grid", equations.index(app.grid_equation), equations)
+    app.grid_equation = equations[k]
+    sizes = [f"{w} x {h}" for w, h in bgrid.CELL_SIZES]
+    cur = bgrid.CELL_SIZES.index(app.grid_cell) if app.grid_cell in bgrid.CELL_SIZES else 0
+    _, k = imgui.combo("cell size", cur, sizes)
+    app.grid_cell = bgrid.CELL_SIZES[k]
+    job = app.grid_job
+    if job is not None and job.state == "running":
+        imgui.progress_bar(job.fraction, imgui.ImVec2(-1, 0), f"{job.done} / {bgrid.TOTAL}  {job.seconds:.0f} s")
+        if imgui.button("cancel##grid"):
+            app.cancel_grid()
+    elif imgui.button("compute the blend grid (225 renders on each path)"):
+        app.start_grid()
+    imgui.text_disabled("runs in a separate process: the viewer stays usable meanwhile")
+    if app.grid is not None:
+        _, app.show_grid = imgui.checkbox("show the grid window", app.show_grid)
+        g = app.grid
+        imgui.text(f"{g.equation}, {g.cell[0]} x {g.cell[1]}: {g.differing} of {bgrid.TOTAL} cells differ")
+
+
+def grid_window(app, ratio: float) -> None:
+    """The grid image at one image pixel per framebuffer pixel; hover a cell for its pair, click to select it."""
+    imgui = app.imgui
+    s = app.session
+    job, g = app.grid_job, app.grid
+    if job is None and g is None:
+        return
+    imgui.set_next_window_pos(imgui.ImVec2((SIDEBAR_W + 16) / ratio, 24 / ratio), imgui.Cond_.first_use_ever)
+    opened, keep = imgui.begin("Blend grid", True, imgui.WindowFlags_.always_auto_resize)
+    pos, size = imgui.get_window_pos(), imgui.get_window_size()
+    app.grid_window_rect = (pos.x * ratio, pos.y * ratio, size.x * ratio, size.y * ratio)
+    if opened:
+        if job is not None and job.state == "running":
+            imgui.progress_bar(job.fraction, imgui.ImVec2(300, 0),
+                               f"{job.done} / {bgrid.TOTAL} cells  {job.seconds:.0f} s")
+            imgui.same_line()
+            if imgui.small_button("cancel"):
+                app.cancel_grid()
+        tex = app.compositor.texture("grid")
+        if g is not None and tex is not None:
+            h, w = g.image.shape[:2]
+            imgui.image(imgui.ImTextureRef(tex.glo), imgui.ImVec2(w / ratio, h / ratio))
+            o = imgui.get_item_rect_min()
+            if imgui.is_item_hovered():
+                m = imgui.get_mouse_pos()
+                gx, gy = (m.x - o.x) * ratio, (m.y - o.y) * ratio
+                ij = bgrid.cell_at(gx, gy, g.cell)
+                if ij is not None:
+                    src, dst = bgrid.pair(*ij)
+                    from dataclasses import replace as _replace
+                    preview = _replace(s.scene.render.blend, src=src, dst=dst, src_alpha=None, dst_alpha=None,
+                                       equation=g.equation, equation_alpha=None)
+                    imgui.set_tooltip(f"src {src}, dst {dst} ({g.equation}): click to blend with it\n"
+                                      + "\n".join(blending.equation_lines(preview)))
+                if imgui.is_item_clicked(0):
+                    app.click_grid(gx, gy)
+            cell = bgrid.current_cell(s.scene.render.blend, g.equation)
+            if cell is not None:
+                x, y, cw, ch = bgrid.cell_box(*cell, g.cell)
+                yellow = imgui.color_convert_float4_to_u32(imgui.ImVec4(1.0, 0.85, 0.1, 1.0))
+                imgui.get_window_draw_list().add_rect(imgui.ImVec2(o.x + (x - 1) / ratio, o.y + (y - 1) / ratio),
+                                                      imgui.ImVec2(o.x + (x + cw + 1) / ratio,
+                                                                   o.y + (y + ch + 1) / ratio), yellow, 0.0, 2.0)
+            imgui.push_text_wrap_pos(imgui.get_cursor_pos_x() + w / ratio)
+            imgui.text_wrapped(f"rows: source factor, columns: destination factor ({g.equation}); red frame, "
+                               f"magenta pixels: software and OpenGL differ by more than 1/255 ({g.differing} of "
+                               f"{bgrid.TOTAL} cells)")
+            if _grid_scene_key(app) != g.key:
+                _text_colored(imgui, "warning", "the scene changed since (other than its blend state): "
+                                                "compute the grid again to see it")
+            if cell is not None:
+                src, dst = bgrid.pair(*cell)
+                imgui.text(f"selected: src {src}, dst {dst}")
+                for line in blending.equation_lines(s.scene.render.blend):
+                    imgui.text("  " + line)
+            else:
+                imgui.text_disabled("the scene's blend state is no cell of this grid (separate alpha factors or "
+                                    "equation, or another equation): click a cell to select one")
+            imgui.pop_text_wrap_pos()
+    imgui.end()
+    if keep is False:
+        app.show_grid = False
+
+
 # -- numbers -----------------------------------------------------------------------
 
 
@@ -459,9 +636,61 @@ def inspector_panel(app) -> None:
     imgui = app.imgui
     if app.pixel is None:
         imgui.text_disabled("move the cursor over an image")
+    else:
+        for line in app.pixel.lines():
+            imgui.text(line)
+    imgui.separator_text("fragments at the pixel")
+    fragments_section(app)
+
+
+def fragments_section(app) -> None:
+    """The transparent fragments at the inspected pixel, in blending order, each blend step, the selected
+    fragment's blend equation (``softrender.inspect.pixel_fragments``, computed on the worker thread)."""
+    imgui = app.imgui
+    s = app.session
+    _, app.inspect_pinned = imgui.checkbox("pin this pixel", app.inspect_pinned)
+    if imgui.is_item_hovered():
+        imgui.set_tooltip("keep listing this pixel while the cursor moves elsewhere (the list still follows "
+                          "scene edits)")
+    if app.fragments_error:
+        _text_colored(imgui, "error", app.fragments_error)
+    f = app.fragments
+    if f is None:
+        imgui.text_disabled("rest the cursor on a pixel: its transparent fragments (the A-buffer list there) "
+                            "and what blending each one did")
         return
-    for line in app.pixel.lines():
-        imgui.text(line)
+    stale = f.generation != s.generation or (f.col, f.row) != app.inspect_at
+    imgui.text(f"pixel ({f.col}, {f.row}), {s.scene.render.transparency}: {len(f.steps)} fragment(s), "
+               f"{1000 * f.seconds:.0f} ms" + ("  (updating)" if stale else ""))
+    imgui.text(f"opaque pass   {fmt_rgba8(f.opaque)}")
+    for k in range(len(f.steps)):
+        head, shaded, step = f.lines(k)
+        if f.steps[k].dropped:
+            imgui.push_style_color(imgui.Col_.text, imgui.color_convert_float4_to_u32(
+                imgui.ImVec4(*LEVEL_COLORS["warning"])))
+        clicked, _ = imgui.selectable(f"{head}##frag{k}", k == app.selected_fragment)
+        if f.steps[k].dropped:
+            imgui.pop_style_color()
+        if clicked:
+            app.selected_fragment = k
+        imgui.text(shaded)
+        imgui.text(step)
+    soft = app.shown_soft
+    note = ""
+    if soft is not None and soft.image is not None and soft.generation == f.generation:
+        shown = tuple(int(v) for v in soft.image[f.row, f.col])
+        note = "  (= software image)" if shown == f.final else \
+            f"  (software image: {fmt_rgba8(shown)}: {s.scene.render.transparency} does not composite " \
+            "one blend step at a time)"
+    imgui.text_wrapped(f"result        {fmt_rgba8(f.final)}{note}")
+    if f.steps:
+        k = min(app.selected_fragment, len(f.steps) - 1)
+        imgui.text(f"fragment {k} blends with:")
+        for line in f.steps[k].equation:
+            imgui.text("  " + line)
+        imgui.push_style_color(imgui.Col_.text, imgui.get_color_u32(imgui.Col_.text_disabled))
+        imgui.text_wrapped("S: the fragment, D: the framebuffer, K: the blend colour")
+        imgui.pop_style_color()
 
 
 def keys_table(imgui) -> None:

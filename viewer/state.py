@@ -64,7 +64,8 @@ def _rebase(value, src: Path, dst: Path):
 
 
 def scene_for_file(scene: Scene, path) -> Scene:
-    """A copy of ``scene`` to be written to ``path``: relative file paths (meshes, images) rewritten to stay valid."""
+    """A copy of ``scene`` to be written to ``path``: relative file paths (meshes, images) rewritten to stay
+    valid."""
     out = copy.deepcopy(scene)
     src, dst = scene.base_dir, Path(path).resolve().parent
     if src.resolve() != dst:

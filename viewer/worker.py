@@ -8,7 +8,10 @@ last published frame: never a half-drawn one, and it never blocks on the
 worker (only the scripted ``--frames`` mode waits, through :meth:`wait_for`).
 
 Only this thread runs the software pipeline: numba's default threading layer
-must not be entered from two threads at once.
+must not be entered from two threads at once. Other software work the viewer
+needs (the pixel inspector's fragments, :func:`softrender.inspect.pixel_fragments`)
+runs on the same thread as a *job* (:meth:`~SoftWorker.submit_job`): latest
+wins per key, frames first, the result published as a :class:`JobResult`.
 """
 
 from __future__ import annotations
@@ -45,6 +48,24 @@ class SoftFrame:
     error: str | None = None
 
 
+@dataclass(frozen=True)
+class JobResult:
+    """One finished job.
+
+    Attributes
+    ----------
+    token : object, what the caller tagged the job with (e.g. ``(generation, col, row)``)
+    value : object, what the job returned (None when it failed)
+    seconds : float
+    error : str or None, why it failed
+    """
+
+    token: object
+    value: object
+    seconds: float
+    error: str | None = None
+
+
 def _draw(scene):
     from softrender import draw_frame
 
@@ -68,6 +89,9 @@ class SoftWorker:
         self._pending: tuple[int, object] | None = None
         self._latest: SoftFrame | None = None
         self._busy_with: int | None = None
+        self._jobs: dict[str, tuple[object, object]] = {}   # key -> (token, fn), not started yet
+        self._job_running: str | None = None
+        self._results: dict[str, JobResult] = {}
         self._stop = False
         self._thread = threading.Thread(target=self._loop, name="softrender-worker", daemon=True)
         self._thread.start()
@@ -79,6 +103,22 @@ class SoftWorker:
             self._pending = (generation, snap)
             self._cond.notify_all()
 
+    def submit_job(self, key: str, token, fn) -> None:
+        """Run ``fn()`` on the worker thread after any pending frame, replacing a job of the same ``key``
+        that has not started; its :class:`JobResult` (tagged ``token``) appears in :meth:`result`."""
+        with self._cond:
+            self._jobs[key] = (token, fn)
+            self._cond.notify_all()
+
+    def result(self, key: str) -> JobResult | None:
+        """The last finished job of ``key``, or None."""
+        return self._results.get(key)
+
+    def job_pending(self, key: str) -> bool:
+        """A job of ``key`` waits or runs."""
+        with self._cond:
+            return key in self._jobs or self._job_running == key
+
     @property
     def latest(self) -> SoftFrame | None:
         """The last finished frame (successful or not), or None before the first."""
@@ -88,7 +128,8 @@ class SoftWorker:
     def busy(self) -> bool:
         """A snapshot is being rendered or waits to be."""
         with self._cond:
-            return self._pending is not None or self._busy_with is not None
+            return (self._pending is not None or self._busy_with is not None or bool(self._jobs)
+                    or self._job_running is not None)
 
     def wait_for(self, generation: int, timeout: float) -> bool:
         """Block until a frame of ``generation`` or later is published; False on timeout."""
@@ -105,6 +146,7 @@ class SoftWorker:
         with self._cond:
             self._stop = True
             self._pending = None
+            self._jobs.clear()
             self._cond.notify_all()
         self._thread.join(timeout)
 
@@ -118,13 +160,22 @@ class SoftWorker:
                 pass
         while True:
             with self._cond:
-                while self._pending is None and not self._stop:
+                while self._pending is None and not self._jobs and not self._stop:
                     self._cond.wait()
                 if self._stop:
                     return
-                generation, scene = self._pending
-                self._pending = None
-                self._busy_with = generation
+                job = None
+                if self._pending is None:  # no frame waiting: the oldest job
+                    key = next(iter(self._jobs))
+                    job = (key, *self._jobs.pop(key))
+                    self._job_running = key
+                else:
+                    generation, scene = self._pending
+                    self._pending = None
+                    self._busy_with = generation
+            if job is not None:
+                self._run_job(*job)
+                continue
             t0 = time.perf_counter()
             try:
                 image, depth = self._draw(scene)
@@ -138,3 +189,14 @@ class SoftWorker:
                 self._latest = frame
                 self._busy_with = None
                 self._cond.notify_all()
+
+    def _run_job(self, key, token, fn) -> None:
+        t0 = time.perf_counter()
+        try:
+            result = JobResult(token, fn(), time.perf_counter() - t0)
+        except Exception as e:  # a failing job must not kill the thread either
+            result = JobResult(token, None, time.perf_counter() - t0, f"{type(e).__name__}: {e}")
+        with self._cond:
+            self._results[key] = result
+            self._job_running = None
+            self._cond.notify_all()
