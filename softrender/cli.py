@@ -7,6 +7,7 @@
     softrender bench [--scenes cube,torus,helix] [--size 800x600] [--seconds S]
     softrender export SCENE OUT.(dae|gltf|glb)
     softrender view [SCENE] [--frames N] [--screenshot OUT.png]
+    softrender pack --task N [--variant POINT=NAME ...] -o DIR  |  softrender pack --check DIR
 
 ``render``, ``compare`` and ``view`` take ``--shader-module FILE.py`` (repeatable):
 a Python file that registers shaders (``examples/cel_shading.py``), imported
@@ -160,6 +161,23 @@ def cmd_export(args) -> int:
     return 0
 
 
+def cmd_pack(args) -> int:
+    from .pack import PackError, build_handout, check_handout
+
+    if args.check:
+        if args.task is not None or args.variant or args.output:
+            raise PackError("--check DIR grades a handout; it takes no --task, --variant or -o")
+        scenes = [s.strip() for s in args.scenes.split(",") if s.strip()] if args.scenes else None
+        return check_handout(args.check, scenes)
+    if args.task is None or not args.output:
+        raise PackError("building a handout needs --task N and -o DIR (or --check DIR to grade one)")
+    info = build_handout(args.task, args.variant, args.output)
+    print(f"wrote {args.output}: task {info['task']} ({info['title']}), "
+          + ", ".join(f"{p}={n}" for p, n in info["variants"].items())
+          + f"; to write: {', '.join(info['todo']) or 'nothing'}")
+    return 0
+
+
 def cmd_view(args) -> int:
     try:
         from viewer.app import run
@@ -192,7 +210,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--backend", choices=("soft", "gl"), default="soft")
     r.add_argument("--size", type=_size, help="WIDTHxHEIGHT, overrides the scene's size")
     r.add_argument("--variant", action="append", metavar="POINT=NAME",
-                   help="choose an algorithm, e.g. line=dda (repeatable)")
+                   help="choose an algorithm per variation point (repeatable; see scenes/README.md)")
     _shader_module_option(r)
     r.set_defaults(func=cmd_render)
 
@@ -202,7 +220,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--size", type=_size)
     c.add_argument("--side-by-side", action="store_true", help="also write side_by_side.png")
     c.add_argument("--variant", action="append", metavar="POINT=NAME",
-                   help="choose an algorithm, e.g. line=dda (repeatable)")
+                   help="choose an algorithm per variation point (repeatable; see scenes/README.md)")
     _shader_module_option(c)
     c.set_defaults(func=cmd_compare)
 
@@ -226,6 +244,15 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("scene")
     e.add_argument("out", help="OUT.dae, OUT.gltf or OUT.glb")
     e.set_defaults(func=cmd_export)
+
+    k = sub.add_parser("pack", help="build a course handout (--task N -o DIR) or grade one (--check DIR)")
+    k.add_argument("--task", type=int, help="the task number (tasks.toml)")
+    k.add_argument("--variant", action="append", metavar="POINT=NAME",
+                   help="the algorithm the handout keeps for a variation point (repeatable; default: the default)")
+    k.add_argument("-o", "--output", help="the handout's folder (must not exist yet)")
+    k.add_argument("--check", metavar="DIR", help="grade the handout in DIR: its task tests and its images")
+    k.add_argument("--scenes", help="with --check: comma-separated scene names to compare (default: all)")
+    k.set_defaults(func=cmd_pack)
 
     v = sub.add_parser("view", help="open the interactive side-by-side viewer")
     v.add_argument("scene", nargs="?")

@@ -13,8 +13,11 @@ vertices to each plane, ``d >= 0`` inside):
 3. otherwise the polygon is clipped against each plane in turn
    (Sutherland-Hodgman: walk the edges, keep inside vertices, add the
    intersection ``P = A + t (B - A)``, ``t = d_A / (d_A - d_B)``, where an edge
-   crosses), giving a convex polygon of up to 9 vertices, which is split into
-   a fan of triangles around its first vertex.
+   crosses between its ends), giving a convex polygon of up to 9 vertices,
+   which is split into a fan of triangles around its first vertex. A vertex
+   exactly on a plane (``d = 0``) is inside and is never doubled by an
+   intersection at it: a doubled vertex would make a fan triangle of no
+   area, which culling drops together with the edge it carries.
 
 Each output triangle also carries edge flags (OpenGL's): which of its edges
 lie on an edge of the source triangle. Edges made by clipping (along a plane)
@@ -79,6 +82,7 @@ def _clip_polygon(poly, wts, flags, n, plane_axis, plane_sign, out_poly, out_wts
 
     ``flags[i]`` belongs to the edge from vertex i to vertex i + 1.
     """
+    ### BEGIN SOLUTION (clip=sutherland_hodgman)
     m = 0
     for i in range(n):
         j = (i + 1) % n
@@ -87,16 +91,18 @@ def _clip_polygon(poly, wts, flags, n, plane_axis, plane_sign, out_poly, out_wts
         if da >= 0.0:  # A inside: keep it; its edge runs on towards B or towards the intersection
             out_poly[m] = poly[i]
             out_wts[m] = wts[i]
-            out_flags[m] = flags[i]
+            # A on the plane with B outside: A is where the polygon leaves, its next edge runs along the plane
+            out_flags[m] = flags[i] and not (da == 0.0 and db < 0.0)
             m += 1
-        if (da >= 0.0) != (db >= 0.0):  # the edge crosses the plane: add the intersection
-            t = da / (da - db)
+        if (da > 0.0 and db < 0.0) or (da < 0.0 and db > 0.0):  # the edge crosses the plane: add the intersection
+            t = da / (da - db)  # (an end on the plane is that end, never a second copy of it)
             out_poly[m] = poly[i] + t * (poly[j] - poly[i])
             out_wts[m] = wts[i] + t * (wts[j] - wts[i])
             # Entering: the rest of the source edge follows. Leaving: the next edge runs along the plane.
             out_flags[m] = flags[i] if da < 0.0 else False
             m += 1
     return m
+    ### END SOLUTION
 
 
 @nb.njit(cache=True)
@@ -106,6 +112,7 @@ def clip_triangles_kernel(tri_clip, axes, signs):
     Returns ``(clip (k, 3, 4), weights (k, 3, 3), source (k,), edges (k, 3))``
     with the triangles of each source triangle together and in source order.
     """
+    ### BEGIN SOLUTION (clip=sutherland_hodgman)
     m = tri_clip.shape[0]
     max_out = m * (MAX_POLY - 2)
     out_clip = np.empty((max_out, 3, 4))
@@ -133,6 +140,7 @@ def clip_triangles_kernel(tri_clip, axes, signs):
             a_flags, b_flags = b_flags, a_flags
             if n < 3:
                 break
+        n = drop_repeats(a_poly, a_wts, a_flags, n)
         for i in range(1, n - 1):  # fan around vertex 0
             out_clip[k, 0] = a_poly[0]
             out_clip[k, 1] = a_poly[i]
@@ -147,6 +155,58 @@ def clip_triangles_kernel(tri_clip, axes, signs):
             out_edges[k, 2] = a_flags[n - 1] if i + 1 == n - 1 else False
             k += 1
     return out_clip[:k], out_w[:k], out_src[:k], out_edges[:k]
+    ### END SOLUTION
+
+
+@nb.njit(cache=True)
+def drop_repeats(poly, wts, flags, n):
+    """Merge consecutive vertices that are one point up to rounding (1e-12 of the polygon's size); returns n.
+
+    Clipping at a vertex that lies on a plane (or two planes meeting) to
+    rounding makes such copies. Left in, they would make fan triangles of no
+    area after snapping, and culling would drop the edges those carry; merged,
+    the surviving vertex takes the flag of the edge leaving the copy.
+    """
+    scale = 0.0
+    for i in range(n):
+        for c in range(4):
+            scale = max(scale, abs(poly[i, c]))
+    eps = 1e-12 * scale
+    m = 0
+    for i in range(n):
+        if m > 0 and np.abs(poly[i] - poly[m - 1]).max() <= eps:
+            flags[m - 1] = flags[i]
+            continue
+        poly[m] = poly[i]
+        wts[m] = wts[i]
+        flags[m] = flags[i]
+        m += 1
+    while m > 1 and np.abs(poly[m - 1] - poly[0]).max() <= eps:
+        m -= 1  # the last is the first again: drop it, the edge into it now ends at the first
+    return m
+
+
+@nb.njit(cache=True)
+def fan(poly, wts, flags, n, t, out_clip, out_w, out_src, out_edges, k):
+    """Split the convex n-gon ``poly`` (source triangle ``t``) into a fan around vertex 0 at ``out[k:]``; returns k.
+
+    Repeated vertices are merged first (``drop_repeats``). Polygon edges keep
+    their flags; the fan's diagonals are not edges of the source.
+    """
+    n = drop_repeats(poly, wts, flags, n)
+    for i in range(1, n - 1):
+        out_clip[k, 0] = poly[0]
+        out_clip[k, 1] = poly[i]
+        out_clip[k, 2] = poly[i + 1]
+        out_w[k, 0] = wts[0]
+        out_w[k, 1] = wts[i]
+        out_w[k, 2] = wts[i + 1]
+        out_src[k] = t
+        out_edges[k, 0] = flags[0] if i == 1 else False
+        out_edges[k, 1] = flags[i]
+        out_edges[k, 2] = flags[n - 1] if i + 1 == n - 1 else False
+        k += 1
+    return k
 
 
 _AXES = np.array([a for a, _ in PLANES], np.int64)
@@ -154,7 +214,7 @@ _SIGNS = np.array([s for _, s in PLANES], np.float64)
 
 
 def clip_triangles(clip: np.ndarray, indices: np.ndarray) -> ClippedTriangles:
-    """Assemble triangles from vertices and clip them against the view volume.
+    """Assemble triangles from vertices and clip them against the view volume (Sutherland-Hodgman).
 
     Parameters
     ----------
@@ -165,6 +225,17 @@ def clip_triangles(clip: np.ndarray, indices: np.ndarray) -> ClippedTriangles:
     -------
     ClippedTriangles
         In submission order: the pieces of triangle ``i`` come before those of ``i + 1``.
+    """
+    return clip_with(lambda tris: clip_triangles_kernel(tris, _AXES, _SIGNS), clip, indices)
+
+
+def clip_with(kernel, clip: np.ndarray, indices: np.ndarray) -> ClippedTriangles:
+    """Cases 1 and 2 for every triangle at once; ``kernel`` clips the rest (case 3).
+
+    ``kernel(tri_clip)`` takes the (k, 3, 4) clip-space triangles that cross a
+    plane and returns ``(clip (j, 3, 4), weights (j, 3, 3), source (j,), edges (j, 3))``,
+    the pieces of each input triangle together and in input order (``source``
+    indexes the input). Every clipper shares this part.
     """
     clip = np.asarray(clip, np.float64)
     inside = plane_distances(clip) >= 0.0                     # (n, 6)
@@ -180,7 +251,7 @@ def clip_triangles(clip: np.ndarray, indices: np.ndarray) -> ClippedTriangles:
     if len(todo) == 0:
         return ClippedTriangles(acc_clip, np.ascontiguousarray(acc_w), acc.astype(np.int64), acc_edges)
 
-    c_clip, c_w, c_src, c_edges = clip_triangles_kernel(np.ascontiguousarray(clip[indices[todo]]), _AXES, _SIGNS)
+    c_clip, c_w, c_src, c_edges = kernel(np.ascontiguousarray(clip[indices[todo]]))
     src = np.concatenate([acc, todo[c_src]])
     order = np.argsort(src, kind="stable")  # back into submission order
     return ClippedTriangles(

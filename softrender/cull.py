@@ -15,6 +15,7 @@ from .viewport import ScreenTriangles
 
 def cull_mask(area2: np.ndarray, mode: str) -> np.ndarray:
     """Which triangles survive: ``mode`` is ``"none"``, ``"back"`` or ``"front"``."""
+    ### BEGIN SOLUTION (cull=signed_area)
     if mode == "none":
         return area2 != 0
     if mode == "back":
@@ -22,6 +23,7 @@ def cull_mask(area2: np.ndarray, mode: str) -> np.ndarray:
     if mode == "front":
         return area2 < 0
     raise ValueError(f"unknown cull mode {mode!r}")
+    ### END SOLUTION
 
 
 def cull(tris: ScreenTriangles, mode: str) -> ScreenTriangles:

@@ -37,6 +37,7 @@ def interpolate(pixels, vis_tri, vis_b1, vis_b2, inv_w, weights, source, indices
     -------
     (P, c) float32
     """
+    ### BEGIN SOLUTION (task 3)
     P = pixels.shape[0]
     c = varyings.shape[1]
     out = np.empty((P, c), np.float32)
@@ -61,6 +62,7 @@ def interpolate(pixels, vis_tri, vis_b1, vis_b2, inv_w, weights, source, indices
         for k in range(c):
             out[p, k] = lam0 * varyings[v0, k] + lam1 * varyings[v1, k] + lam2 * varyings[v2, k]
     return out
+    ### END SOLUTION
 
 
 def barycentric_gradients(x: np.ndarray, y: np.ndarray, area2: np.ndarray) -> np.ndarray:
@@ -83,6 +85,7 @@ def quad_barycentrics(pixel, width, tri, b1, b2, grad, dx, dy):
     The barycentrics are extended beyond the triangle as planes, as the helper
     invocations of a GPU quad see them. Returns (b1, b2), each (P,) float32.
     """
+    ### BEGIN SOLUTION (task 6)
     P = pixel.shape[0]
     o1 = np.empty(P, np.float32)
     o2 = np.empty(P, np.float32)
@@ -95,6 +98,7 @@ def quad_barycentrics(pixel, width, tri, b1, b2, grad, dx, dy):
         o1[p] = b1[p] + grad[t, 0] * ox + grad[t, 1] * oy
         o2[p] = b2[p] + grad[t, 2] * ox + grad[t, 3] * oy
     return o1, o2
+    ### END SOLUTION
 
 
 def group_by_draw(tri: np.ndarray, draw_of_tri: np.ndarray, n_draws: int, rows: np.ndarray) -> list[np.ndarray]:

@@ -57,6 +57,7 @@ def light_points(model, world, normal, color, ambient, lights, eye, shininess, s
     ``model`` is ``LAMBERT`` or ``BLINN``; ``normal`` need not be unit length
     (it is normalised here, as the GLSL twins do).
     """
+    ### BEGIN SOLUTION
     P = world.shape[0]
     out = np.empty((P, 4), np.float32)
     for p in nb.prange(P):
@@ -83,6 +84,7 @@ def light_points(model, world, normal, color, ambient, lights, eye, shininess, s
         out[p, 2] = min(max(color[p, 2] * db + sb, 0.0), 1.0)
         out[p, 3] = alpha
     return out
+    ### END SOLUTION
 
 
 @nb.njit(parallel=True, cache=True)

@@ -121,6 +121,7 @@ def blend_into(color, p, src, codes, constant):
 @nb.njit(parallel=True, cache=True)
 def merge_ordered(band_start, pixel, depth, draw, rgba, codes, constant, flags, depth_test, color, zbuf):
     """OpenGL's per-fragment operations in submission order: depth test (LESS), blend or replace, depth write."""
+    ### BEGIN SOLUTION
     for band in nb.prange(band_start.shape[0] - 1):
         for f in range(band_start[band], band_start[band + 1]):
             p = pixel[f]
@@ -134,6 +135,7 @@ def merge_ordered(band_start, pixel, depth, draw, rgba, codes, constant, flags, 
                     color[p, c] = _unorm8(np.float64(rgba[f, c]))
             if flags[d] & WRITE_DEPTH:
                 zbuf[p] = depth[f]
+    ### END SOLUTION
 
 
 def pixel_lists(pixel: np.ndarray, n_pixels: int, key: np.ndarray | None = None):
@@ -150,12 +152,14 @@ def resolve_back_to_front(start, order, depth, draw, rgba, codes, constant, zbuf
 
     Fragments at or behind the opaque depth are dropped.
     """
+    ### BEGIN SOLUTION
     for p in nb.prange(start.shape[0] - 1):
         for j in range(start[p], start[p + 1]):
             f = order[j]
             if depth[f] < zbuf[p]:
                 d = draw[f]
                 blend_into(color, p, rgba[f], codes[d], constant[d])
+    ### END SOLUTION
 
 
 # Final composites as OpenGL's blend stage does them on RGBA8: (src factor, dst factor) for colour and alpha.

@@ -98,6 +98,8 @@ def vertex_stage(scene: Scene) -> list[Draw]:
     view, proj = camera_matrices(scene)
     lights = light_uniforms(scene)
     clipper, culler = selected(scene, "clip"), selected(scene, "cull")
+    # Anti-aliased lines put their coverage in the alpha: their draws are always blended.
+    aa_lines = scene.render.mode == "line" and selected(scene, "line").antialiased
     draws = []
     for i, obj in enumerate(scene.objects):
         if not obj.visible:
@@ -111,7 +113,7 @@ def vertex_stage(scene: Scene) -> list[Draw]:
             tris = clipper.clip(clip, mesh.indices, width, height)
             screen = to_window(tris.clip, width, height)
             screen = screen.take(culler.mask(screen, tris.clip, scene.render.cull))
-            draws.append(Draw(i, shader, u, mesh, varyings, tris, screen, blend, opaque))
+            draws.append(Draw(i, shader, u, mesh, varyings, tris, screen, blend, opaque and not aa_lines))
     return draws
 
 
@@ -131,7 +133,7 @@ def batch(draws: list[Draw], order) -> Batch:
                  cat(lambda d: d.triangles.edges[d.screen.prim]))
 
 
-def shade(draws: list[Draw], b: Batch, index, tri, b1, b2, pixel=None, width: int = 0):
+def shade(draws: list[Draw], b: Batch, index, tri, b1, b2, pixel=None, width: int = 0, coverage=None):
     """Run the fragment shaders over fragments ``index`` (rows of ``tri``, ``b1``, ``b2``; ``tri < 0`` is none).
 
     ``pixel`` maps rows to flat pixel indices (None: the rows are pixel
@@ -139,7 +141,8 @@ def shade(draws: list[Draw], b: Batch, index, tri, b1, b2, pixel=None, width: in
     varyings at the three reference pixels of each fragment's 2 x 2 quad,
     ``v["quad"] = (at (x0, y0), at (x0 + 1, y0), at (x0, y0 + 1))``, from which
     it takes screen-space derivatives (texture level of detail) the way a GPU
-    does.
+    does. ``coverage`` (rows' pixel coverage, anti-aliased lines; None: full)
+    multiplies the shaded alpha.
 
     Yields ``(rows, rgba)`` per draw: the fragments' rows and their float RGBA (n, 4).
     """
@@ -159,7 +162,10 @@ def shade(draws: list[Draw], b: Batch, index, tri, b1, b2, pixel=None, width: in
             local = np.arange(len(rows))
             v["quad"] = tuple(at(local, t, *quad_barycentrics(px, width, t, b1[rows], b2[rows], grad, dx, dy))
                               for dx, dy in ((0, 0), (1, 0), (0, 1)))
-        yield rows, draw.shader.fragment(draw.uniforms, v)
+        rgba = draw.shader.fragment(draw.uniforms, v)
+        if coverage is not None:
+            rgba = np.concatenate([rgba[:, :3], rgba[:, 3:] * coverage[rows, None]], axis=1)
+        yield rows, rgba
 
 
 def rasterize_stream(scene: Scene, b: Batch, bound: np.ndarray, cap: int) -> FragmentStream:

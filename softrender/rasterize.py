@@ -31,14 +31,11 @@ in submission order and owns its pixels, so the image does not depend on the
 number of threads and, as in OpenGL, a later fragment at equal depth never
 replaces an earlier one.
 
-Line: Bresenham
----------------
-``mode = "line"`` draws each triangle's edges (those flagged as edges of the
-source triangle: not those made by clipping) with Bresenham's integer
-algorithm between the pixels holding the snapped end points, depth tested the
-same way; a fragment's barycentrics come from its position projected on the
-edge. Edges are drawn in submission order by one thread, so an edge shared by
-two triangles always keeps the first triangle's fragments.
+Lines
+-----
+``mode = "line"`` draws each triangle's edges with the selected line
+algorithm (``softrender.algorithms``; the shared edge walk and fragment
+emission are in ``algorithms.lines``), depth tested the same way.
 """
 
 from __future__ import annotations
@@ -108,6 +105,7 @@ def _edge(ax, ay, bx, by, s, tie_left_pos, tie_horiz_pos):
 @nb.njit(cache=True, inline="always")
 def _span(A, r, lo, hi):
     """Narrow [lo, hi] to the pixels x where ``A * (x * 256) + r > 0`` (one edge on one row)."""
+    ### BEGIN SOLUTION (fill=barycentric)
     if A > 0:
         lo = max(lo, (-r) // (A * FIXED_ONE) + 1)
     elif A < 0:
@@ -115,6 +113,7 @@ def _span(A, r, lo, hi):
     elif r <= 0:
         hi = lo - 1  # a horizontal edge with the row outside it
     return lo, hi
+    ### END SOLUTION
 
 
 @nb.njit(cache=True, inline="always")
@@ -131,6 +130,7 @@ def _setup(X, Y, Z, area2, t, tie_left_pos, tie_horiz_pos):
 @nb.njit(cache=True, inline="always")
 def _row(e, y, xlo, xhi):
     """Row y of a set-up triangle ``e``: ``r1, r2`` (E_1, E_2 at x = 0 with their bias) and the covered span."""
+    ### BEGIN SOLUTION (fill=barycentric)
     A0, B0, C0, t0, A1, B1, C1, t1, A2, B2, C2, t2 = e[:12]
     py = y * FIXED_ONE + FIXED_ONE // 2
     # E_i at pixel x is A_i * (x * 256) + r_i, the tie bias included.
@@ -141,6 +141,7 @@ def _row(e, y, xlo, xhi):
     xa, xb = _span(A1, r1, xa, xb)
     xa, xb = _span(A2, r2, xa, xb)
     return r1 - t1, r2 - t2, xa, xb
+    ### END SOLUTION
 
 
 @nb.njit(cache=True, inline="always")
@@ -155,6 +156,7 @@ def _sample(e, x, r1, r2):
 @nb.njit(parallel=True, cache=True)
 def _fill_kernel(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
                  vis_tri, vis_depth, vis_b1, vis_b2):
+    ### BEGIN SOLUTION (fill=barycentric)
     height = vis_tri.shape[0]
     n_bands = band_start.shape[0] - 1
     for band in nb.prange(n_bands):
@@ -172,6 +174,7 @@ def _fill_kernel(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_tri
                         vis_tri[y, x] = t
                         vis_b1[y, x] = l1
                         vis_b2[y, x] = l2
+    ### END SOLUTION
 
 
 @nb.njit(parallel=True, cache=True)
@@ -182,6 +185,7 @@ def _stream_kernel(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_t
     With ``write`` False it only counts each band's fragments into ``counts``;
     with ``write`` True it stores them from ``offsets[band]`` on.
     """
+    ### BEGIN SOLUTION (fill=barycentric)
     height, width = bound.shape
     n_bands = band_start.shape[0] - 1
     for band in nb.prange(n_bands):
@@ -207,6 +211,7 @@ def _stream_kernel(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_t
                         k += 1
                     n += 1
         counts[band] = n
+    ### END SOLUTION
 
 
 def bin_by_band(y0: np.ndarray, y1: np.ndarray, empty: np.ndarray, band_rows: int, height: int):
@@ -261,6 +266,9 @@ class FragmentStream:
     band_start : (n_bands + 1,) int64
         Fragments of band ``i`` are ``band_start[i]:band_start[i + 1]``; bands own disjoint rows, so
         fragments of one pixel are in one band, in the order OpenGL would produce them.
+    coverage : (F,) float32 or None
+        The part of each fragment's pixel the primitive covers (anti-aliased lines), which scales
+        its shaded alpha; None: every fragment covers its pixel.
     """
 
     pixel: np.ndarray
@@ -269,6 +277,7 @@ class FragmentStream:
     b2: np.ndarray
     depth: np.ndarray
     band_start: np.ndarray
+    coverage: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.pixel)
@@ -307,85 +316,9 @@ def fragment_stream(tris: ScreenTriangles, bound: np.ndarray, cap: int, band_row
     return FragmentStream(*out, offsets)
 
 
-@nb.njit(cache=True)
-def _line_stream_kernel(X, Y, Z, edges, width, height, bound, write, out_pixel, out_tri, out_b1, out_b2, out_depth):
-    """Bresenham along every flagged edge, in submission order; counts (and with ``write``, stores) fragments."""
-    half = FIXED_ONE / 2.0
-    bary = np.zeros(3)
-    k = 0
-    for t in range(X.shape[0]):
-        for e in range(3):
-            if not edges[t, e]:
-                continue  # made by clipping: not an edge of the primitive
-            i = e
-            j = (e + 1) % 3
-            # The pixels holding the end points.
-            xa = min(max(X[t, i] >> SUBPIXEL_BITS, 0), width - 1)
-            ya = min(max(Y[t, i] >> SUBPIXEL_BITS, 0), height - 1)
-            xb = min(max(X[t, j] >> SUBPIXEL_BITS, 0), width - 1)
-            yb = min(max(Y[t, j] >> SUBPIXEL_BITS, 0), height - 1)
-            ex = float(X[t, j] - X[t, i])
-            ey = float(Y[t, j] - Y[t, i])
-            len2 = ex * ex + ey * ey
-            # Bresenham, all octants: step along the major axis, err tracks the minor one.
-            dx = abs(xb - xa)
-            dy = -abs(yb - ya)
-            sx = 1 if xa < xb else -1
-            sy = 1 if ya < yb else -1
-            err = dx + dy
-            x = xa
-            y = ya
-            while True:
-                # The fragment's position along the edge, 0 at vertex i, 1 at vertex j.
-                tt = 0.0
-                if len2 > 0.0:
-                    tt = ((x * FIXED_ONE + half - X[t, i]) * ex + (y * FIXED_ONE + half - Y[t, i]) * ey) / len2
-                    tt = min(max(tt, 0.0), 1.0)
-                d = _depth24(Z[t, i] + tt * (Z[t, j] - Z[t, i]))
-                if d < bound[y, x]:
-                    if write:
-                        bary[:] = 0.0
-                        bary[i] = 1.0 - tt
-                        bary[j] = tt
-                        out_pixel[k] = y * width + x
-                        out_tri[k] = t
-                        out_b1[k] = bary[1]
-                        out_b2[k] = bary[2]
-                        out_depth[k] = d
-                    k += 1
-                if x == xb and y == yb:
-                    break
-                e2 = 2 * err
-                if e2 >= dy:
-                    err += dy
-                    x += sx
-                if e2 <= dx:
-                    err += dx
-                    y += sy
-    return k
-
-
-def line_stream(tris: ScreenTriangles, edges: np.ndarray, bound: np.ndarray, cap: int) -> FragmentStream:
-    """The fragments of the flagged edges ``edges`` (k, 3) of the triangles, drawn with Bresenham, in order.
-
-    Lines are walked by one thread, so the stream is a single band in submission order.
-    """
-    height, width = bound.shape
-    args = (tris.x, tris.y, tris.z, edges, width, height, bound)
-    empty = (np.zeros(0, np.int64), np.zeros(0, np.int32), np.zeros(0, np.float32), np.zeros(0, np.float32),
-             np.zeros(0, np.uint32))
-    total = _line_stream_kernel(*args, False, *empty) if len(tris) else 0
-    if total > cap:
-        raise TooManyFragments(f"{total} fragments, more than the cap of {cap}")
-    out = (np.empty(total, np.int64), np.empty(total, np.int32), np.empty(total, np.float32),
-           np.empty(total, np.float32), np.empty(total, np.uint32))
-    if total:
-        _line_stream_kernel(*args, True, *out)
-    return FragmentStream(*out, np.array([0, total], np.int64))
-
-
 @nb.njit(parallel=True, cache=True)
 def _resolve_kernel(band_start, pixel, tri, b1, b2, depth, vis_tri, vis_depth, vis_b1, vis_b2):
+    ### BEGIN SOLUTION
     for band in nb.prange(band_start.shape[0] - 1):
         for f in range(band_start[band], band_start[band + 1]):
             p = pixel[f]
@@ -394,17 +327,13 @@ def _resolve_kernel(band_start, pixel, tri, b1, b2, depth, vis_tri, vis_depth, v
                 vis_tri[p] = tri[f]
                 vis_b1[p] = b1[f]
                 vis_b2[p] = b2[f]
+    ### END SOLUTION
 
 
 def resolve_visibility(frags: FragmentStream, vis: VisibilityBuffer) -> None:
     """Depth-test a fragment stream (LESS, in order) into the visibility buffer, in place."""
     _resolve_kernel(frags.band_start, frags.pixel, frags.tri, frags.b1, frags.b2, frags.depth,
                     vis.tri.reshape(-1), vis.depth.reshape(-1), vis.b1.reshape(-1), vis.b2.reshape(-1))
-
-
-def rasterize_lines(tris: ScreenTriangles, edges: np.ndarray, vis: VisibilityBuffer) -> None:
-    """Draw the flagged edges ``edges`` (k, 3) of the triangles with Bresenham into ``vis`` (in place), in order."""
-    resolve_visibility(line_stream(tris, edges, vis.depth, cap=np.iinfo(np.int64).max), vis)
 
 
 def rasterize_reference(tris: ScreenTriangles, width: int, height: int,

@@ -252,14 +252,17 @@ def _light_dirs(u: dict, p: np.ndarray):
 
 def lambert(u: dict, n: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Diffuse irradiance factor ``ambient + sum_l light_l * max(0, n.L)``, (P, 3) float32."""
+    ### BEGIN SOLUTION
     total = np.broadcast_to(u["ambient"], n.shape).copy()
     for L, light in _light_dirs(u, p):
         total += light * np.maximum(np.einsum("ij,ij->i", n, L), 0.0)[:, None]
     return total
+    ### END SOLUTION
 
 
 def blinn(u: dict, n: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Blinn-Phong: (diffuse factor, specular term), each (P, 3) float32."""
+    ### BEGIN SOLUTION
     diffuse = np.broadcast_to(u["ambient"], n.shape).copy()
     specular = np.zeros_like(n)
     V = _normalize(u["eye"][None, :] - p)
@@ -271,6 +274,7 @@ def blinn(u: dict, n: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray
         spec = np.where(ndl > 0.0, np.power(ndh, shininess), np.float32(0.0))
         specular += (ks * light) * spec[:, None]
     return diffuse, specular
+    ### END SOLUTION
 
 
 # ---------------------------------------------------------------------------

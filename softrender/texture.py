@@ -296,6 +296,7 @@ def _nearest(data, off, w, h, s, t, wrap_s, wrap_t, out, p, weight):
 
 @nb.njit(cache=True)
 def _bilinear(data, off, w, h, s, t, wrap_s, wrap_t, out, p, weight):
+    ### BEGIN SOLUTION
     u = s * w - 0.5
     v = t * h - 0.5
     fu = math.floor(u)
@@ -315,6 +316,7 @@ def _bilinear(data, off, w, h, s, t, wrap_s, wrap_t, out, p, weight):
     for c in range(4):
         out[p, c] += (w00 * data[r0 + i0, c] + w10 * data[r0 + i1, c]
                       + w01 * data[r1 + i0, c] + w11 * data[r1 + i1, c])
+    ### END SOLUTION
 
 
 @nb.njit(parallel=True, cache=True)
@@ -374,6 +376,7 @@ def quad_lod(uv0, uv1, uv2, width, height):
 
     ``uv0``, ``uv1``, ``uv2`` : (P, 2) float32, the coordinates at ``(x0, y0)``, ``(x0 + 1, y0)``, ``(x0, y0 + 1)``.
     """
+    ### BEGIN SOLUTION
     P = uv0.shape[0]
     out = np.empty(P, np.float64)
     for p in nb.prange(P):
@@ -389,6 +392,7 @@ def quad_lod(uv0, uv1, uv2, width, height):
             rho2 = np.float32(0.0)
         out[p] = 0.5 * fast_log2(np.float64(rho2))
     return out
+    ### END SOLUTION
 
 
 def sample(bound: BoundTexture, uv: np.ndarray, quad=None) -> np.ndarray:

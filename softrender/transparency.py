@@ -185,9 +185,11 @@ def by_render_order(scene, draws) -> list[int]:
 
 def back_to_front(scene, draws) -> list[int]:
     """Opaque draws in submission order, then transparent ones from the farthest to the nearest (stable)."""
+    ### BEGIN SOLUTION
     opaque = [i for i, d in enumerate(draws) if d.opaque]
     rest = [i for i, d in enumerate(draws) if not d.opaque]
     return opaque + sorted(rest, key=lambda i: -eye_distance(scene, draws[i]))
+    ### END SOLUTION
 
 
 # ---------------------------------------------------------------------------
@@ -207,7 +209,8 @@ def transparent_fragments(scene, draws, order, fb, bound=None, cap=ABUFFER_CAP):
         raise SceneError(f"{scene.render.transparency}: the scene makes {e}; "
                          f"the A-buffer's cap is {cap} fragments", scene.path, "render.transparency") from None
     rgba = np.empty((len(frags), 4), np.float32)
-    for rows, colors in shade(draws, b, None, frags.tri, frags.b1, frags.b2, frags.pixel, fb.depth.shape[1]):
+    for rows, colors in shade(draws, b, None, frags.tri, frags.b1, frags.b2, frags.pixel, fb.depth.shape[1],
+                              coverage=frags.coverage):
         rgba[rows] = colors
     return b, frags, rgba
 

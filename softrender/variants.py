@@ -1,8 +1,8 @@
 """Variation points: the pipeline stages whose algorithm is chosen at run time.
 
 Each variation point has a registry of algorithms; the first registered is
-the default. A scene selects them under ``[render.variants]`` (``line =
-"dda"``), the command line with ``--variant line=dda``, the viewer from a list.
+the default. A scene selects them under ``[render.variants]`` (``POINT =
+"NAME"``), the command line with ``--variant POINT=NAME``, the viewer from a list.
 An algorithm is one module that builds its record and calls :func:`register`,
 plus one import line in ``softrender/algorithms/__init__.py``; nothing else
 changes. Names are only ever looked up in the registry, never imported.
@@ -11,8 +11,9 @@ The records say what each stage must provide:
 
 ``line`` (:class:`LineAlgorithm`)
     ``stream(tris, edges, bound, cap) -> FragmentStream``: the fragments of the
-    flagged edges, in submission order, nearer than ``bound``. A stream may carry
-    ``coverage`` (anti-aliasing), which then scales the fragments' alpha.
+    flagged edges, in submission order, nearer than ``bound``. An algorithm
+    with ``antialiased = True`` gives its stream ``coverage``, which scales
+    the fragments' alpha; its draws are then blended (never the opaque path).
 ``fill`` (:class:`FillAlgorithm`)
     ``fill(tris, vis)``: rasterize with the depth test into a visibility buffer;
     ``stream(tris, bound, cap) -> FragmentStream``: every fragment, in order.
@@ -35,6 +36,7 @@ class LineAlgorithm:
     name: str
     stream: Callable
     doc: str = ""
+    antialiased: bool = False  # its fragments carry coverage, so its draws are blended
 
 
 @dataclass(frozen=True)
@@ -111,3 +113,23 @@ def get(point: str, name: str | None = None):
 def selected(scene, point: str):
     """The algorithm ``scene`` selects for ``point``."""
     return get(point, scene.render.variants.get(point))
+
+
+def compiled(call, *probes):
+    """``call()``, a compiled kernel; if numba cannot type it, run the ``probes`` first, then re-raise.
+
+    A course handout replaces an algorithm's code by ``raise
+    NotImplementedError("TODO ...")``; numba then types the stub as returning
+    nothing and the kernel that uses its result fails to compile, with a
+    message about types. Each probe runs one such function as plain Python
+    (``function.py_func(...)``) on a small input, so that the stub's own
+    ``NotImplementedError`` is what the student sees.
+    """
+    from numba.core.errors import TypingError
+
+    try:
+        return call()
+    except TypingError:
+        for probe in probes:
+            probe()
+        raise

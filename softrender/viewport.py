@@ -34,6 +34,9 @@ class ScreenTriangles:
         Index of the triangle in the clipped stream it came from.
     area2 : (k,) int64
         Twice the signed area in fixed units squared; > 0 for counter-clockwise (front) triangles.
+    window : (k, 3, 2) float32 or None
+        The unsnapped window x, y in pixels, computed in single precision as OpenGL does: line
+        rasterizers that follow OpenGL set up from these (None: use the snapped ones).
     """
 
     x: np.ndarray
@@ -42,13 +45,14 @@ class ScreenTriangles:
     inv_w: np.ndarray
     prim: np.ndarray
     area2: np.ndarray
+    window: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.prim)
 
     def take(self, keep: np.ndarray) -> "ScreenTriangles":
         return ScreenTriangles(self.x[keep], self.y[keep], self.z[keep], self.inv_w[keep],
-                               self.prim[keep], self.area2[keep])
+                               self.prim[keep], self.area2[keep], None if self.window is None else self.window[keep])
 
 
 def signed_area2(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -58,6 +62,7 @@ def signed_area2(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 def to_window(clip: np.ndarray, width: int, height: int) -> ScreenTriangles:
     """Divide and map ``(k, 3, 4)`` clip-space triangles (already clipped, so w > 0) to the window."""
+    ### BEGIN SOLUTION
     inv_w = 1.0 / clip[:, :, 3]
     ndc = clip[:, :, :3] * inv_w[:, :, None]
     wx = (ndc[:, :, 0] + 1.0) * (0.5 * width)
@@ -65,4 +70,10 @@ def to_window(clip: np.ndarray, width: int, height: int) -> ScreenTriangles:
     z = np.clip(ndc[:, :, 2] * 0.5 + 0.5, 0.0, 1.0)
     x = np.rint(wx * FIXED_ONE).astype(np.int64)
     y = np.rint(wy * FIXED_ONE).astype(np.int64)
-    return ScreenTriangles(x, y, z, inv_w, np.arange(len(clip), dtype=np.int64), signed_area2(x, y))
+    # What OpenGL's line setup starts from: x_w = (x_c * (1 / w_c)) * (W / 2) + W / 2, in float32.
+    c32 = clip.astype(np.float32)
+    r32 = np.float32(1.0) / c32[:, :, 3:4]
+    half = np.array([width / 2, height / 2], np.float32)
+    window = (c32[:, :, :2] * r32) * half + half
+    return ScreenTriangles(x, y, z, inv_w, np.arange(len(clip), dtype=np.int64), signed_area2(x, y), window)
+    ### END SOLUTION
