@@ -101,6 +101,39 @@ def quad_barycentrics(pixel, width, tri, b1, b2, grad, dx, dy):
     ### END SOLUTION
 
 
+@nb.njit(parallel=True, cache=True)
+def _count_covered(tri, chunk):
+    n = (tri.shape[0] + chunk - 1) // chunk
+    counts = np.zeros(n, np.int64)
+    for c in nb.prange(n):
+        k = 0
+        for i in range(c * chunk, min(tri.shape[0], (c + 1) * chunk)):
+            if tri[i] >= 0:
+                k += 1
+        counts[c] = k
+    return counts
+
+
+@nb.njit(parallel=True, cache=True)
+def _fill_covered(tri, chunk, starts, out):
+    for c in nb.prange(starts.shape[0] - 1):
+        k = starts[c]
+        for i in range(c * chunk, min(tri.shape[0], (c + 1) * chunk)):
+            if tri[i] >= 0:
+                out[k] = i
+                k += 1
+
+
+def covered_pixels(tri: np.ndarray, chunk: int = 16384) -> np.ndarray:
+    """``np.flatnonzero(tri >= 0)``, in parallel (ordered: chunks are counted, then filled)."""
+    counts = _count_covered(tri, chunk)
+    starts = np.zeros(len(counts) + 1, np.int64)
+    np.cumsum(counts, out=starts[1:])
+    out = np.empty(starts[-1], np.int64)
+    _fill_covered(tri, chunk, starts, out)
+    return out
+
+
 def group_by_draw(tri: np.ndarray, draw_of_tri: np.ndarray, n_draws: int, rows: np.ndarray) -> list[np.ndarray]:
     """Split fragment rows (indices into ``tri``, all with ``tri >= 0``) by the draw of their triangle.
 

@@ -28,7 +28,7 @@ import numpy as np
 
 from .blend import BlendState
 from .clip import ClippedTriangles
-from .fragment import barycentric_gradients, group_by_draw, interpolate, quad_barycentrics
+from .fragment import barycentric_gradients, covered_pixels, group_by_draw, interpolate, quad_barycentrics
 from .framebuffer import Framebuffer
 from .geometry import object_meshes
 from .mesh import Mesh
@@ -179,15 +179,14 @@ def opaque_pass(scene: Scene, draws: list[Draw], order, fb: Framebuffer) -> None
     """Draw opaque draws through the visibility buffer into ``fb`` (colour and depth)."""
     height, width = fb.depth.shape
     b = batch(draws, order)
-    vis = VisibilityBuffer.empty(width, height)
+    vis = VisibilityBuffer.empty(width, height, depth=fb.depth)  # the depth test writes the framebuffer's depth
     if scene.render.mode == "line":
         resolve_visibility(selected(scene, "line").stream(b.screen, b.edges, vis.depth, np.iinfo(np.int64).max), vis)
     else:
         selected(scene, "fill").fill(b.screen, vis)
     tri = vis.tri.ravel()
-    for pixels, rgba in shade(draws, b, np.flatnonzero(tri >= 0), tri, vis.b1.ravel(), vis.b2.ravel(), width=width):
+    for pixels, rgba in shade(draws, b, covered_pixels(tri), tri, vis.b1.ravel(), vis.b2.ravel(), width=width):
         fb.write(pixels, rgba)
-    fb.depth[...] = vis.depth
 
 
 def draw_frame(scene: Scene) -> Framebuffer:

@@ -77,9 +77,15 @@ class VisibilityBuffer:
     b2: np.ndarray
 
     @classmethod
-    def empty(cls, width: int, height: int) -> "VisibilityBuffer":
-        return cls(np.full((height, width), -1, np.int32), np.full((height, width), DEPTH_MAX, np.uint32),
-                   np.zeros((height, width), np.float32), np.zeros((height, width), np.float32))
+    def empty(cls, width: int, height: int, depth: np.ndarray | None = None) -> "VisibilityBuffer":
+        """Nothing drawn; ``depth`` (H, W) uint32, cleared, is used in place when given (a framebuffer's).
+
+        The barycentrics are left uninitialised: they are read only where ``tri >= 0``.
+        """
+        if depth is None:
+            depth = np.full((height, width), DEPTH_MAX, np.uint32)
+        return cls(np.full((height, width), -1, np.int32), depth,
+                   np.empty((height, width), np.float32), np.empty((height, width), np.float32))
 
 
 def to_depth24(z: float) -> int:

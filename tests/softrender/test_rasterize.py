@@ -35,8 +35,9 @@ def test_kernel_equals_reference(seed):
     ref = rasterize_reference(tris, w, h)
     np.testing.assert_array_equal(vis.tri, ref.tri)
     np.testing.assert_array_equal(vis.depth, ref.depth)
-    np.testing.assert_allclose(vis.b1, ref.b1, atol=1e-6)
-    np.testing.assert_allclose(vis.b2, ref.b2, atol=1e-6)
+    drawn = ref.tri >= 0  # barycentrics mean something only where a triangle was drawn
+    np.testing.assert_allclose(vis.b1[drawn], ref.b1[drawn], atol=1e-6)
+    np.testing.assert_allclose(vis.b2[drawn], ref.b2[drawn], atol=1e-6)
     assert (vis.tri >= 0).sum() > 50
 
 

@@ -130,8 +130,11 @@ def assert_same_fill(default, other, tris, width, height, bound):
     a, b = VisibilityBuffer.empty(width, height), VisibilityBuffer.empty(width, height)
     default.fill(tris, a)
     other.fill(tris, b)
-    for f in ("tri", "depth", "b1", "b2"):
+    for f in ("tri", "depth"):
         np.testing.assert_array_equal(getattr(b, f), getattr(a, f), err_msg=f)
+    drawn = a.tri >= 0  # barycentrics mean something only where a triangle was drawn
+    for f in ("b1", "b2"):
+        np.testing.assert_array_equal(getattr(b, f)[drawn], getattr(a, f)[drawn], err_msg=f)
     sa, sb = default.stream(tris, bound, 10 ** 9), other.stream(tris, bound, 10 ** 9)
     for f in ("pixel", "tri", "b1", "b2", "depth", "band_start"):
         np.testing.assert_array_equal(getattr(sb, f), getattr(sa, f), err_msg=f)
@@ -171,8 +174,9 @@ def test_fill_matches_the_reference_rasterizer(name, seed):
     ref = rasterize_reference(tris, w, h)
     np.testing.assert_array_equal(vis.tri, ref.tri)
     np.testing.assert_array_equal(vis.depth, ref.depth)
-    np.testing.assert_allclose(vis.b1, ref.b1, atol=1e-6)
-    np.testing.assert_allclose(vis.b2, ref.b2, atol=1e-6)
+    drawn = ref.tri >= 0  # barycentrics mean something only where a triangle was drawn
+    np.testing.assert_allclose(vis.b1[drawn], ref.b1[drawn], atol=1e-6)
+    np.testing.assert_allclose(vis.b2[drawn], ref.b2[drawn], atol=1e-6)
 
 
 @pytest.mark.parametrize("name", others("fill"))
