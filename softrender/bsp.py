@@ -77,7 +77,7 @@ class BSPTree:
                          self.root, np.asarray(eye_model, np.float64))
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _traverse(plane, front, back, tri_start, tri_count, node_tris, root, eye):
     out = np.empty(node_tris.shape[0], np.int64)
     k = 0
@@ -107,7 +107,7 @@ def _traverse(plane, front, back, tri_start, tri_count, node_tris, root, eye):
     return out[:k]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _distances(positions, triangles, tris, plane, eps):
     """Signed distances (n, 3) of the vertices of triangles ``tris`` to ``plane``, 0 within ``eps``."""
     d = np.empty((tris.shape[0], 3))

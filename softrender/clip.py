@@ -76,7 +76,7 @@ def plane_distances(clip: np.ndarray) -> np.ndarray:
     return d
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _clip_polygon(poly, wts, flags, n, plane_axis, plane_sign, out_poly, out_wts, out_flags):
     """One Sutherland-Hodgman pass: clip the n-gon ``poly`` (with weights and edge flags) against one plane.
 
@@ -105,7 +105,7 @@ def _clip_polygon(poly, wts, flags, n, plane_axis, plane_sign, out_poly, out_wts
     ### END SOLUTION
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def clip_triangles_kernel(tri_clip, axes, signs):
     """Clip each (3, 4) triangle of ``tri_clip`` against all planes; fan-triangulate the results.
 
@@ -158,7 +158,7 @@ def clip_triangles_kernel(tri_clip, axes, signs):
     ### END SOLUTION
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def drop_repeats(poly, wts, flags, n):
     """Merge consecutive vertices that are one point up to rounding (1e-12 of the polygon's size); returns n.
 
@@ -186,7 +186,7 @@ def drop_repeats(poly, wts, flags, n):
     return m
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def fan(poly, wts, flags, n, t, out_clip, out_w, out_src, out_edges, k):
     """Split the convex n-gon ``poly`` (source triangle ``t``) into a fan around vertex 0 at ``out[k:]``; returns k.
 

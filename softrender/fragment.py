@@ -18,7 +18,7 @@ import numba as nb
 import numpy as np
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, nogil=True)
 def interpolate(pixels, vis_tri, vis_b1, vis_b2, inv_w, weights, source, indices, varyings):
     """Interpolate ``varyings`` (n, c) at P fragments.
 
@@ -76,7 +76,7 @@ def barycentric_gradients(x: np.ndarray, y: np.ndarray, area2: np.ndarray) -> np
                      (y[:, 0] - y[:, 1]) * scale, (x[:, 1] - x[:, 0]) * scale], axis=1)
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, nogil=True)
 def quad_barycentrics(pixel, width, tri, b1, b2, grad, dx, dy):
     """Each fragment's triangle's barycentrics at pixel ``(x0 + dx, y0 + dy)`` of its 2 x 2 quad.
 
@@ -101,7 +101,7 @@ def quad_barycentrics(pixel, width, tri, b1, b2, grad, dx, dy):
     ### END SOLUTION
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, nogil=True)
 def _count_covered(tri, chunk):
     n = (tri.shape[0] + chunk - 1) // chunk
     counts = np.zeros(n, np.int64)
@@ -114,7 +114,7 @@ def _count_covered(tri, chunk):
     return counts
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, nogil=True)
 def _fill_covered(tri, chunk, starts, out):
     for c in nb.prange(starts.shape[0] - 1):
         k = starts[c]

@@ -47,7 +47,7 @@ class Framebuffer:
         return (self.depth[::-1] / DEPTH_MAX).astype(np.float64)
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, nogil=True)
 def _write_unorm8(color, pixels, rgba):
     for p in nb.prange(pixels.shape[0]):
         for c in range(4):

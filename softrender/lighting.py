@@ -31,14 +31,14 @@ def light_table(u: dict) -> np.ndarray:
     return t
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, nogil=True, inline="always")
 def _normalize3(x, y, z):
     n = math.sqrt(x * x + y * y + z * z)
     n = max(n, 1e-30)
     return x / n, y / n, z / n
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, nogil=True, inline="always")
 def _light_at(lights, i, px, py, pz):
     """Unit direction from the point towards light i, and the light arriving there."""
     if lights[i, 0] == LIGHT_DIRECTIONAL:
@@ -50,7 +50,7 @@ def _light_at(lights, i, px, py, pz):
     return dx * inv, dy * inv, dz * inv, lights[i, 4] * att, lights[i, 5] * att, lights[i, 6] * att
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, nogil=True)
 def light_points(model, world, normal, color, ambient, lights, eye, shininess, specular, alpha):
     """Lit, clamped colour (P, 4) float32 of P points, with ``alpha`` in the last channel.
 
@@ -87,7 +87,7 @@ def light_points(model, world, normal, color, ambient, lights, eye, shininess, s
     ### END SOLUTION
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, nogil=True)
 def with_alpha(rgb, alpha):
     """RGBA (P, 4) float32 from RGB (P, 3) and one alpha."""
     out = np.empty((rgb.shape[0], 4), np.float32)
@@ -105,7 +105,7 @@ def with_alpha(rgb, alpha):
 OREN_NAYAR, COOK_TORRANCE = 2, 3
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, nogil=True, inline="always")
 def oren_nayar_factor(a, b, ndl, ndv, ldv):
     """The simplified Oren-Nayar factor ``A + B max(0, L.V - (n.L)(n.V)) / max(n.L, n.V)``, for n.L > 0.
 
@@ -117,7 +117,7 @@ def oren_nayar_factor(a, b, ndl, ndv, ldv):
     return a + b * (max(0.0, ldv - ndl * ndv) / max(ndl, ndv))
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def beckmann(ndh, m):
     """Beckmann's microfacet distribution ``exp(-tan^2(a) / m^2) / (pi m^2 cos^4(a))``, ``cos(a) = n.h``."""
     if not (ndh > 0.0):
@@ -129,7 +129,7 @@ def beckmann(ndh, m):
     return math.exp(x) / (math.pi * m * m * c2 * c2)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def cook_torrance_brdf(ndl, ndv, ndh, vdh, m, f0):
     """The Cook-Torrance specular BRDF ``D F G / (4 (n.l)(n.v))``: Beckmann D, Schlick F, Cook-Torrance G.
 
@@ -147,7 +147,7 @@ def cook_torrance_brdf(ndl, ndv, ndh, vdh, m, f0):
     return beckmann(ndh, m) * fresnel * g / (4.0 * ndl * ndv)
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, nogil=True)
 def brdf_points(model, world, normal, color, ambient, lights, eye, p0, p1, p2, alpha):
     """Lit, clamped colour (P, 4) float32 under ``OREN_NAYAR`` or ``COOK_TORRANCE`` (or ``LAMBERT``).
 

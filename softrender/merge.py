@@ -29,7 +29,7 @@ import numpy as np
 BLEND, WRITE_DEPTH = 1, 2
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, nogil=True, inline="always")
 def _factor(code, sc, sa, dc, da, kc, ka, alpha_channel):
     """One blend factor in unorm8 (sc, dc, kc: this channel of the source, destination and constant colours)."""
     if code == 0:
@@ -64,14 +64,14 @@ def _factor(code, sc, sa, dc, da, kc, ka, alpha_channel):
     return 255 if alpha_channel else min(sa, 255 - da)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, nogil=True, inline="always")
 def _mul(a, b):
     """a * b / 255 rounded to nearest, exactly, for unorm8 a and b."""
     t = a * b + 128
     return (t + (t >> 8)) >> 8
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, nogil=True, inline="always")
 def _equation(eq, s, S, d, D):
     if eq == 0:
         r = _mul(s, S) + _mul(d, D)
@@ -86,12 +86,12 @@ def _equation(eq, s, S, d, D):
     return min(max(r, 0), 255)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, nogil=True, inline="always")
 def _unorm8(v):
     return np.uint8(min(max(v, 0.0), 1.0) * 255.0 + 0.5)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, nogil=True, inline="always")
 def _blend_channel(c, src, color, p, codes, constant, sa, da, ka):
     alpha = c == 3
     s = np.int64(_unorm8(np.float64(src[c])))
@@ -102,7 +102,7 @@ def _blend_channel(c, src, color, p, codes, constant, sa, da, ka):
     return np.uint8(_equation(codes[5] if alpha else codes[4], s, S, d, D))
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def blend_into(color, p, src, codes, constant):
     """Blend the float RGBA ``src`` (4,) into ``color[p]`` (uint8 RGBA) with one draw's state, in place."""
     sa = np.int64(_unorm8(np.float64(src[3])))
@@ -118,7 +118,7 @@ def blend_into(color, p, src, codes, constant):
     color[p, 3] = a
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, nogil=True)
 def merge_ordered(band_start, pixel, depth, draw, rgba, codes, constant, flags, depth_test, color, zbuf):
     """OpenGL's per-fragment operations in submission order: depth test (LESS), blend or replace, depth write."""
     ### BEGIN SOLUTION
@@ -146,7 +146,7 @@ def pixel_lists(pixel: np.ndarray, n_pixels: int, key: np.ndarray | None = None)
     return start, order
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, nogil=True)
 def resolve_back_to_front(start, order, depth, draw, rgba, codes, constant, zbuf, color):
     """The A-buffer resolve: each pixel's list, already sorted back to front, blended over the opaque colour.
 
@@ -168,7 +168,7 @@ _WEIGHTED_FINAL = np.array([7, 6, 0, 1, 0, 0], np.int64)   # colour: avg * (1 - 
 _NO_CONSTANT = np.zeros(4, np.float32)
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, nogil=True)
 def peel_layer(band_start, pixel, depth, opaque_depth, prev, chosen):
     """One depth-peeling pass: per pixel, the nearest fragment behind ``prev`` and in front of the opaque depth.
 
@@ -194,7 +194,7 @@ def peel_layer(band_start, pixel, depth, opaque_depth, prev, chosen):
     return counts.sum()
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, nogil=True)
 def composite_under(chosen, rgba, acc, prev, depth):
     """Add a peeled layer behind what is accumulated (front to back): ``acc += (1 - acc.a) * (a c, a)``."""
     for p in nb.prange(chosen.shape[0]):
@@ -209,7 +209,7 @@ def composite_under(chosen, rgba, acc, prev, depth):
         prev[p] = depth[f]
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, nogil=True)
 def finish_under(acc, color):
     """Blend the accumulated layers (premultiplied) over the opaque colour: one, one_minus_src_alpha."""
     for p in nb.prange(acc.shape[0]):
@@ -217,7 +217,7 @@ def finish_under(acc, color):
             blend_into(color, p, acc[p].astype(np.float32), _UNDER_FINAL, _NO_CONSTANT)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, nogil=True, inline="always")
 def weight(z_window, alpha, near, far):
     """McGuire and Bavoil's equation (7) weight, from the view-space distance of the fragment."""
     z_ndc = 2.0 * z_window - 1.0
@@ -225,7 +225,7 @@ def weight(z_window, alpha, near, far):
     return alpha * min(max(10.0 / (1e-5 + (z / 5.0) ** 2 + (z / 200.0) ** 6), 1e-2), 3e3)
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, nogil=True)
 def weighted_resolve(band_start, pixel, depth, rgba, near, far, color):
     """Weighted blended OIT: per pixel ``sum(w a c) / sum(w a)`` over the opaque colour by the revealage ``prod(1 - a)``."""
     n_pix = color.shape[0]

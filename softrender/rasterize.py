@@ -93,12 +93,12 @@ def to_depth24(z: float) -> int:
     return int(z * DEPTH_MAX + 0.5)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, nogil=True, inline="always")
 def _depth24(z):
     return np.uint32(z * DEPTH_MAX + 0.5)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, nogil=True, inline="always")
 def _edge(ax, ay, bx, by, s, tie_left_pos, tie_horiz_pos):
     """Coefficients of ``E(p) = A p.x + B p.y + C`` for the edge a -> b, and its tie bias (1 if it owns E == 0)."""
     A = s * (ay - by)
@@ -108,7 +108,7 @@ def _edge(ax, ay, bx, by, s, tie_left_pos, tie_horiz_pos):
     return A, B, C, 1 if owns else 0
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, nogil=True, inline="always")
 def _span(A, r, lo, hi):
     """Narrow [lo, hi] to the pixels x where ``A * (x * 256) + r > 0`` (one edge on one row)."""
     ### BEGIN SOLUTION (fill=barycentric)
@@ -122,7 +122,7 @@ def _span(A, r, lo, hi):
     ### END SOLUTION
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, nogil=True, inline="always")
 def _setup(X, Y, Z, area2, t, tie_left_pos, tie_horiz_pos):
     """Triangle setup: the three edge functions (edge i opposite vertex i), |area2| and the depth plane."""
     s = 1 if area2[t] > 0 else -1
@@ -133,7 +133,7 @@ def _setup(X, Y, Z, area2, t, tie_left_pos, tie_horiz_pos):
             float(area2[t] * s), Z[t, 0], Z[t, 1] - Z[t, 0], Z[t, 2] - Z[t, 0])
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, nogil=True, inline="always")
 def _row(e, y, xlo, xhi):
     """Row y of a set-up triangle ``e``: ``r1, r2`` (E_1, E_2 at x = 0 with their bias) and the covered span."""
     ### BEGIN SOLUTION (fill=barycentric)
@@ -150,7 +150,7 @@ def _row(e, y, xlo, xhi):
     ### END SOLUTION
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, nogil=True, inline="always")
 def _sample(e, x, r1, r2):
     """Barycentrics of vertices 1 and 2 and the 24-bit depth at pixel x of a row."""
     area = e[12]
@@ -159,7 +159,7 @@ def _sample(e, x, r1, r2):
     return l1, l2, _depth24(e[13] + l1 * e[14] + l2 * e[15])
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, nogil=True)
 def _fill_kernel(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
                  vis_tri, vis_depth, vis_b1, vis_b2):
     ### BEGIN SOLUTION (fill=barycentric)
@@ -183,7 +183,7 @@ def _fill_kernel(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_tri
     ### END SOLUTION
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, nogil=True)
 def _stream_kernel(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
                    bound, write, offsets, counts, out_pixel, out_tri, out_b1, out_b2, out_depth):
     """Every fragment (no depth test, except against ``bound``: fragments at or behind it cannot pass LESS).
@@ -322,7 +322,7 @@ def fragment_stream(tris: ScreenTriangles, bound: np.ndarray, cap: int, band_row
     return FragmentStream(*out, offsets)
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, nogil=True)
 def _resolve_kernel(band_start, pixel, tri, b1, b2, depth, vis_tri, vis_depth, vis_b1, vis_b2):
     ### BEGIN SOLUTION
     for band in nb.prange(band_start.shape[0] - 1):

@@ -275,7 +275,7 @@ def _load_cached(abspath: str, mtime_ns: int, size: int) -> Texture:
 # Sampling: the compiled loop
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _wrap(i, n, mode):
     if mode == REPEAT:
         return i % n  # numba follows Python: the result has the sign of n
@@ -285,7 +285,7 @@ def _wrap(i, n, mode):
     return m if m < n else 2 * n - 1 - m
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _nearest(data, off, w, h, s, t, wrap_s, wrap_t, out, p, weight):
     i = _wrap(int(math.floor(s * w)), w, wrap_s)
     j = _wrap(int(math.floor(t * h)), h, wrap_t)
@@ -294,7 +294,7 @@ def _nearest(data, off, w, h, s, t, wrap_s, wrap_t, out, p, weight):
         out[p, c] += weight * data[k, c]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _bilinear(data, off, w, h, s, t, wrap_s, wrap_t, out, p, weight):
     ### BEGIN SOLUTION
     u = s * w - 0.5
@@ -319,7 +319,7 @@ def _bilinear(data, off, w, h, s, t, wrap_s, wrap_t, out, p, weight):
     ### END SOLUTION
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, nogil=True)
 def sample_points(data, offsets, widths, heights, uv, lod, filt, wrap_s, wrap_t):
     """Sample P points: RGBA (P, 4) float32 in [0, 1].
 
@@ -361,7 +361,7 @@ def sample_points(data, offsets, widths, heights, uv, lod, filt, wrap_s, wrap_t)
     return out
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, nogil=True, inline="always")
 def fast_log2(x):
     """gallivm's ``lp_build_fast_log2``: ``e - 1 + m`` for ``x = m 2^e``, ``m`` in [1, 2); exact at powers of two."""
     if not (x > 0.0):
@@ -370,7 +370,7 @@ def fast_log2(x):
     return (e - 2) + 2.0 * m
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, nogil=True)
 def quad_lod(uv0, uv1, uv2, width, height):
     """Level of detail (P,) float64 from each fragment's quad coordinates (see the module docstring).
 

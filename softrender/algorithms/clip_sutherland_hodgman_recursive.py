@@ -24,7 +24,7 @@ _AXES = np.array([a for a, _ in PLANES], np.int64)
 _SIGNS = np.array([s for _, s in PLANES], np.float64)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def one_plane(poly, wts, flags, n, axis, sign):
     """Clip the n-gon against the plane ``w + sign * coordinate[axis] >= 0``: (poly, wts, flags, m)."""
     ### BEGIN SOLUTION
@@ -53,7 +53,7 @@ def one_plane(poly, wts, flags, n, axis, sign):
 
 # Not cached: numba's cache cannot reload a self-recursive function (it crashes), so these two are
 # compiled once per process, on first use.
-@nb.njit(cache=False)
+@nb.njit(cache=False, nogil=True)
 def clip_recursive(poly, wts, flags, n, p, axes, signs):
     """The n-gon clipped against planes ``p`` and after: (poly, wts, flags, m)."""
     ### BEGIN SOLUTION
@@ -64,7 +64,7 @@ def clip_recursive(poly, wts, flags, n, p, axes, signs):
     ### END SOLUTION
 
 
-@nb.njit(cache=False)
+@nb.njit(cache=False, nogil=True)
 def _kernel(tri_clip, axes, signs):
     m = tri_clip.shape[0]
     out_clip = np.empty((m * (MAX_POLY - 2), 3, 4))

@@ -21,7 +21,9 @@ The special cases, each handled by construction:
 - which part of each subject edge lies in ``R`` comes from Liang-Barsky on
   the *closed* rectangle (``t0 <= t1`` in [0, 1]), so a vertex on the border,
   an edge along the border and an edge through a corner are all inside, and
-  an intersection point is put exactly on the side it crosses;
+  an intersection point is put exactly on the side it crosses; a vertex
+  within rounding (1e-10 of the window's size) of a side is put on it, so an
+  edge along a side stays on it whatever the clip-space arithmetic did;
 - an entry or exit at a vertex is that vertex, never a second copy of it;
   a boundary that only touches ``R`` at a point is an exit there;
 - corners are those strictly between an exit and the next entry along ``R``'s
@@ -53,7 +55,7 @@ MAX_SUBJECT = 8   # a triangle cut by the near and far planes has at most 5 corn
 MAX_OUT = 24      # every subject edge gives at most two points, plus R's four corners
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _near_far(tri, poly, wts, flags):
     """Clip the triangle against ``z >= -w`` and ``z <= w`` (Sutherland-Hodgman); returns the corner count."""
     ### BEGIN SOLUTION
@@ -96,7 +98,7 @@ def _near_far(tri, poly, wts, flags):
     ### END SOLUTION
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _liang_barsky(ax, ay, bx, by, width, height):
     """The part ``[t0, t1]`` of segment a -> b inside the closed rectangle, the sides it enters and leaves by.
 
@@ -132,7 +134,7 @@ def _liang_barsky(ax, ay, bx, by, width, height):
     ### END SOLUTION
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, nogil=True, inline="always")
 def _on_side(ax, ay, bx, by, t, side, width, height):
     """The point at t on a -> b, put exactly on ``side`` when it lies on one (and never outside R)."""
     x, y = ax + t * (bx - ax), ay + t * (by - ay)
@@ -147,7 +149,7 @@ def _on_side(ax, ay, bx, by, t, side, width, height):
     return min(max(x, 0.0), width), min(max(y, 0.0), height)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _perimeter(x, y, width, height):
     """Where a point of R's boundary lies along it, counter-clockwise from corner (0, 0)."""
     d = np.array([y, width - x, height - y, x])  # distance to the bottom, right, top, left side
@@ -161,7 +163,7 @@ def _perimeter(x, y, width, height):
     return 2.0 * width + height + (height - y)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _inside_subject(sx, sy, n, orient, x, y):
     """Whether (x, y) lies in the convex subject polygon (closed, up to rounding)."""
     scale = 1.0
@@ -175,7 +177,7 @@ def _inside_subject(sx, sy, n, orient, x, y):
     return True
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _contains_window(sx, sy, n, orient, width, height):
     """Whether R lies in the subject: all four of its corners do (both are convex)."""
     return (_inside_subject(sx, sy, n, orient, 0.0, 0.0) and _inside_subject(sx, sy, n, orient, width, 0.0)
@@ -185,7 +187,7 @@ def _contains_window(sx, sy, n, orient, width, height):
 VERTEX, ON_EDGE, CORNER = 0, 1, 2
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _walk(lam_from, lam_to, orient, around, width, height, kind, px, py, along, m):
     """Append R's corners met going along R's boundary from one point to another, in the subject's sense.
 
@@ -212,7 +214,7 @@ def _walk(lam_from, lam_to, orient, around, width, height, kind, px, py, along, 
     ### END SOLUTION
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _clip_subject(sx, sy, n, width, height, kind, edge, param, px, py, along):
     """Weiler-Atherton: the subject polygon (window coordinates) clipped to R, as a list of points.
 
@@ -317,7 +319,7 @@ def _clip_subject(sx, sy, n, width, height, kind, edge, param, px, py, along):
     ### END SOLUTION
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _kernel(tri_clip, width, height):
     m = tri_clip.shape[0]
     cap = m * (MAX_OUT - 2)
@@ -338,10 +340,14 @@ def _kernel(tri_clip, width, height):
         n = drop_repeats(poly, wts, flags, _near_far(tri_clip[t], poly, wts, flags))
         if n < 3:
             continue
-        for i in range(n):  # to the window
+        eps = 1e-10 * max(width, height)
+        for i in range(n):  # to the window; a vertex on a side up to rounding is put on it
             iw[i] = 1.0 / poly[i, 3]
             sx[i] = (poly[i, 0] * iw[i] + 1.0) * (0.5 * width)
             sy[i] = (poly[i, 1] * iw[i] + 1.0) * (0.5 * height)
+            for v, side in ((sx, 0.0), (sx, width), (sy, 0.0), (sy, height)):
+                if abs(v[i] - side) <= eps:
+                    v[i] = side
         q = _clip_subject(sx, sy, n, width, height, kind, edge, param, px, py, along)
         # The largest triangle of the subject's fan, for corners of R.
         best, best_area = 1, -1.0

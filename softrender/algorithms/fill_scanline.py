@@ -36,13 +36,13 @@ from ..viewport import FIXED_ONE
 assert TIE_LEFT_A_POSITIVE and TIE_HORIZONTAL_B_POSITIVE  # the one fill rule this module implements
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, nogil=True, inline="always")
 def _first_at_or_right(n, d):
     """The first pixel whose centre lies at or right of x* = n / d (d > 0)."""
     return -((-(n - 128 * d)) // (256 * d))  # ceil((x* - 128) / 256)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _spans(X, Y, t, row_lo, row_hi, width, out_y, out_x0, out_x1):
     """The covered span of every row of triangle ``t`` within [row_lo, row_hi]: (y, x0, x1) rows; returns how many."""
     ### BEGIN SOLUTION
@@ -98,7 +98,7 @@ def _spans(X, Y, t, row_lo, row_hi, width, out_y, out_x0, out_x1):
     ### END SOLUTION
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, nogil=True)
 def _scanline_kernel(X, Y, Z, area2, band_rows, band_start, band_tris, bound, write, fill,
                      offsets, counts, out_pixel, out_tri, out_b1, out_b2, out_depth,
                      vis_tri, vis_depth, vis_b1, vis_b2):

@@ -23,7 +23,7 @@ from ..variants import LineAlgorithm, register
 from .lines import line_stream
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def bresenham_pixels(ax, ay, bx, by, width, height, px, py, cov):
     """The pixels from the one holding (ax, ay) to the one holding (bx, by); returns their number."""
     ### BEGIN SOLUTION

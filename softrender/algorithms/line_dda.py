@@ -22,7 +22,7 @@ from ..variants import LineAlgorithm, register
 from .lines import line_stream
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def dda_pixels(ax, ay, bx, by, width, height, px, py, cov):
     """The DDA's pixels from (ax, ay) to (bx, by), both end pixels included; returns their number."""
     ### BEGIN SOLUTION

@@ -44,20 +44,20 @@ ZERO = F32(0.0)
 ONE = F32(1.0)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, nogil=True, inline="always")
 def _pos(v):
     """The sign test of the rule: True for v >= 0 (so for -0.0 too)."""
     return v >= ZERO
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, nogil=True, inline="always")
 def _snap(v):
     """A window coordinate in 1/256 pixel, on the grid whose origin is the centre of pixel 0 (round half away)."""
     f = F32(256.0) * (v - HALF)
     return int(f + HALF) if f >= ZERO else int(f - HALF)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, nogil=True, inline="always")
 def _inside(xs, ys, sx, sy):
     """Whether sample (sx, sy) (1/256 pixel) lies in the clockwise quad ``xs``, ``ys``, ties by the fill rule.
 
@@ -73,7 +73,7 @@ def _inside(xs, ys, sx, sy):
     return True
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, nogil=True, inline="always")
 def _fill_quad(xs, ys, x_major, px, py, cov):
     """The samples inside the quad: along its major axis, the few nearest its lower (or left) side."""
     n = 0
@@ -92,7 +92,7 @@ def _fill_quad(xs, ys, x_major, px, py, cov):
     return n
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def diamond_pixels(ax, ay, bx, by, width, height, px, py, cov):
     """The pixels the segment (ax, ay) -> (bx, by) exits, by the diamond-exit rule; returns their number."""
     ### BEGIN SOLUTION

@@ -24,7 +24,7 @@ from ..variants import LineAlgorithm, register
 from .lines import line_stream
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, nogil=True, inline="always")
 def _plot(px, py, cov, n, x, y, c, steep):
     if steep:
         px[n], py[n] = y, x
@@ -34,7 +34,7 @@ def _plot(px, py, cov, n, x, y, c, steep):
     return n + 1
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def wu_pixels(ax, ay, bx, by, width, height, px, py, cov):
     """Wu's pixels from (ax, ay) to (bx, by) with their coverage in [0, 1]; returns their number."""
     ### BEGIN SOLUTION

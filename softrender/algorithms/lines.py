@@ -47,7 +47,7 @@ EDGE_FLAG = np.array([2, 0, 1], np.int64)
 _PROBE = (np.zeros(16, np.int64), np.zeros(16, np.int64), np.zeros(16, np.float32))
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _edge_fragments(pixels, X, Y, WX, WY, Z, edges, width, height, bound, write,
                     out_pixel, out_tri, out_b1, out_b2, out_depth, out_cov):
     """Draw every flagged edge with ``pixels``; count (with ``write``, store) the fragments nearer than ``bound``."""
