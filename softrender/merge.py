@@ -138,11 +138,39 @@ def merge_ordered(band_start, pixel, depth, draw, rgba, codes, constant, flags, 
     ### END SOLUTION
 
 
-def pixel_lists(pixel: np.ndarray, n_pixels: int, key: np.ndarray | None = None):
-    """Group fragments by pixel (CSR): ``(start (n_pixels + 1,), order)``; within a pixel by ``key``, then by order."""
-    order = np.lexsort((key, pixel)) if key is not None else np.argsort(pixel, kind="stable")
+@nb.njit(cache=True, nogil=True)
+def _bucket(pixel, start):
+    """Counting sort: fragment indices grouped by pixel, each pixel's in stream order."""
+    fill = start[:-1].copy()
+    order = np.empty(pixel.shape[0], np.int64)
+    for f in range(pixel.shape[0]):
+        p = pixel[f]
+        order[fill[p]] = f
+        fill[p] += 1
+    return order
+
+
+@nb.njit(parallel=True, cache=True, nogil=True)
+def _sort_lists_back_to_front(start, order, depth):
+    """Each pixel's list by depth, farthest first; equal depths keep stream order (insertion sort: lists are short)."""
+    for p in nb.prange(start.shape[0] - 1):
+        for j in range(start[p] + 1, start[p + 1]):
+            f = order[j]
+            k = j - 1
+            while k >= start[p] and depth[order[k]] < depth[f]:
+                order[k + 1] = order[k]
+                k -= 1
+            order[k + 1] = f
+
+
+def pixel_lists(pixel: np.ndarray, n_pixels: int, depth: np.ndarray | None = None):
+    """Group fragments by pixel (CSR): ``(start (n_pixels + 1,), order)``, each list in stream order, or with
+    ``depth`` back to front (farthest first, equal depths in stream order)."""
     start = np.zeros(n_pixels + 1, np.int64)
     np.cumsum(np.bincount(pixel, minlength=n_pixels), out=start[1:])
+    order = _bucket(pixel, start)
+    if depth is not None:
+        _sort_lists_back_to_front(start, order, depth)
     return start, order
 
 

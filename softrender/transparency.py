@@ -257,7 +257,7 @@ def draw_abuffer(scene, draws, order, fb) -> None:
     codes, constant, _ = draw_states(scene, draws)
     n_pix = fb.depth.size
     # back to front: larger depth first; equal depths keep submission order
-    start, lists = pixel_lists(frags.pixel, n_pix, key=-frags.depth.astype(np.int64))
+    start, lists = pixel_lists(frags.pixel, n_pix, depth=frags.depth)
     resolve_back_to_front(start, lists, frags.depth, b.draw[frags.tri], rgba, codes, constant,
                           fb.depth.reshape(-1), fb.color.reshape(-1, 4))
 
