@@ -214,6 +214,7 @@ def test_every_case_by_hand(name):
         "sliver through the centre": [c(W / 2, -20), c(W / 2 + 1e-6, H + 20), c(W / 2, H / 2)],
         "corner on the far plane": [c(0.0, 0.0, FAR), c(0.0, -23.0, 1.0), c(W, 1.5 * H, NEAR)],
         "vertex on the near plane at a corner": [c(0.0, 0.0, NEAR), c(0.0, H, NEAR), c(W, H + 0.5, NEAR)],
+        "edge along a side from a corner on the far plane": [c(0.0, 0.0, FAR), c(0.0, H, 2.0), c(W, -0.5, 0.375)],
     }
     for label, tri in cases.items():
         tris = np.array([tri])
