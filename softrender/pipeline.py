@@ -127,7 +127,9 @@ def batch(draws: list[Draw], order) -> Batch:
     cat = lambda f: np.concatenate([f(d) for d in parts])
     screen = ScreenTriangles(cat(lambda d: d.screen.x), cat(lambda d: d.screen.y), cat(lambda d: d.screen.z),
                              cat(lambda d: d.screen.inv_w), cat(lambda d: d.screen.prim),
-                             cat(lambda d: d.screen.area2))
+                             cat(lambda d: d.screen.area2),
+                             cat(lambda d: d.screen.window) if all(d.screen.window is not None for d in parts)
+                             else None)
     return Batch(screen, np.concatenate([np.full(len(draws[i].screen), i, np.int64) for i in order]),
                  cat(lambda d: d.triangles.weights[d.screen.prim]), cat(lambda d: d.triangles.source[d.screen.prim]),
                  cat(lambda d: d.triangles.edges[d.screen.prim]))
