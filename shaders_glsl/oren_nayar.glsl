@@ -5,22 +5,9 @@
 
 uniform float sigma;
 
-#if defined VERTEX_SHADER
-out vec3 v_world;
-out vec3 v_normal;
-out vec3 v_color;
-void main() {
-    vec4 world = world_position();
-    gl_Position = view_proj * world;
-    v_world = world.xyz;
-    v_normal = world_normal();
-    v_color = unlit_color();
-}
-#elif defined FRAGMENT_SHADER
-in vec3 v_world;
-in vec3 v_normal;
-in vec3 v_color;
-out vec4 frag_color;
+#include "per_fragment.glsl"
+
+#if defined FRAGMENT_SHADER
 void main() {
     vec3 n = normalize(v_normal);
     vec3 V = normalize(eye - v_world);
