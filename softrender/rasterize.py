@@ -220,6 +220,36 @@ def _stream_kernel(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_t
     ### END SOLUTION
 
 
+@nb.njit(parallel=True, cache=True, nogil=True)
+def _span_counts(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
+                 height, counts):
+    """Each band's covered pixels before any depth test (row spans only): an upper bound of its fragments."""
+    for band in nb.prange(band_start.shape[0] - 1):
+        row_lo = band * band_rows
+        row_hi = min(height, row_lo + band_rows) - 1
+        n = 0
+        for j in range(band_start[band], band_start[band + 1]):
+            t = band_tris[j]
+            e = _setup(X, Y, Z, area2, t, tie_left_pos, tie_horiz_pos)
+            for y in range(max(y0[t], row_lo), min(y1[t], row_hi) + 1):
+                _, _, xa, xb = _row(e, y, x0[t], x1[t])
+                n += max(xb - xa + 1, 0)
+        counts[band] = n
+
+
+@nb.njit(parallel=True, cache=True, nogil=True)
+def _compact(src_start, counts, dst_start, arrays_in, arrays_out):
+    """Copy each band's ``counts[i]`` fragments from ``src_start[i]`` to ``dst_start[i]``, for every array."""
+    for band in nb.prange(counts.shape[0]):
+        a, b = src_start[band], dst_start[band]
+        for k in range(counts[band]):
+            arrays_out[0][b + k] = arrays_in[0][a + k]
+            arrays_out[1][b + k] = arrays_in[1][a + k]
+            arrays_out[2][b + k] = arrays_in[2][a + k]
+            arrays_out[3][b + k] = arrays_in[3][a + k]
+            arrays_out[4][b + k] = arrays_in[4][a + k]
+
+
 def bin_by_band(y0: np.ndarray, y1: np.ndarray, empty: np.ndarray, band_rows: int, height: int):
     """Lists of the triangles overlapping each band of rows, in submission order (CSR: starts, ids)."""
     n_bands = (height + band_rows - 1) // band_rows
@@ -308,17 +338,28 @@ def fragment_stream(tris: ScreenTriangles, bound: np.ndarray, cap: int, band_row
     x0, x1, y0, y1 = pixel_bounds(tris, width, height)
     start, band_tris = bin_by_band(y0, y1, (x0 > x1) | (y0 > y1), band_rows, height)
     args = (tris.x, tris.y, tris.z, tris.area2, x0, x1, y0, y1, band_rows, start, band_tris,
-            TIE_LEFT_A_POSITIVE, TIE_HORIZONTAL_B_POSITIVE, bound)
-    _stream_kernel(*args, False, np.zeros(n_bands, np.int64), counts, empty_i64, empty_i32, empty_f32, empty_f32,
-                   empty_u32)
+            TIE_LEFT_A_POSITIVE, TIE_HORIZONTAL_B_POSITIVE)
+    # One rasterizing pass: room for every covered pixel of each band (row spans are cheap to count), then the
+    # bands' fragments that pass ``bound`` are packed together if the depth test dropped any.
+    upper = np.zeros(n_bands, np.int64)
+    _span_counts(*args, height, upper)
+    room = np.zeros(n_bands + 1, np.int64)
+    np.cumsum(upper, out=room[1:])
+    if room[-1] > cap:  # too much room: count exactly, then maybe refuse
+        _stream_kernel(*args, bound, False, np.zeros(n_bands, np.int64), counts, empty_i64, empty_i32, empty_f32,
+                       empty_f32, empty_u32)
+        room[1:] = np.cumsum(counts)
+        if room[-1] > cap:
+            raise TooManyFragments(f"{room[-1]} fragments, more than the cap of {cap}")
+    out = (np.empty(room[-1], np.int64), np.empty(room[-1], np.int32), np.empty(room[-1], np.float32),
+           np.empty(room[-1], np.float32), np.empty(room[-1], np.uint32))
+    _stream_kernel(*args, bound, True, room[:-1], counts, *out)
     offsets = np.zeros(n_bands + 1, np.int64)
     np.cumsum(counts, out=offsets[1:])
-    total = int(offsets[-1])
-    if total > cap:
-        raise TooManyFragments(f"{total} fragments, more than the cap of {cap}")
-    out = (np.empty(total, np.int64), np.empty(total, np.int32), np.empty(total, np.float32),
-           np.empty(total, np.float32), np.empty(total, np.uint32))
-    _stream_kernel(*args, True, offsets[:-1], counts, *out)
+    if offsets[-1] < room[-1]:
+        packed = tuple(np.empty(offsets[-1], a.dtype) for a in out)
+        _compact(room[:-1], counts, offsets[:-1], out, packed)
+        out = packed
     return FragmentStream(*out, offsets)
 
 
