@@ -65,6 +65,53 @@ def interpolate(pixels, vis_tri, vis_b1, vis_b2, inv_w, weights, source, indices
     ### END SOLUTION
 
 
+RUN_CHUNK = 4096  # fragments per task of interpolate_runs
+
+
+@nb.njit(parallel=True, cache=True, nogil=True)
+def interpolate_runs(pixels, vis_tri, vis_b1, vis_b2, inv_w, weights, source, indices, varyings):
+    """:func:`interpolate` for fragments that come in runs of one triangle (a fragment stream).
+
+    The same weights, regrouped: ``value = q @ (W @ V)`` with ``M = W @ V``
+    (3, c) computed once per run instead of ``(q @ W) @ V`` per fragment, so
+    a fragment costs 3c multiply-adds and no vertex gathers. Equal to
+    :func:`interpolate` up to float64 rounding (tested); slower than it where
+    runs are a pixel or two long (small triangles in a visibility buffer),
+    which is why the visibility buffer keeps :func:`interpolate`.
+    """
+    P = pixels.shape[0]
+    c = varyings.shape[1]
+    out = np.empty((P, c), np.float32)
+    for chunk in nb.prange((P + RUN_CHUNK - 1) // RUN_CHUNK):
+        M = np.empty((3, c))
+        last = -1
+        iw0 = iw1 = iw2 = 0.0
+        for p in range(chunk * RUN_CHUNK, min(P, (chunk + 1) * RUN_CHUNK)):
+            i = pixels[p]
+            t = vis_tri[i]
+            if t != last:
+                last = t
+                iw0, iw1, iw2 = inv_w[t, 0], inv_w[t, 1], inv_w[t, 2]
+                src = source[t]
+                v0, v1, v2 = indices[src, 0], indices[src, 1], indices[src, 2]
+                for j in range(3):
+                    w0, w1, w2 = weights[t, j, 0], weights[t, j, 1], weights[t, j, 2]
+                    for k in range(c):
+                        M[j, k] = w0 * varyings[v0, k] + w1 * varyings[v1, k] + w2 * varyings[v2, k]
+            l1 = np.float64(vis_b1[i])
+            l2 = np.float64(vis_b2[i])
+            q0 = (1.0 - l1 - l2) * iw0
+            q1 = l1 * iw1
+            q2 = l2 * iw2
+            s = q0 + q1 + q2
+            q0 /= s
+            q1 /= s
+            q2 /= s
+            for k in range(c):
+                out[p, k] = q0 * M[0, k] + q1 * M[1, k] + q2 * M[2, k]
+    return out
+
+
 def barycentric_gradients(x: np.ndarray, y: np.ndarray, area2: np.ndarray) -> np.ndarray:
     """Screen-space gradients of the barycentrics of vertices 1 and 2, per pixel: (k, 4) float64.
 
@@ -132,6 +179,15 @@ def covered_pixels(tri: np.ndarray, chunk: int = 16384) -> np.ndarray:
     out = np.empty(starts[-1], np.int64)
     _fill_covered(tri, chunk, starts, out)
     return out
+
+
+@nb.njit(parallel=True, cache=True, nogil=True)
+def scatter_rows(out, rows, values):
+    """``out[rows] = values`` for (P, c) arrays, in parallel (numpy's fancy assignment is a slow single loop)."""
+    for i in nb.prange(rows.shape[0]):
+        r = rows[i]
+        for c in range(values.shape[1]):
+            out[r, c] = values[i, c]
 
 
 def group_by_draw(tri: np.ndarray, draw_of_tri: np.ndarray, n_draws: int, rows: np.ndarray) -> list[np.ndarray]:

@@ -27,6 +27,7 @@ import numba as nb
 import numpy as np
 
 BLEND, WRITE_DEPTH = 1, 2
+_NO_STATE = (np.int64(0),) * 6  # before a band's first blended fragment loads its draw's state
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
@@ -91,31 +92,87 @@ def _unorm8(v):
     return np.uint8(min(max(v, 0.0), 1.0) * 255.0 + 0.5)
 
 
+@nb.njit(cache=True, nogil=True)
+def _channel(src, dst, eq, s, sa, d, da, k, ka, alpha):
+    """One channel of the blend stage: ``eq(s * F_src, d * F_dst)`` in unorm8, saturated."""
+    return _equation(eq, s, _factor(src, s, sa, d, da, k, ka, alpha), d, _factor(dst, s, sa, d, da, k, ka, alpha))
+
+
 @nb.njit(cache=True, nogil=True, inline="always")
-def _blend_channel(c, src, color, p, codes, constant, sa, da, ka):
-    alpha = c == 3
-    s = np.int64(_unorm8(np.float64(src[c])))
-    d = np.int64(color[p, c])
-    k = np.int64(_unorm8(np.float64(constant[c])))
-    S = _factor(codes[2] if alpha else codes[0], s, sa, d, da, k, ka, alpha)
-    D = _factor(codes[3] if alpha else codes[1], s, sa, d, da, k, ka, alpha)
-    return np.uint8(_equation(codes[5] if alpha else codes[4], s, S, d, D))
+def _blend_values(s0, s1, s2, s3, d0, d1, d2, d3, state, k0, k1, k2, k3):
+    """The blend stage on unorm8 values: source ``s``, destination ``d``, blend colour ``k``; returns the result.
+
+    ``state`` is one draw's six codes as a tuple (src, dst, src_alpha,
+    dst_alpha, equation, equation_alpha): scalars, so a loop that keeps them
+    across fragments of one draw does not reload them after every store. The
+    over operator's colour (``src_alpha``, ``one_minus_src_alpha``, add) and
+    its usual alpha factors (``one`` or ``src_alpha``, ``one_minus_src_alpha``,
+    add) are written out as the same arithmetic the general path does: what
+    llvmpipe's blend code, compiled per state, also comes to.
+    """
+    src, dst, src_a, dst_a, eq, eq_a = state
+    if eq == 0 and src == 6 and dst == 7:
+        t = 255 - s3
+        r0 = min(_mul(s0, s3) + _mul(d0, t), 255)
+        r1 = min(_mul(s1, s3) + _mul(d1, t), 255)
+        r2 = min(_mul(s2, s3) + _mul(d2, t), 255)
+    else:
+        r0 = _channel(src, dst, eq, s0, s3, d0, d3, k0, k3, False)
+        r1 = _channel(src, dst, eq, s1, s3, d1, d3, k1, k3, False)
+        r2 = _channel(src, dst, eq, s2, s3, d2, d3, k2, k3, False)
+    if eq_a == 0 and dst_a == 7 and (src_a == 1 or src_a == 6):
+        r3 = min((s3 if src_a == 1 else _mul(s3, s3)) + _mul(d3, 255 - s3), 255)
+    else:
+        r3 = _channel(src_a, dst_a, eq_a, s3, s3, d3, d3, k3, k3, True)
+    return r0, r1, r2, r3
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _load(color, p):
+    return np.int64(color[p, 0]), np.int64(color[p, 1]), np.int64(color[p, 2]), np.int64(color[p, 3])
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _store(color, p, r0, r1, r2, r3):
+    color[p, 0] = np.uint8(r0)
+    color[p, 1] = np.uint8(r1)
+    color[p, 2] = np.uint8(r2)
+    color[p, 3] = np.uint8(r3)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _blend_unorm(color, p, s0, s1, s2, s3, state, k0, k1, k2, k3):
+    """Blend the unorm8 source ``s0..s3`` into ``color[p]`` in place (see :func:`_blend_values`)."""
+    d0, d1, d2, d3 = _load(color, p)
+    r0, r1, r2, r3 = _blend_values(s0, s1, s2, s3, d0, d1, d2, d3, state, k0, k1, k2, k3)
+    _store(color, p, r0, r1, r2, r3)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _state(codes, d):
+    return codes[d, 0], codes[d, 1], codes[d, 2], codes[d, 3], codes[d, 4], codes[d, 5]
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _source(rgba, f):
+    """Fragment ``f``'s float RGBA as unorm8 (int64)."""
+    return (np.int64(_unorm8(np.float64(rgba[f, 0]))), np.int64(_unorm8(np.float64(rgba[f, 1]))),
+            np.int64(_unorm8(np.float64(rgba[f, 2]))), np.int64(_unorm8(np.float64(rgba[f, 3]))))
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _constant(constant, d):
+    """Draw ``d``'s blend colour as unorm8 (int64)."""
+    return (np.int64(_unorm8(np.float64(constant[d, 0]))), np.int64(_unorm8(np.float64(constant[d, 1]))),
+            np.int64(_unorm8(np.float64(constant[d, 2]))), np.int64(_unorm8(np.float64(constant[d, 3]))))
 
 
 @nb.njit(cache=True, nogil=True)
 def blend_into(color, p, src, codes, constant):
     """Blend the float RGBA ``src`` (4,) into ``color[p]`` (uint8 RGBA) with one draw's state, in place."""
-    sa = np.int64(_unorm8(np.float64(src[3])))
-    da = np.int64(color[p, 3])
-    ka = np.int64(_unorm8(np.float64(constant[3])))
-    r = _blend_channel(0, src, color, p, codes, constant, sa, da, ka)
-    g = _blend_channel(1, src, color, p, codes, constant, sa, da, ka)
-    b = _blend_channel(2, src, color, p, codes, constant, sa, da, ka)
-    a = _blend_channel(3, src, color, p, codes, constant, sa, da, ka)
-    color[p, 0] = r
-    color[p, 1] = g
-    color[p, 2] = b
-    color[p, 3] = a
+    s0, s1, s2, s3 = _source(src.reshape(1, 4), 0)
+    k0, k1, k2, k3 = _constant(constant.reshape(1, 4), 0)
+    _blend_unorm(color, p, s0, s1, s2, s3, _state(codes.reshape(1, 6), 0), k0, k1, k2, k3)
 
 
 @nb.njit(parallel=True, cache=True, nogil=True)
@@ -123,13 +180,20 @@ def merge_ordered(band_start, pixel, depth, draw, rgba, codes, constant, flags, 
     """OpenGL's per-fragment operations in submission order: depth test (LESS), blend or replace, depth write."""
     ### BEGIN SOLUTION
     for band in nb.prange(band_start.shape[0] - 1):
+        last = -1  # the draw whose state is in state, k0..k3
+        state = _NO_STATE
+        k0 = k1 = k2 = k3 = np.int64(0)
         for f in range(band_start[band], band_start[band + 1]):
             p = pixel[f]
             if depth_test and not depth[f] < zbuf[p]:
                 continue
             d = draw[f]
             if flags[d] & BLEND:
-                blend_into(color, p, rgba[f], codes[d], constant[d])
+                if d != last:
+                    last, state = d, _state(codes, d)
+                    k0, k1, k2, k3 = _constant(constant, d)
+                s0, s1, s2, s3 = _source(rgba, f)
+                _blend_unorm(color, p, s0, s1, s2, s3, state, k0, k1, k2, k3)
             else:
                 for c in range(4):
                     color[p, c] = _unorm8(np.float64(rgba[f, c]))
@@ -176,9 +240,10 @@ def pixel_lists(pixel: np.ndarray, n_pixels: int, depth: np.ndarray | None = Non
 
 @nb.njit(parallel=True, cache=True, nogil=True)
 def resolve_back_to_front(start, order, depth, draw, rgba, codes, constant, zbuf, color):
-    """The A-buffer resolve: each pixel's list, already sorted back to front, blended over the opaque colour.
+    """The A-buffer resolve, plainly: each pixel's list (CSR from :func:`pixel_lists`, already sorted back to
+    front) blended over the opaque colour; fragments at or behind the opaque depth are dropped.
 
-    Fragments at or behind the opaque depth are dropped.
+    The reference :func:`resolve_abuffer` is tested against.
     """
     ### BEGIN SOLUTION
     for p in nb.prange(start.shape[0] - 1):
@@ -188,6 +253,71 @@ def resolve_back_to_front(start, order, depth, draw, rgba, codes, constant, zbuf
                 d = draw[f]
                 blend_into(color, p, rgba[f], codes[d], constant[d])
     ### END SOLUTION
+
+
+@nb.njit(parallel=True, cache=True, nogil=True)
+def resolve_abuffer(band_start, pixel, depth, tri, draw_of_tri, rgba, codes, constant, zbuf, color):
+    """The A-buffer, built and resolved band by band: what ``pixel_lists`` + ``resolve_back_to_front`` do, fused.
+
+    A band's fragments (``band_start[i]:band_start[i + 1]``) are all the
+    fragments of its pixels, so each thread groups its band's fragments by
+    pixel (counting sort over the band's pixel span), drops those at or
+    behind the opaque depth, sorts each list back to front (insertion sort,
+    equal depths in stream order) and blends it over the opaque colour, all
+    while the band's fragments are in its cache. ``draw_of_tri`` maps the
+    fragments' triangles to their draws' blend state.
+    """
+    for band in nb.prange(band_start.shape[0] - 1):
+        lo, hi = band_start[band], band_start[band + 1]
+        if hi == lo:
+            continue
+        last = -1  # the draw whose state is in state, k0..k3
+        state = _NO_STATE
+        k0 = k1 = k2 = k3 = np.int64(0)
+        p0, p1 = pixel[lo], pixel[lo]
+        for f in range(lo, hi):
+            p0 = min(p0, pixel[f])
+            p1 = max(p1, pixel[f])
+        n = p1 - p0 + 1
+        start = np.zeros(n + 1, np.int64)
+        for f in range(lo, hi):
+            start[pixel[f] - p0 + 1] += 1
+        for q in range(n):
+            start[q + 1] += start[q]
+        fill = start[:-1].copy()
+        lists = np.empty(hi - lo, np.int64)
+        for f in range(lo, hi):
+            q = pixel[f] - p0
+            lists[fill[q]] = f
+            fill[q] += 1
+        ### BEGIN SOLUTION
+        for q in range(n):  # each pixel's list: drop what the opaque surface hides, sort back to front, blend
+            a, b = start[q], start[q + 1]
+            if a == b:
+                continue
+            p = p0 + q
+            z = zbuf[p]
+            m = a  # lists[a:m]: the kept fragments so far, farthest first
+            for j in range(a, b):
+                f = lists[j]
+                if depth[f] < z:
+                    k = m - 1
+                    while k >= a and depth[lists[k]] < depth[f]:
+                        lists[k + 1] = lists[k]
+                        k -= 1
+                    lists[k + 1] = f
+                    m += 1
+            d0, d1, d2, d3 = _load(color, p)  # the pixel stays in registers while its list is blended
+            for j in range(a, m):
+                f = lists[j]
+                d = draw_of_tri[tri[f]]
+                if d != last:
+                    last, state = d, _state(codes, d)
+                    k0, k1, k2, k3 = _constant(constant, d)
+                s0, s1, s2, s3 = _source(rgba, f)
+                d0, d1, d2, d3 = _blend_values(s0, s1, s2, s3, d0, d1, d2, d3, state, k0, k1, k2, k3)
+            _store(color, p, d0, d1, d2, d3)
+        ### END SOLUTION
 
 
 # Final composites as OpenGL's blend stage does them on RGBA8: (src factor, dst factor) for colour and alpha.

@@ -28,9 +28,11 @@ import numpy as np
 
 from .blend import BlendState
 from .clip import ClippedTriangles
-from .fragment import barycentric_gradients, covered_pixels, group_by_draw, interpolate, quad_barycentrics
+from .fragment import (barycentric_gradients, covered_pixels, group_by_draw, interpolate, interpolate_runs,
+                       quad_barycentrics)
 from .framebuffer import Framebuffer
 from .geometry import object_meshes
+from .memory import keep_freed_memory
 from .mesh import Mesh
 from .rasterize import FragmentStream, VisibilityBuffer, resolve_visibility
 from .scene import Scene
@@ -38,6 +40,8 @@ from .shading import Shader, camera_matrices, get_shader, light_uniforms, object
 from .transparency import get_method, is_opaque, mesh_to_draw, object_blend
 from .variants import selected
 from .viewport import ScreenTriangles, to_window
+
+keep_freed_memory()  # frames reuse the blocks the previous frame freed (see ``memory``)
 
 
 @dataclass(frozen=True)
@@ -149,12 +153,14 @@ def shade(draws: list[Draw], b: Batch, index, tri, b1, b2, pixel=None, width: in
     Yields ``(rows, rgba)`` per draw: the fragments' rows and their float RGBA (n, 4).
     """
     sel = index if index is not None else np.arange(len(tri))
+    # A fragment stream comes in runs of one triangle; a visibility buffer's pixels change triangle often.
+    interp = interpolate if index is not None else interpolate_runs
     grad = None
     for d, rows in enumerate(group_by_draw(tri, b.draw, len(draws), sel)):
         if len(rows) == 0:
             continue
         draw = draws[d]
-        at = lambda which, t, l1, l2: draw.shader.split(interpolate(
+        at = lambda which, t, l1, l2: draw.shader.split(interp(
             which, t, l1, l2, b.screen.inv_w, b.weights, b.source, draw.mesh.indices, draw.varyings))
         v = at(rows, tri, b1, b2)
         if getattr(draw.shader, "quad", False):
@@ -179,6 +185,8 @@ def rasterize_stream(scene: Scene, b: Batch, bound: np.ndarray, cap: int) -> Fra
 
 def opaque_pass(scene: Scene, draws: list[Draw], order, fb: Framebuffer) -> None:
     """Draw opaque draws through the visibility buffer into ``fb`` (colour and depth)."""
+    if not order:
+        return
     height, width = fb.depth.shape
     b = batch(draws, order)
     vis = VisibilityBuffer.empty(width, height, depth=fb.depth)  # the depth test writes the framebuffer's depth

@@ -198,6 +198,7 @@ def back_to_front(scene, draws) -> list[int]:
 
 def transparent_fragments(scene, draws, order, fb, bound=None, cap=ABUFFER_CAP):
     """Rasterize and shade the draws ``order``: the batch, the fragment stream and its float RGBA."""
+    from .fragment import scatter_rows
     from .pipeline import batch, rasterize_stream, shade
 
     b = batch(draws, order)
@@ -208,10 +209,17 @@ def transparent_fragments(scene, draws, order, fb, bound=None, cap=ABUFFER_CAP):
     except TooManyFragments as e:
         raise SceneError(f"{scene.render.transparency}: the scene makes {e}; "
                          f"the A-buffer's cap is {cap} fragments", scene.path, "render.transparency") from None
-    rgba = np.empty((len(frags), 4), np.float32)
+    rgba = None
     for rows, colors in shade(draws, b, None, frags.tri, frags.b1, frags.b2, frags.pixel, fb.depth.shape[1],
                               coverage=frags.coverage):
-        rgba[rows] = colors
+        if len(rows) == len(frags):  # one draw has them all, in order
+            rgba = np.ascontiguousarray(colors, np.float32)
+        else:
+            if rgba is None:
+                rgba = np.empty((len(frags), 4), np.float32)
+            scatter_rows(rgba, rows, colors)
+    if rgba is None:
+        rgba = np.empty((0, 4), np.float32)
     return b, frags, rgba
 
 
@@ -250,16 +258,14 @@ def draw_ordered(scene, draws, order, fb) -> None:
 
 
 def draw_abuffer(scene, draws, order, fb) -> None:
-    """Per-pixel lists, sorted back to front, blended over the opaque colour."""
-    from .merge import pixel_lists, resolve_back_to_front
+    """Per-pixel lists, sorted back to front, blended over the opaque colour (band by band, see
+    ``merge.resolve_abuffer``)."""
+    from .merge import resolve_abuffer
 
     b, frags, rgba = transparent_fragments(scene, draws, order, fb)
     codes, constant, _ = draw_states(scene, draws)
-    n_pix = fb.depth.size
-    # back to front: larger depth first; equal depths keep submission order
-    start, lists = pixel_lists(frags.pixel, n_pix, depth=frags.depth)
-    resolve_back_to_front(start, lists, frags.depth, b.draw[frags.tri], rgba, codes, constant,
-                          fb.depth.reshape(-1), fb.color.reshape(-1, 4))
+    resolve_abuffer(frags.band_start, frags.pixel, frags.depth, frags.tri, b.draw, rgba, codes, constant,
+                    fb.depth.reshape(-1), fb.color.reshape(-1, 4))
 
 
 def draw_depth_peeling(scene, draws, order, fb) -> None:
