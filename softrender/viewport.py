@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 
 SUBPIXEL_BITS = 8
@@ -51,6 +52,9 @@ class ScreenTriangles:
         return len(self.prim)
 
     def take(self, keep: np.ndarray) -> "ScreenTriangles":
+        """The triangles where the boolean mask ``keep`` is True (itself when that is all of them)."""
+        if keep.dtype == np.bool_ and keep.all():
+            return self
         return ScreenTriangles(self.x[keep], self.y[keep], self.z[keep], self.inv_w[keep],
                                self.prim[keep], self.area2[keep], None if self.window is None else self.window[keep])
 
@@ -62,18 +66,28 @@ def signed_area2(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 def to_window(clip: np.ndarray, width: int, height: int) -> ScreenTriangles:
     """Divide and map ``(k, 3, 4)`` clip-space triangles (already clipped, so w > 0) to the window."""
+    k = len(clip)
+    x, y = np.empty((k, 3), np.int64), np.empty((k, 3), np.int64)
+    z, inv_w = np.empty((k, 3)), np.empty((k, 3))
+    window = np.empty((k, 3, 2), np.float32)
+    _to_window(np.asarray(clip, np.float64), width, height, x, y, z, inv_w, window)
+    return ScreenTriangles(x, y, z, inv_w, np.arange(k, dtype=np.int64), signed_area2(x, y), window)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _to_window(clip, width, height, x, y, z, inv_w, window):
     ### BEGIN SOLUTION
-    inv_w = 1.0 / clip[:, :, 3]
-    ndc = clip[:, :, :3] * inv_w[:, :, None]
-    wx = (ndc[:, :, 0] + 1.0) * (0.5 * width)
-    wy = (ndc[:, :, 1] + 1.0) * (0.5 * height)
-    z = np.clip(ndc[:, :, 2] * 0.5 + 0.5, 0.0, 1.0)
-    x = np.rint(wx * FIXED_ONE).astype(np.int64)
-    y = np.rint(wy * FIXED_ONE).astype(np.int64)
-    # What OpenGL's line setup starts from: x_w = (x_c * (1 / w_c)) * (W / 2) + W / 2, in float32.
-    c32 = clip.astype(np.float32)
-    r32 = np.float32(1.0) / c32[:, :, 3:4]
-    half = np.array([width / 2, height / 2], np.float32)
-    window = (c32[:, :, :2] * r32) * half + half
-    return ScreenTriangles(x, y, z, inv_w, np.arange(len(clip), dtype=np.int64), signed_area2(x, y), window)
+    hw, hh = 0.5 * width, 0.5 * height
+    hw32, hh32 = np.float32(width / 2), np.float32(height / 2)
+    for t in range(clip.shape[0]):
+        for i in range(3):
+            iw = 1.0 / clip[t, i, 3]
+            inv_w[t, i] = iw
+            x[t, i] = np.int64(np.rint((clip[t, i, 0] * iw + 1.0) * hw * FIXED_ONE))
+            y[t, i] = np.int64(np.rint((clip[t, i, 1] * iw + 1.0) * hh * FIXED_ONE))
+            z[t, i] = min(max(clip[t, i, 2] * iw * 0.5 + 0.5, 0.0), 1.0)
+            # What OpenGL's line setup starts from: x_w = (x_c * (1 / w_c)) * (W / 2) + W / 2, in float32.
+            r32 = np.float32(1.0) / np.float32(clip[t, i, 3])
+            window[t, i, 0] = (np.float32(clip[t, i, 0]) * r32) * hw32 + hw32
+            window[t, i, 1] = (np.float32(clip[t, i, 1]) * r32) * hh32 + hh32
     ### END SOLUTION
