@@ -76,6 +76,16 @@ def plane_distances(clip: np.ndarray) -> np.ndarray:
     return d
 
 
+def outcodes(clip: np.ndarray) -> np.ndarray:
+    """Cohen-Sutherland outcodes (n,) int64 of clip-space points: bit ``p`` set unless inside plane ``p``
+    (``plane_distances >= 0``)."""
+    w = clip[:, 3]
+    code = np.zeros(len(clip), np.int64)
+    for p, (axis, sign) in enumerate(PLANES):
+        code |= (~(w + sign * clip[:, axis] >= 0.0)).astype(np.int64) << p  # NaN counts as outside
+    return code
+
+
 @nb.njit(cache=True, nogil=True)
 def _clip_polygon(poly, wts, flags, n, plane_axis, plane_sign, out_poly, out_wts, out_flags):
     """One Sutherland-Hodgman pass: clip the n-gon ``poly`` (with weights and edge flags) against one plane.
@@ -238,10 +248,9 @@ def clip_with(kernel, clip: np.ndarray, indices: np.ndarray) -> ClippedTriangles
     indexes the input). Every clipper shares this part.
     """
     clip = np.asarray(clip, np.float64)
-    inside = plane_distances(clip) >= 0.0                     # (n, 6)
-    tri_inside = inside[indices]                              # (m, 3, 6)
-    accept = tri_inside.all(axis=(1, 2))                      # case 1
-    reject = (~tri_inside).all(axis=1).any(axis=1)            # case 2
+    code = outcodes(clip)[indices]                            # (m, 3)
+    accept = (code[:, 0] | code[:, 1] | code[:, 2]) == 0      # case 1: no vertex outside any plane
+    reject = (code[:, 0] & code[:, 1] & code[:, 2]) != 0      # case 2: every vertex outside one plane
     todo = np.flatnonzero(~accept & ~reject)                  # case 3
 
     acc = np.flatnonzero(accept)
