@@ -79,6 +79,7 @@ def interpolate_runs(pixels, vis_tri, vis_b1, vis_b2, inv_w, weights, source, in
     runs are a pixel or two long (small triangles in a visibility buffer),
     which is why the visibility buffer keeps :func:`interpolate`.
     """
+    ### BEGIN SOLUTION (task 3)
     P = pixels.shape[0]
     c = varyings.shape[1]
     out = np.empty((P, c), np.float32)
@@ -110,6 +111,7 @@ def interpolate_runs(pixels, vis_tri, vis_b1, vis_b2, inv_w, weights, source, in
             for k in range(c):
                 out[p, k] = q0 * M[0, k] + q1 * M[1, k] + q2 * M[2, k]
     return out
+    ### END SOLUTION
 
 
 def barycentric_gradients(x: np.ndarray, y: np.ndarray, area2: np.ndarray) -> np.ndarray:
