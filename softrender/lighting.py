@@ -33,9 +33,8 @@ def light_table(u: dict) -> np.ndarray:
 
 @nb.njit(cache=True, nogil=True, inline="always")
 def _normalize3(x, y, z):
-    n = math.sqrt(x * x + y * y + z * z)
-    n = max(n, 1e-30)
-    return x / n, y / n, z / n
+    r = 1.0 / max(math.sqrt(x * x + y * y + z * z), 1e-30)  # one division, three products
+    return x * r, y * r, z * r
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
@@ -65,7 +64,9 @@ def light_points(model, world, normal, color, ambient, lights, eye, shininess, s
         nx, ny, nz = _normalize3(normal[p, 0], normal[p, 1], normal[p, 2])
         dr, dg, db = ambient[0], ambient[1], ambient[2]
         sr, sg, sb = 0.0, 0.0, 0.0
-        vx, vy, vz = _normalize3(eye[0] - px, eye[1] - py, eye[2] - pz)
+        vx = vy = vz = 0.0
+        if model == BLINN:  # the view direction matters only to the highlight
+            vx, vy, vz = _normalize3(eye[0] - px, eye[1] - py, eye[2] - pz)
         for i in range(lights.shape[0]):
             lx, ly, lz, cr, cg, cb = _light_at(lights, i, px, py, pz)
             ndl = nx * lx + ny * ly + nz * lz
