@@ -160,6 +160,17 @@ def _source(rgba, f):
             np.int64(_unorm8(np.float64(rgba[f, 2]))), np.int64(_unorm8(np.float64(rgba[f, 3]))))
 
 
+@nb.njit(parallel=True, cache=True, nogil=True)
+def unorm8_colors(rgba):
+    """Float RGBA (P, 4) as the unorm8 sources the blend stage takes (P, 4) uint8: one parallel pass, so the
+    sequential part of a resolve reads 4 bytes a fragment and converts nothing."""
+    out = np.empty((rgba.shape[0], 4), np.uint8)
+    for f in nb.prange(rgba.shape[0]):
+        for c in range(4):
+            out[f, c] = _unorm8(np.float64(rgba[f, c]))
+    return out
+
+
 @nb.njit(cache=True, nogil=True, inline="always")
 def _constant(constant, d):
     """Draw ``d``'s blend colour as unorm8 (int64)."""
@@ -256,7 +267,7 @@ def resolve_back_to_front(start, order, depth, draw, rgba, codes, constant, zbuf
 
 
 @nb.njit(parallel=True, cache=True, nogil=True)
-def resolve_abuffer(band_start, pixel, depth, tri, draw_of_tri, rgba, codes, constant, zbuf, color):
+def resolve_abuffer(band_start, pixel, depth, tri, draw_of_tri, src, codes, constant, zbuf, color):
     """The A-buffer, built and resolved band by band: what ``pixel_lists`` + ``resolve_back_to_front`` do, fused.
 
     A band's fragments (``band_start[i]:band_start[i + 1]``) are all the
@@ -264,8 +275,9 @@ def resolve_abuffer(band_start, pixel, depth, tri, draw_of_tri, rgba, codes, con
     pixel (counting sort over the band's pixel span), drops those at or
     behind the opaque depth, sorts each list back to front (insertion sort,
     equal depths in stream order) and blends it over the opaque colour, all
-    while the band's fragments are in its cache. ``draw_of_tri`` maps the
-    fragments' triangles to their draws' blend state.
+    while the band's fragments are in its cache. ``src`` is the fragments'
+    colour in unorm8 (:func:`unorm8_colors`); ``draw_of_tri`` maps their
+    triangles to their draws' blend state.
     """
     for band in nb.prange(band_start.shape[0] - 1):
         lo, hi = band_start[band], band_start[band + 1]
@@ -314,7 +326,7 @@ def resolve_abuffer(band_start, pixel, depth, tri, draw_of_tri, rgba, codes, con
                 if d != last:
                     last, state = d, _state(codes, d)
                     k0, k1, k2, k3 = _constant(constant, d)
-                s0, s1, s2, s3 = _source(rgba, f)
+                s0, s1, s2, s3 = np.int64(src[f, 0]), np.int64(src[f, 1]), np.int64(src[f, 2]), np.int64(src[f, 3])
                 d0, d1, d2, d3 = _blend_values(s0, s1, s2, s3, d0, d1, d2, d3, state, k0, k1, k2, k3)
             _store(color, p, d0, d1, d2, d3)
         ### END SOLUTION

@@ -260,12 +260,12 @@ def draw_ordered(scene, draws, order, fb) -> None:
 def draw_abuffer(scene, draws, order, fb) -> None:
     """Per-pixel lists, sorted back to front, blended over the opaque colour (band by band, see
     ``merge.resolve_abuffer``)."""
-    from .merge import resolve_abuffer
+    from .merge import resolve_abuffer, unorm8_colors
 
     b, frags, rgba = transparent_fragments(scene, draws, order, fb)
     codes, constant, _ = draw_states(scene, draws)
-    resolve_abuffer(frags.band_start, frags.pixel, frags.depth, frags.tri, b.draw, rgba, codes, constant,
-                    fb.depth.reshape(-1), fb.color.reshape(-1, 4))
+    resolve_abuffer(frags.band_start, frags.pixel, frags.depth, frags.tri, b.draw, unorm8_colors(rgba), codes,
+                    constant, fb.depth.reshape(-1), fb.color.reshape(-1, 4))
 
 
 def draw_depth_peeling(scene, draws, order, fb) -> None:

@@ -17,7 +17,7 @@ import pytest
 
 from softrender.blend import EQUATIONS, FACTORS
 from softrender.fragment import interpolate, interpolate_runs
-from softrender.merge import blend_into, pixel_lists, resolve_abuffer, resolve_back_to_front
+from softrender.merge import blend_into, pixel_lists, resolve_abuffer, resolve_back_to_front, unorm8_colors
 from softrender.rasterize import TooManyFragments, fragment_stream
 
 
@@ -127,7 +127,7 @@ def test_fused_abuffer_equals_lists_then_resolve(seed):
     start, lists = pixel_lists(pixel, width * height, depth=depth)
     resolve_back_to_front(start, lists, depth, draw_of_tri[tri], rgba, codes, constant, zbuf, want)
     got = color.copy()
-    resolve_abuffer(band_start, pixel, depth, tri, draw_of_tri, rgba, codes, constant, zbuf, got)
+    resolve_abuffer(band_start, pixel, depth, tri, draw_of_tri, unorm8_colors(rgba), codes, constant, zbuf, got)
     assert not np.array_equal(want, color)  # the case blends something
     np.testing.assert_array_equal(got, want)
 
