@@ -93,6 +93,7 @@ def bsp_build_times() -> list[tuple[str, int, int, float]]:
         from .loaders import load_mesh_file
 
         meshes.append(("stanford-bunny", load_mesh_file(bunny)[0]))
+    build(make_shape("cube", {}), progress=False)  # loads the compiled build: not part of a build's time
     out = []
     for name, mesh in meshes:
         tree = build(mesh)

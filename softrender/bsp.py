@@ -107,174 +107,262 @@ def _traverse(plane, front, back, tri_start, tri_count, node_tris, root, eye):
     return out[:k]
 
 
+# ---------------------------------------------------------------------------
+# The build, one compiled loop over an explicit stack of nodes
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _distance(pos, tri, t, j, plane, eps):
+    """Signed distance of vertex j of triangle t to ``plane``, 0 within ``eps``."""
+    p = tri[t, j]
+    v = plane[0] * pos[p, 0] + plane[1] * pos[p, 1] + plane[2] * pos[p, 2] + plane[3]
+    return 0.0 if abs(v) <= eps else v
+
+
 @nb.njit(cache=True, nogil=True)
-def _distances(positions, triangles, tris, plane, eps):
-    """Signed distances (n, 3) of the vertices of triangles ``tris`` to ``plane``, 0 within ``eps``."""
-    d = np.empty((tris.shape[0], 3))
-    for k in range(tris.shape[0]):
+def _plane_of(pos, tri, t, plane):
+    """Write triangle t's unit plane ``n . p + d = 0`` into ``plane``; False when it has no area."""
+    a, b, c = tri[t, 0], tri[t, 1], tri[t, 2]
+    ux, uy, uz = pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], pos[b, 2] - pos[a, 2]
+    vx, vy, vz = pos[c, 0] - pos[a, 0], pos[c, 1] - pos[a, 1], pos[c, 2] - pos[a, 2]
+    nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+    length = np.sqrt(nx * nx + ny * ny + nz * nz)
+    if not length > 0.0:
+        return False
+    nx, ny, nz = nx / length, ny / length, nz / length
+    plane[0], plane[1], plane[2] = nx, ny, nz
+    plane[3] = -(nx * pos[a, 0] + ny * pos[a, 1] + nz * pos[a, 2])
+    return True
+
+
+@nb.njit(cache=True, nogil=True)
+def _score(pos, tri, sample, plane, eps):
+    """8 x (triangles split) + |in front - behind|, over the sample: lower is better."""
+    n_front = n_back = n_split = 0
+    for k in range(sample.shape[0]):
+        pos_side = neg_side = False
         for j in range(3):
-            p = positions[triangles[tris[k], j]]
-            v = plane[0] * p[0] + plane[1] * p[1] + plane[2] * p[2] + plane[3]
-            d[k, j] = 0.0 if abs(v) <= eps else v
-    return d
+            d = _distance(pos, tri, sample[k], j, plane, eps)
+            pos_side |= d > 0.0
+            neg_side |= d < 0.0
+        if pos_side and neg_side:
+            n_split += 1
+        elif pos_side:
+            n_front += 1
+        elif neg_side:
+            n_back += 1
+    return 8 * n_split + abs(n_front - n_back)
 
 
-class _Growing:
-    """A numpy array that grows by rows (amortised doubling)."""
-
-    def __init__(self, rows: np.ndarray):
-        self.data = np.array(rows, copy=True)
-        self.n = len(rows)
-
-    def append(self, row) -> int:
-        if self.n == len(self.data):
-            self.data = np.concatenate([self.data, np.empty_like(self.data[: max(self.n, 16)])])
-        self.data[self.n] = row
-        self.n += 1
-        return self.n - 1
-
-    @property
-    def rows(self) -> np.ndarray:
-        return self.data[: self.n]
+@nb.njit(cache=True, nogil=True)
+def _rows(a, n):
+    """``a`` with room for at least n rows (doubling)."""
+    if n <= a.shape[0]:
+        return a
+    b = np.empty((max(n, 2 * a.shape[0]), a.shape[1]), a.dtype)
+    b[: a.shape[0]] = a
+    return b
 
 
-class _Builder:
-    """Holds the growing vertex and triangle arrays while triangles are split."""
-
-    def __init__(self, mesh: Mesh, seed: int = 0):
-        self.attrs = {"positions": _Growing(mesh.positions.astype(np.float64)),
-                      "normals": _Growing(mesh.normals.astype(np.float64))}
-        if mesh.colors is not None:
-            self.attrs["colors"] = _Growing(mesh.colors.astype(np.float64))
-        if mesh.uvs is not None:
-            self.attrs["uvs"] = _Growing(mesh.uvs.astype(np.float64))
-        if mesh.tangents is not None:
-            self.attrs["tangents"] = _Growing(mesh.tangents.astype(np.float64))
-        self.tris = _Growing(mesh.indices.astype(np.int64))
-        self.rng = np.random.default_rng(seed)
-        span = np.ptp(mesh.positions, axis=0) if len(mesh.positions) else np.ones(3)
-        self.eps = EPSILON * max(float(np.abs(span).max()), 1e-12)
-
-    def lerp_vertex(self, a: int, b: int, t: float) -> int:
-        for name, arr in self.attrs.items():
-            v = (1.0 - t) * arr.data[a] + t * arr.data[b]
-            if name == "normals":
-                v = v / max(np.linalg.norm(v), 1e-30)
-            elif name == "tangents":  # keep the handedness w of the first vertex, renormalise the direction
-                v = np.append(v[:3] / max(np.linalg.norm(v[:3]), 1e-30), arr.data[a][3])
-            k = arr.append(v)
-        return k
-
-    def split(self, t: int, d: np.ndarray, front: list, back: list) -> None:
-        """Cut triangle ``t`` (signed distances ``d`` of its vertices, snapped to 0 within eps) along the plane."""
-        v = self.tris.data[t].tolist()
-        poly_f, poly_b = [], []
-        for i in range(3):  # Sutherland-Hodgman against the plane, both sides at once
-            j = (i + 1) % 3
-            a, b, da, db = v[i], v[j], d[i], d[j]
-            if da >= 0:
-                poly_f.append(a)
-            if da <= 0:
-                poly_b.append(a)
-            if (da > 0 and db < 0) or (da < 0 and db > 0):
-                m = self.lerp_vertex(a, b, da / (da - db))
-                poly_f.append(m)
-                poly_b.append(m)
-        for poly, out in ((poly_f, front), (poly_b, back)):
-            for k in range(1, len(poly) - 1):
-                out.append(self.tris.append((poly[0], poly[k], poly[k + 1])))
-
-    def planes_of(self, tris: np.ndarray):
-        """Unit planes (k, 4) of triangles, and which are degenerate."""
-        p = self.attrs["positions"].data[self.tris.data[tris]]
-        n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-        length = np.linalg.norm(n, axis=1)
-        ok = length > 0
-        n[ok] /= length[ok, None]
-        return np.concatenate([n, -np.einsum("ij,ij->i", n, p[:, 0])[:, None]], axis=1), ok
-
-    def distances(self, tris: np.ndarray, plane: np.ndarray) -> np.ndarray:
-        return _distances(self.attrs["positions"].data, self.tris.data, tris, plane, self.eps)
-
-    def choose(self, tris: np.ndarray):
-        """The candidate plane with the fewest splits, then the best balance, scored on a sample.
-
-        Returns (plane, distances of all ``tris``) or None when every triangle is degenerate.
-        """
-        picks = tris if len(tris) <= CANDIDATES else tris[self.rng.integers(0, len(tris), CANDIDATES)]
-        sample = tris if len(tris) <= SAMPLE else tris[self.rng.integers(0, len(tris), SAMPLE)]
-        planes, ok = self.planes_of(picks)
-        best = None
-        for plane in planes[ok]:
-            d = self.distances(sample, plane)
-            n_front = int(((d >= 0).all(axis=1) & (d > 0).any(axis=1)).sum())
-            n_back = int(((d <= 0).all(axis=1) & (d < 0).any(axis=1)).sum())
-            n_split = int(((d > 0).any(axis=1) & (d < 0).any(axis=1)).sum())
-            score = 8 * n_split + abs(n_front - n_back)
-            if best is None or score < best[0]:
-                best = (score, plane)
-        return None if best is None else (best[1], self.distances(tris, best[1]))
+@nb.njit(cache=True, nogil=True)
+def _items(a, n):
+    if n <= a.shape[0]:
+        return a
+    b = np.empty(max(n, 2 * a.shape[0]), a.dtype)
+    b[: a.shape[0]] = a
+    return b
 
 
-def build(mesh: Mesh, progress: bool = True) -> BSPTree:
-    """Build the BSP tree of ``mesh`` (see the module docstring)."""
-    start = time.perf_counter()
-    b = _Builder(mesh)
-    total = len(mesh.indices)
-    planes, fronts, backs, starts, counts, node_tris = [], [], [], [], [], []
-    all_tris = np.arange(total)
-    _, ok = b.planes_of(all_tris)
-    # Each stack entry: (triangles, parent node, which side of the parent: 0 front, 1 back)
-    stack = [(all_tris[ok], -1, 0)]
-    shown, placed, last = False, 0, 0.0
-    tty = progress and sys.stderr.isatty()
-    while stack:
-        tris, parent, side = stack.pop()
-        if len(tris) == 0:
+@nb.njit(cache=True, nogil=True)
+def _build(positions, attrs, normal_col, tangent_col, triangles, eps, seed, progress):
+    """The whole build (module docstring). ``attrs`` (n, A) holds every other vertex attribute, the unit
+    normal at columns ``normal_col:normal_col + 3`` and the tangent (x, y, z, handedness) at ``tangent_col``
+    (-1: none). ``progress[0]`` counts the triangles placed so far, for a progress bar.
+
+    Returns (positions, attrs, triangles, plane, front, back, tri_start, tri_count, node_tris), trimmed.
+    """
+    np.random.seed(seed)
+    pos, att, tri = positions.copy(), attrs.copy(), triangles.copy()
+    nv, nt = pos.shape[0], tri.shape[0]
+    planes = np.empty((16, 4))
+    front = np.empty(16, np.int64)
+    back = np.empty(16, np.int64)
+    tri_start = np.empty(16, np.int64)
+    tri_count = np.empty(16, np.int64)
+    node_tris = np.empty(max(nt, 16), np.int64)
+    n_nodes = placed = 0
+    plane, candidate = np.empty(4), np.empty(4)
+
+    live = np.empty(nt, np.int64)  # the triangles with an area
+    n_live = 0
+    for t in range(nt):
+        if _plane_of(pos, tri, t, candidate):
+            live[n_live] = t
+            n_live += 1
+    stack_tris, stack_parent, stack_side = [live[:n_live].copy()], [-1], [0]
+    while len(stack_tris) > 0:
+        tris, parent, side = stack_tris.pop(), stack_parent.pop(), stack_side.pop()
+        n = tris.shape[0]
+        if n == 0:
             continue
-        chosen = b.choose(tris)
-        if chosen is None:  # only degenerate triangles left (pieces of splits)
-            continue
-        plane, d = chosen
-        node = len(planes)
-        planes.append(plane)
-        fronts.append(-1)
-        backs.append(-1)
+        # the splitting plane: of a few sampled candidates, the best scored on a sample
+        picks = tris.copy() if n <= CANDIDATES else tris[np.random.randint(0, n, CANDIDATES)]
+        sample = tris if n <= SAMPLE else tris[np.random.randint(0, n, SAMPLE)]
+        best = -1
+        for c in range(picks.shape[0]):
+            if _plane_of(pos, tri, picks[c], candidate):
+                score = _score(pos, tri, sample, candidate, eps)
+                if best < 0 or score < best:
+                    best = score
+                    plane[:] = candidate
+        if best < 0:  # no sampled candidate has an area: take the first triangle that has one
+            for k in range(n):
+                if _plane_of(pos, tri, tris[k], plane):
+                    best = 0
+                    break
+            if best < 0:
+                continue  # only pieces without area are left: nothing to draw
+        node = n_nodes
+        n_nodes += 1
+        planes, front, back = _rows(planes, n_nodes), _items(front, n_nodes), _items(back, n_nodes)
+        tri_start, tri_count = _items(tri_start, n_nodes), _items(tri_count, n_nodes)
+        planes[node] = plane
+        front[node] = back[node] = -1
         if parent >= 0:
-            (fronts if side == 0 else backs)[parent] = node
-        on_plane = (d == 0).all(axis=1)
-        in_front = ~on_plane & (d >= 0).all(axis=1)
-        behind = ~on_plane & (d <= 0).all(axis=1)
-        straddle = ~(on_plane | in_front | behind)
-        front, back = [], []  # the pieces of the straddling triangles
-        for t, dt in zip(tris[straddle], d[straddle]):
-            b.split(int(t), dt, front, back)
-        on = tris[on_plane]
-        starts.append(len(node_tris))
-        counts.append(len(on))
-        node_tris.extend(on.tolist())
-        placed += len(on)
-        stack.append((np.concatenate([tris[behind], np.array(back, np.int64)]), node, 1))
-        stack.append((np.concatenate([tris[in_front], np.array(front, np.int64)]), node, 0))
-        now = time.perf_counter()
-        if tty and now - start > PROGRESS_AFTER and now - last > 0.1:
-            shown, last = True, now
-            bar = int(30 * min(placed / max(total, 1), 1.0))
+            if side == 0:
+                front[parent] = node
+            else:
+                back[parent] = node
+        # classify every triangle; cut the straddling ones (Sutherland-Hodgman against the plane, both sides)
+        to_front = np.empty(2 * n, np.int64)
+        to_back = np.empty(2 * n, np.int64)
+        nf = nb_ = n_on = 0
+        on = np.empty(n, np.int64)
+        for k in range(n):
+            t = tris[k]
+            d0 = _distance(pos, tri, t, 0, plane, eps)
+            d1 = _distance(pos, tri, t, 1, plane, eps)
+            d2 = _distance(pos, tri, t, 2, plane, eps)
+            if d0 == 0.0 and d1 == 0.0 and d2 == 0.0:
+                on[n_on] = t
+                n_on += 1
+            elif d0 >= 0.0 and d1 >= 0.0 and d2 >= 0.0:
+                to_front[nf] = t
+                nf += 1
+            elif d0 <= 0.0 and d1 <= 0.0 and d2 <= 0.0:
+                to_back[nb_] = t
+                nb_ += 1
+            else:
+                v = (tri[t, 0], tri[t, 1], tri[t, 2])
+                d = (d0, d1, d2)
+                poly_f = np.empty(4, np.int64)
+                poly_b = np.empty(4, np.int64)
+                mf = mb = 0
+                for i in range(3):
+                    j = (i + 1) % 3
+                    a, b, da, db = v[i], v[j], d[i], d[j]
+                    if da >= 0.0:
+                        poly_f[mf] = a
+                        mf += 1
+                    if da <= 0.0:
+                        poly_b[mb] = a
+                        mb += 1
+                    if (da > 0.0 and db < 0.0) or (da < 0.0 and db > 0.0):
+                        s = da / (da - db)
+                        pos, att = _rows(pos, nv + 1), _rows(att, nv + 1)
+                        for c in range(3):
+                            pos[nv, c] = (1.0 - s) * pos[a, c] + s * pos[b, c]
+                        for c in range(att.shape[1]):
+                            att[nv, c] = (1.0 - s) * att[a, c] + s * att[b, c]
+                        _renormalise(att, nv, normal_col)
+                        if tangent_col >= 0:  # the handedness is the first vertex's
+                            _renormalise(att, nv, tangent_col)
+                            att[nv, tangent_col + 3] = att[a, tangent_col + 3]
+                        poly_f[mf] = nv
+                        poly_b[mb] = nv
+                        mf += 1
+                        mb += 1
+                        nv += 1
+                for q in range(1, mf - 1):
+                    tri = _rows(tri, nt + 1)
+                    tri[nt, 0], tri[nt, 1], tri[nt, 2] = poly_f[0], poly_f[q], poly_f[q + 1]
+                    to_front[nf] = nt
+                    nf += 1
+                    nt += 1
+                for q in range(1, mb - 1):
+                    tri = _rows(tri, nt + 1)
+                    tri[nt, 0], tri[nt, 1], tri[nt, 2] = poly_b[0], poly_b[q], poly_b[q + 1]
+                    to_back[nb_] = nt
+                    nb_ += 1
+                    nt += 1
+        node_tris = _items(node_tris, placed + n_on)
+        tri_start[node], tri_count[node] = placed, n_on
+        node_tris[placed:placed + n_on] = on[:n_on]
+        placed += n_on
+        progress[0] = placed
+        stack_tris.append(to_back[:nb_].copy())
+        stack_parent.append(node)
+        stack_side.append(1)
+        stack_tris.append(to_front[:nf].copy())
+        stack_parent.append(node)
+        stack_side.append(0)
+    return (pos[:nv], att[:nv], tri[:nt], planes[:n_nodes], front[:n_nodes], back[:n_nodes],
+            tri_start[:n_nodes], tri_count[:n_nodes], node_tris[:placed])
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _renormalise(att, v, col):
+    x, y, z = att[v, col], att[v, col + 1], att[v, col + 2]
+    r = 1.0 / max(np.sqrt(x * x + y * y + z * z), 1e-30)
+    att[v, col], att[v, col + 1], att[v, col + 2] = x * r, y * r, z * r
+
+
+def build(mesh: Mesh, progress: bool = True, seed: int = 0) -> BSPTree:
+    """Build the BSP tree of ``mesh`` (see the module docstring).
+
+    The compiled build runs on a worker thread (it holds no GIL) while this
+    one shows a progress bar on a terminal once it takes more than
+    ``PROGRESS_AFTER`` seconds.
+    """
+    start = time.perf_counter()
+    cols = [mesh.normals]
+    names = ["normals"] + [k for k in ("colors", "uvs", "tangents") if getattr(mesh, k) is not None]
+    cols += [getattr(mesh, k) for k in names[1:]]
+    widths = [c.shape[1] for c in cols]
+    offsets = dict(zip(names, np.cumsum([0] + widths[:-1]).tolist()))
+    attrs = np.ascontiguousarray(np.hstack([c.astype(np.float64) for c in cols]))
+    span = np.ptp(mesh.positions, axis=0) if len(mesh.positions) else np.ones(3)
+    eps = EPSILON * max(float(np.abs(span).max()), 1e-12)
+    counter = np.zeros(1, np.int64)
+    args = (np.ascontiguousarray(mesh.positions, np.float64), attrs, offsets["normals"], offsets.get("tangents", -1),
+            np.ascontiguousarray(mesh.indices, np.int64), eps, seed, counter)
+    result = []
+    worker = threading.Thread(target=lambda: result.append(_build(*args)), daemon=True)
+    worker.start()
+    shown, total = False, max(len(mesh.indices), 1)
+    tty = progress and sys.stderr.isatty()
+    while worker.is_alive():
+        worker.join(0.1)
+        if tty and worker.is_alive() and time.perf_counter() - start > PROGRESS_AFTER:
+            shown = True
+            placed = int(counter[0])
+            bar = int(30 * min(placed / total, 1.0))
             sys.stderr.write(f"\rbuilding the BSP tree of {mesh.name}: [{'#' * bar}{'.' * (30 - bar)}] "
                              f"{placed} triangles placed")
             sys.stderr.flush()
+    if not result:
+        raise RuntimeError(f"building the BSP tree of {mesh.name} failed")
+    pos, att, tris, planes, fronts, backs, starts, counts, node_tris = result[0]
     seconds = time.perf_counter() - start
     if shown:
         sys.stderr.write("\n")
     elif progress and seconds > PROGRESS_AFTER:
         sys.stderr.write(f"built the BSP tree of {mesh.name} in {seconds:.1f} s\n")
-    a = {k: v.rows for k, v in b.attrs.items()}
-    split_mesh = make_mesh(a["positions"], a["normals"], b.tris.rows, colors=a.get("colors"), uvs=a.get("uvs"),
+    a = {k: att[:, o:o + w] for k, o, w in zip(names, offsets.values(), widths)}
+    split_mesh = make_mesh(pos, a["normals"], tris, colors=a.get("colors"), uvs=a.get("uvs"),
                            name=f"{mesh.name} (bsp)", tangents=a.get("tangents"), textures=mesh.textures)
-    as_i64 = lambda x: np.array(x, np.int64)
-    return BSPTree(split_mesh, np.array(planes, np.float64).reshape(-1, 4), as_i64(fronts), as_i64(backs),
-                   as_i64(starts), as_i64(counts), as_i64(node_tris), 0 if planes else -1,
-                   time.perf_counter() - start)
+    return BSPTree(split_mesh, planes, fronts, backs, starts, counts, node_tris, 0 if len(planes) else -1,
+                   seconds)
 
 
 _trees: "weakref.WeakKeyDictionary[Mesh, BSPTree]" = weakref.WeakKeyDictionary()

@@ -104,3 +104,59 @@ def test_bsp_agrees_with_the_abuffer_without_intersections_and_not_with_them():
     b = softrender.render(replace(crossing, render=replace(crossing.render, transparency="abuffer")))
     diff = np.abs(a.astype(int) - b.astype(int)).max(axis=2)
     assert (diff > 8).sum() > 200, "interpenetrating transparent objects should come out wrong with BSP order"
+
+
+def test_split_vertices_carry_every_attribute_interpolated():
+    """Attributes that are linear in the position stay so at the new vertices; normals and tangents stay unit,
+    and a tangent keeps its handedness."""
+    from softrender.mesh import make_mesh
+
+    torus = shapes.make_shape("torus", {"segments": 24, "sides": 12})
+    p = torus.positions.astype(np.float64)
+    linear = lambda q: np.stack([q[:, 0] + 2 * q[:, 1], q[:, 2] - q[:, 0], 0.5 * q[:, 1]], axis=1)
+    handed = np.where(p[:, 0] > 0, 1.0, -1.0)
+    mesh = make_mesh(p, torus.normals, torus.indices, colors=linear(p), uvs=linear(p)[:, :2],
+                     tangents=np.concatenate([torus.normals[:, [1, 2, 0]], handed[:, None]], axis=1), name="attrs")
+    tree = bsp.build(mesh, progress=False)
+    out = tree.mesh
+    assert len(out.positions) > len(p)                                  # splits made new vertices
+    q = out.positions.astype(np.float64)
+    np.testing.assert_allclose(out.colors, linear(q), atol=1e-5)
+    np.testing.assert_allclose(out.uvs, linear(q)[:, :2], atol=1e-5)
+    np.testing.assert_allclose(np.linalg.norm(out.normals, axis=1), 1.0, atol=1e-6)
+    np.testing.assert_allclose(np.linalg.norm(out.tangents[:, :3], axis=1), 1.0, atol=1e-6)
+    assert set(np.unique(out.tangents[:, 3]).tolist()) == {-1.0, 1.0}
+
+
+class _Terminal:
+    def __init__(self):
+        self.text = ""
+
+    def isatty(self):
+        return True
+
+    def write(self, s):
+        self.text += s
+
+    def flush(self):
+        pass
+
+
+def test_a_build_reports_itself_on_a_terminal_past_the_threshold(monkeypatch):
+    helix = shapes.make_shape("helix", {})
+    term = _Terminal()
+    monkeypatch.setattr(bsp.sys, "stderr", term)
+    monkeypatch.setattr(bsp, "PROGRESS_AFTER", 0.0)
+    tree = bsp.build(helix)
+    assert f"the BSP tree of {helix.name}" in term.text and tree.node_count > 0
+    term.text = ""
+    bsp.build(helix, progress=False)
+    assert term.text == ""
+
+
+def test_the_same_tree_every_build():
+    mesh = shapes.make_shape("torus", {"segments": 24, "sides": 12})
+    a, b = bsp.build(mesh, progress=False), bsp.build(mesh, progress=False)
+    for f in ("plane", "front", "back", "tri_start", "tri_count", "node_tris"):
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
+    np.testing.assert_array_equal(a.mesh.indices, b.mesh.indices)
