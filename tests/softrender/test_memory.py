@@ -49,4 +49,4 @@ print((resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / 5)
         done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True,
                               env={**os.environ, "SOFTRENDER_KEEP_MEMORY": keep})
         faults[keep] = float(done.stdout.split()[-1])
-    assert faults["1"] < 50 < 1000 < faults["0"], faults
+    assert faults["1"] < 50 and faults["0"] > 1000, faults
