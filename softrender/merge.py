@@ -2,9 +2,9 @@
 
 Every function here takes fragments that are already shaded (float RGBA, in
 the order OpenGL would produce them) and writes the RGBA8 framebuffer and the
-24-bit depth buffer. Work is split by bands of rows (``ordered``) or by pixels
-(the per-pixel resolves); each thread owns its pixels, so the image does not
-depend on the number of threads.
+24-bit depth buffer. Work is split by bands of rows (``ordered``, the A-buffer)
+or by pixels (the other per-pixel resolves); each thread owns its pixels, so
+the image does not depend on the number of threads.
 
 The blend arithmetic is OpenGL's on a unorm target (``blend`` module
 docstring), carried out the way Mesa llvmpipe does for RGBA8, which the
