@@ -143,26 +143,9 @@ def test_diamond_matches_gl_lines_exactly(kind, gl_lines):
         assert (mine != gl).sum() == 0, f"{kind}, seed {seed}: {(mine & ~gl).sum()} extra, {(gl & ~mine).sum()} missing"
 
 
-@pytest.fixture()
-def gl_window_positions(monkeypatch):
-    """Make every batch carry the unsnapped window positions its draws computed (``ScreenTriangles.window``)."""
-    import softrender.pipeline as pipeline
-
-    real = pipeline.batch
-
-    def batch(draws, order):
-        b = real(draws, order)
-        parts = [draws[i] for i in order]
-        if b.screen.window is None and parts and all(d.screen.window is not None for d in parts):
-            b = replace(b, screen=replace(b.screen, window=np.concatenate([d.screen.window for d in parts])))
-        return b
-
-    monkeypatch.setattr(pipeline, "batch", batch)
-
-
 @algorithm("line", "diamond")
 @pytest.mark.parametrize("scene_id", [p.stem for p in LINE_SCENES] + AS_LINES)
-def test_diamond_matches_gl_on_scenes_exactly(scene_id, gl, gl_window_positions):
+def test_diamond_matches_gl_on_scenes_exactly(scene_id, gl):
     scene = line_scene(scene_id, "diamond")
     soft, ref = covered(scene, softrender.render(scene)), covered(scene, gl.render(scene))
     assert (soft != ref).sum() == 0, f"{(soft & ~ref).sum()} extra, {(ref & ~soft).sum()} missing pixels"
