@@ -181,9 +181,10 @@ def _constant(constant, d):
 @nb.njit(cache=True, nogil=True)
 def blend_into(color, p, src, codes, constant):
     """Blend the float RGBA ``src`` (4,) into ``color[p]`` (uint8 RGBA) with one draw's state, in place."""
-    s0, s1, s2, s3 = _source(src.reshape(1, 4), 0)
-    k0, k1, k2, k3 = _constant(constant.reshape(1, 4), 0)
-    _blend_unorm(color, p, s0, s1, s2, s3, _state(codes.reshape(1, 6), 0), k0, k1, k2, k3)
+    u = lambda v: np.int64(_unorm8(np.float64(v)))
+    state = (codes[0], codes[1], codes[2], codes[3], codes[4], codes[5])
+    _blend_unorm(color, p, u(src[0]), u(src[1]), u(src[2]), u(src[3]), state,
+                 u(constant[0]), u(constant[1]), u(constant[2]), u(constant[3]))
 
 
 @nb.njit(parallel=True, cache=True, nogil=True)
