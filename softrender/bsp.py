@@ -337,6 +337,7 @@ def build(mesh: Mesh, progress: bool = True, seed: int = 0) -> BSPTree:
     args = (np.ascontiguousarray(mesh.positions, np.float64), attrs, offsets["normals"], offsets.get("tangents", -1),
             np.ascontiguousarray(mesh.indices, np.int64), eps, seed, counter)
     result = []
+    loading = not _build.signatures  # the first build in a process loads (or, the very first time, compiles) it
     worker = threading.Thread(target=lambda: result.append(_build(*args)), daemon=True)
     worker.start()
     shown, total = False, max(len(mesh.indices), 1)
@@ -347,8 +348,8 @@ def build(mesh: Mesh, progress: bool = True, seed: int = 0) -> BSPTree:
             shown = True
             placed = int(counter[0])
             bar = int(30 * min(placed / total, 1.0))
-            sys.stderr.write(f"\rbuilding the BSP tree of {mesh.name}: [{'#' * bar}{'.' * (30 - bar)}] "
-                             f"{placed} triangles placed")
+            what = "compiling the builder (once)" if loading and placed == 0 else f"{placed} triangles placed"
+            sys.stderr.write(f"\rbuilding the BSP tree of {mesh.name}: [{'#' * bar}{'.' * (30 - bar)}] {what:<30}")
             sys.stderr.flush()
     if not result:
         raise RuntimeError(f"building the BSP tree of {mesh.name} failed")
