@@ -252,29 +252,48 @@ def _compact(src_start, counts, dst_start, arrays_in, arrays_out):
 
 def bin_by_band(y0: np.ndarray, y1: np.ndarray, empty: np.ndarray, band_rows: int, height: int):
     """Lists of the triangles overlapping each band of rows, in submission order (CSR: starts, ids)."""
-    n_bands = (height + band_rows - 1) // band_rows
-    live = np.flatnonzero(~empty)
-    lo, hi = y0[live] // band_rows, y1[live] // band_rows
-    counts = hi - lo + 1
-    tris = np.repeat(live, counts)
-    bands = np.repeat(lo - np.cumsum(counts) + counts, counts) + np.arange(counts.sum())
-    order = np.argsort(bands, kind="stable")
+    return _bin_by_band(y0, y1, empty, band_rows, (height + band_rows - 1) // band_rows)
+
+
+@nb.njit(cache=True, nogil=True)
+def _bin_by_band(y0, y1, empty, band_rows, n_bands):
+    """Counting sort of (triangle, band) pairs by band; a band's triangles in submission order."""
     start = np.zeros(n_bands + 1, np.int64)
-    np.cumsum(np.bincount(bands, minlength=n_bands), out=start[1:])
-    return start, tris[order].astype(np.int64)
+    for t in range(y0.shape[0]):
+        if not empty[t]:
+            for band in range(y0[t] // band_rows, y1[t] // band_rows + 1):
+                start[band + 1] += 1
+    for band in range(n_bands):
+        start[band + 1] += start[band]
+    fill = start[:-1].copy()
+    tris = np.empty(start[-1], np.int64)
+    for t in range(y0.shape[0]):
+        if not empty[t]:
+            for band in range(y0[t] // band_rows, y1[t] // band_rows + 1):
+                tris[fill[band]] = t
+                fill[band] += 1
+    return start, tris
 
 
 def pixel_bounds(tris: ScreenTriangles, width: int, height: int):
     """Per-triangle bounding boxes of the pixel centres that may be covered, clamped to the window."""
-    half = FIXED_ONE // 2
-    # pixel x is sampled at x * 256 + 128: covered centres lie in [min X, max X]
-    lo = lambda v: -((-(v.min(axis=1) - half)) >> SUBPIXEL_BITS)  # ceil((v - half) / 256)
-    hi = lambda v: (v.max(axis=1) - half) >> SUBPIXEL_BITS          # floor((v - half) / 256)
-    x0 = np.maximum(lo(tris.x), 0)
-    x1 = np.minimum(hi(tris.x), width - 1)
-    y0 = np.maximum(lo(tris.y), 0)
-    y1 = np.minimum(hi(tris.y), height - 1)
+    k = len(tris)
+    x0, x1, y0, y1 = (np.empty(k, np.int64) for _ in range(4))
+    _pixel_bounds(tris.x, tris.y, width, height, x0, x1, y0, y1)
     return x0, x1, y0, y1
+
+
+@nb.njit(cache=True, nogil=True)
+def _pixel_bounds(X, Y, width, height, x0, x1, y0, y1):
+    # pixel x is sampled at x * 256 + 128: covered centres lie in [min X, max X]
+    half = FIXED_ONE // 2
+    for t in range(X.shape[0]):
+        xmin, xmax = min(X[t, 0], X[t, 1], X[t, 2]), max(X[t, 0], X[t, 1], X[t, 2])
+        ymin, ymax = min(Y[t, 0], Y[t, 1], Y[t, 2]), max(Y[t, 0], Y[t, 1], Y[t, 2])
+        x0[t] = max(-((-(xmin - half)) >> SUBPIXEL_BITS), 0)   # ceil((v - half) / 256)
+        x1[t] = min((xmax - half) >> SUBPIXEL_BITS, width - 1)  # floor((v - half) / 256)
+        y0[t] = max(-((-(ymin - half)) >> SUBPIXEL_BITS), 0)
+        y1[t] = min((ymax - half) >> SUBPIXEL_BITS, height - 1)
 
 
 def rasterize_fill(tris: ScreenTriangles, vis: VisibilityBuffer, band_rows: int = BAND_ROWS,
