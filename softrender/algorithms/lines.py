@@ -47,7 +47,12 @@ EDGE_FLAG = np.array([2, 0, 1], np.int64)
 _PROBE = (np.zeros(16, np.int64), np.zeros(16, np.int64), np.zeros(16, np.float32))
 
 
-@nb.njit(cache=True, nogil=True)
+# Not cached: numba keys a cached kernel that takes a compiled function (``pixels``) by that function's
+# object, which differs in every process, so each process added an entry to the cache index that no later
+# process could use, and once the index held entries whose functions were gone, saving it failed
+# ("underlying object has vanished") and the line tests with it. Compiling it costs about a second per
+# line algorithm and process; the algorithms themselves stay cached.
+@nb.njit(nogil=True)
 def _edge_fragments(pixels, X, Y, WX, WY, Z, edges, width, height, bound, write,
                     out_pixel, out_tri, out_b1, out_b2, out_depth, out_cov):
     """Draw every flagged edge with ``pixels``; count (with ``write``, store) the fragments nearer than ``bound``."""
