@@ -19,9 +19,9 @@ from support import ROOT
 
 RENDER = """
 from dataclasses import replace
-from softrender import load_scene, render
+from softrender import load_scene, render, variants
 scene = load_scene("scenes/lines.toml").with_size(64, 48)
-for name in ("bresenham", "diamond"):
+for name in variants.names("line"):  # the line kernel takes each algorithm's compiled function
     render(replace(scene, render=replace(scene.render, variants={"line": name})))
 render(load_scene("scenes/transparency_layers.toml").with_size(64, 48))
 """
