@@ -339,7 +339,11 @@ class FragmentStream:
 
 
 class TooManyFragments(RuntimeError):
-    """A fragment stream would exceed its stated cap."""
+    """A fragment stream would exceed its stated cap: ``count`` fragments, more than ``cap``."""
+
+    def __init__(self, count: int, cap: int):
+        super().__init__(f"{count} fragments, more than the cap of {cap}")
+        self.count, self.cap = int(count), int(cap)
 
 
 def fragment_stream(tris: ScreenTriangles, bound: np.ndarray, cap: int, band_rows: int = BAND_ROWS) -> FragmentStream:
@@ -369,7 +373,7 @@ def fragment_stream(tris: ScreenTriangles, bound: np.ndarray, cap: int, band_row
                        empty_f32, empty_u32)
         room[1:] = np.cumsum(counts)
         if room[-1] > cap:
-            raise TooManyFragments(f"{room[-1]} fragments, more than the cap of {cap}")
+            raise TooManyFragments(room[-1], cap)
     out = (np.empty(room[-1], np.int64), np.empty(room[-1], np.int32), np.empty(room[-1], np.float32),
            np.empty(room[-1], np.float32), np.empty(room[-1], np.uint32))
     _stream_kernel(*args, bound, True, room[:-1], counts, *out)

@@ -196,19 +196,23 @@ def back_to_front(scene, draws) -> list[int]:
 # Shared pieces
 
 
-def transparent_fragments(scene, draws, order, fb, bound=None, cap=ABUFFER_CAP):
-    """Rasterize and shade the draws ``order``: the batch, the fragment stream and its float RGBA."""
+def transparent_fragments(scene, draws, order, fb, bound=None, cap=None):
+    """Rasterize and shade the draws ``order``: the batch, the fragment stream and its float RGBA.
+
+    More than ``cap`` fragments (default :data:`ABUFFER_CAP`) is a :class:`SceneError` saying how many.
+    """
     from .fragment import scatter_rows
     from .pipeline import batch, rasterize_stream, shade
 
     b = batch(draws, order)
+    cap = ABUFFER_CAP if cap is None else cap
     if bound is None:
         bound = fb.depth
     try:
         frags = rasterize_stream(scene, b, bound, cap)
     except TooManyFragments as e:
-        raise SceneError(f"{scene.render.transparency}: the scene makes {e}; "
-                         f"the A-buffer's cap is {cap} fragments", scene.path, "render.transparency") from None
+        raise SceneError(f"{scene.render.transparency}: the scene makes {e.count} transparent fragments, more than "
+                         f"the A-buffer's cap of {cap}", scene.path, "render.transparency") from None
     rgba = None
     for rows, colors in shade(draws, b, None, frags.tri, frags.b1, frags.b2, frags.pixel, fb.depth.shape[1],
                               coverage=frags.coverage):

@@ -310,3 +310,24 @@ def test_bench_bad_scene_file(capsys, tmp_path):
     missing = tmp_path / "nosuch.toml"
     rc, stdout, stderr = main(capsys, "bench", "--scenes", str(missing), "--seconds", "0")
     assert_one_line_error(rc, stdout, stderr, str(missing), "no such scene file")
+
+
+@pytest.mark.parametrize("method", ["abuffer", "depth_peeling", "weighted"])
+def test_a_scene_over_the_abuffer_cap_is_a_clear_error(capsys, tmp_path, monkeypatch, method):
+    """The software order-independent methods keep every transparent fragment: past ``ABUFFER_CAP`` the scene is
+    refused with how many it needs and the cap, before the fragments are stored; nothing is written."""
+    import softrender.transparency as transparency
+
+    text = (ROOT / "scenes" / "transparency_layers.toml").read_text()
+    assert 'transparency = "abuffer"' in text
+    scene = tmp_path / "many.toml"
+    scene.write_text(text.replace('transparency = "abuffer"', f'transparency = "{method}"'))
+    monkeypatch.setattr(transparency, "ABUFFER_CAP", 1000)
+    out = tmp_path / "out.png"
+    rc, stdout, stderr = main(capsys, "render", scene, "-o", out, "--backend", "soft", "--size", "80x60")
+    assert_one_line_error(rc, stdout, stderr, str(scene), "render.transparency", "transparent fragments",
+                          "more than the A-buffer's cap of 1000")
+    assert not out.exists()
+    monkeypatch.setattr(transparency, "ABUFFER_CAP", 10 ** 6)  # the same scene under a cap it fits
+    rc, _, stderr = main(capsys, "render", scene, "-o", out, "--backend", "soft", "--size", "80x60")
+    assert rc == 0 and out.exists(), stderr

@@ -194,7 +194,7 @@ def stream(tris, bound, cap, band_rows: int = BAND_ROWS) -> FragmentStream:
     np.cumsum(counts, out=offsets[1:])
     total = int(offsets[-1])
     if total > cap:
-        raise TooManyFragments(f"{total} fragments, more than the cap of {cap}")
+        raise TooManyFragments(total, cap)
     out = (np.empty(total, np.int64), np.empty(total, np.int32), np.empty(total, np.float32),
            np.empty(total, np.float32), np.empty(total, np.uint32))
     _scanline_kernel(*args, True, False, offsets[:-1], counts, *out, *vis)

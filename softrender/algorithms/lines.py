@@ -137,7 +137,7 @@ def line_stream(pixels, tris, edges: np.ndarray, bound: np.ndarray, cap: int,
     probe = lambda: pixels.py_func(0.5, 0.5, 3.5, 1.5, 8, 8, *(e.copy() for e in _PROBE))
     total = compiled(lambda: _edge_fragments(pixels, *args, False, *empty), probe) if len(tris) else 0
     if total > cap:
-        raise TooManyFragments(f"{total} fragments, more than the cap of {cap}")
+        raise TooManyFragments(total, cap)
     out = (np.empty(total, np.int64), np.empty(total, np.int32), np.empty(total, np.float32),
            np.empty(total, np.float32), np.empty(total, np.uint32),
            np.empty(total if antialiased else 0, np.float32))
