@@ -283,18 +283,8 @@ def _build(positions, attrs, normal_col, tangent_col, triangles, eps, seed, prog
                         mf += 1
                         mb += 1
                         nv += 1
-                for q in range(1, mf - 1):
-                    tri = _rows(tri, nt + 1)
-                    tri[nt, 0], tri[nt, 1], tri[nt, 2] = poly_f[0], poly_f[q], poly_f[q + 1]
-                    to_front[nf] = nt
-                    nf += 1
-                    nt += 1
-                for q in range(1, mb - 1):
-                    tri = _rows(tri, nt + 1)
-                    tri[nt, 0], tri[nt, 1], tri[nt, 2] = poly_b[0], poly_b[q], poly_b[q + 1]
-                    to_back[nb_] = nt
-                    nb_ += 1
-                    nt += 1
+                tri, nt, nf = _fan(poly_f, mf, tri, nt, to_front, nf)
+                tri, nt, nb_ = _fan(poly_b, mb, tri, nt, to_back, nb_)
         node_tris = _items(node_tris, placed + n_on)
         tri_start[node], tri_count[node] = placed, n_on
         node_tris[placed:placed + n_on] = on[:n_on]
@@ -308,6 +298,19 @@ def _build(positions, attrs, normal_col, tangent_col, triangles, eps, seed, prog
         stack_side.append(0)
     return (pos[:nv], att[:nv], tri[:nt], planes[:n_nodes], front[:n_nodes], back[:n_nodes],
             tri_start[:n_nodes], tri_count[:n_nodes], node_tris[:placed])
+
+
+@nb.njit(cache=True, nogil=True)
+def _fan(poly, m, tri, nt, out, n_out):
+    """The fan ``(poly[0], poly[q], poly[q + 1])`` of an m-gon appended to ``tri`` at row ``nt``, their rows to
+    ``out`` from ``n_out``; returns ``(tri, nt, n_out)`` after them."""
+    for q in range(1, m - 1):
+        tri = _rows(tri, nt + 1)
+        tri[nt, 0], tri[nt, 1], tri[nt, 2] = poly[0], poly[q], poly[q + 1]
+        out[n_out] = nt
+        n_out += 1
+        nt += 1
+    return tri, nt, n_out
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
