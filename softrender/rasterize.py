@@ -241,13 +241,12 @@ def _span_counts(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_tri
 def _compact(src_start, counts, dst_start, arrays_in, arrays_out):
     """Copy each band's ``counts[i]`` fragments from ``src_start[i]`` to ``dst_start[i]``, for every array."""
     for band in nb.prange(counts.shape[0]):
-        a, b = src_start[band], dst_start[band]
-        for k in range(counts[band]):
-            arrays_out[0][b + k] = arrays_in[0][a + k]
-            arrays_out[1][b + k] = arrays_in[1][a + k]
-            arrays_out[2][b + k] = arrays_in[2][a + k]
-            arrays_out[3][b + k] = arrays_in[3][a + k]
-            arrays_out[4][b + k] = arrays_in[4][a + k]
+        a, b, n = src_start[band], dst_start[band], counts[band]
+        arrays_out[0][b:b + n] = arrays_in[0][a:a + n]
+        arrays_out[1][b:b + n] = arrays_in[1][a:a + n]
+        arrays_out[2][b:b + n] = arrays_in[2][a:a + n]
+        arrays_out[3][b:b + n] = arrays_in[3][a:a + n]
+        arrays_out[4][b:b + n] = arrays_in[4][a:a + n]
 
 
 def bin_by_band(y0: np.ndarray, y1: np.ndarray, empty: np.ndarray, band_rows: int, height: int):
