@@ -212,6 +212,17 @@ def camera_panel(app) -> None:
 # -- objects -------------------------------------------------------------------
 
 
+def _pick(imgui, box: str, item: str, labels: list[str], selected: int) -> int:
+    """A list box of numbered ``labels`` (ImGui ids ``##box`` and ``##item<i>``); returns the index now selected."""
+    if imgui.begin_list_box(f"##{box}", imgui.ImVec2(-1, min(24 * len(labels), 110) + 6)):
+        for i, label in enumerate(labels):
+            clicked, _ = imgui.selectable(f"{i}: {label}##{item}{i}", i == selected)
+            if clicked:
+                selected = i
+        imgui.end_list_box()
+    return selected
+
+
 def objects_panel(app) -> None:
     imgui = app.imgui
     s = app.session
@@ -219,13 +230,8 @@ def objects_panel(app) -> None:
     if not objs:
         imgui.text_disabled("no objects in this scene")
         return
-    if imgui.begin_list_box("##objects", imgui.ImVec2(-1, min(24 * len(objs), 110) + 6)):
-        for i, o in enumerate(objs):
-            label = o.name or (o.shape or Path(o.mesh).name)
-            clicked, _ = imgui.selectable(f"{i}: {label}  [{o.shader}]##obj{i}", i == s.selected_object)
-            if clicked:
-                s.selected_object = i
-        imgui.end_list_box()
+    labels = [f"{o.name or (o.shape or Path(o.mesh).name)}  [{o.shader}]" for o in objs]
+    s.selected_object = _pick(imgui, "objects", "obj", labels, s.selected_object)
     i = min(s.selected_object, len(objs) - 1)
     o = objs[i]
     imgui.push_id(f"object{i}")
@@ -294,12 +300,7 @@ def lights_panel(app) -> None:
     if not lights:
         imgui.text_disabled("no lights: lit shaders show black")
         return
-    if imgui.begin_list_box("##lights", imgui.ImVec2(-1, min(24 * len(lights), 110) + 6)):
-        for i, light in enumerate(lights):
-            clicked, _ = imgui.selectable(f"{i}: {light.kind}##light{i}", i == s.selected_light)
-            if clicked:
-                s.selected_light = i
-        imgui.end_list_box()
+    s.selected_light = _pick(imgui, "lights", "light", [light.kind for light in lights], s.selected_light)
     i = min(s.selected_light, len(lights) - 1)
     light = lights[i]
     imgui.push_id(f"light{i}")
