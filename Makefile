@@ -32,15 +32,15 @@ venv: $(STAMP)
 # Render the default scene both ways into out/ (soft, gl, side by side, diff);
 # with a display, open the viewer on it.
 demo: system-deps $(STAMP)
-	$(PY) -m softrender.cli compare scenes/default.toml --out out --side-by-side
-	@if [ -n "$$DISPLAY$$WAYLAND_DISPLAY" ]; then $(PY) -m softrender.cli view scenes/default.toml; \
+	$(PY) -m softrender_tools.cli compare scenes/default.toml --out out --side-by-side
+	@if [ -n "$$DISPLAY$$WAYLAND_DISPLAY" ]; then $(PY) -m softrender_tools.cli view scenes/default.toml; \
 	else echo "no display: see out/side_by_side.png and out/diff.png (the viewer runs under xvfb-run too)"; fi
 
 test: system-deps $(STAMP)
 	$(PY) -m pytest
 
 bench: system-deps $(STAMP)
-	$(PY) -m softrender.cli bench
+	$(PY) -m softrender_tools.cli bench
 
 clean:
 	rm -rf out test-output .pytest_cache

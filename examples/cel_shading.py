@@ -16,7 +16,7 @@ How a user writes one:
 
 Load it with ``softrender render SCENE --shader-module examples/cel_shading.py``
 (``compare`` and ``view`` take the option too) or, in Python, by importing
-this file or calling ``softrender.shading.load_shader_module(path)``. A scene
+this file or calling ``softrender.shading.shaders.load_shader_module(path)``. A scene
 file only names a shader; it never makes code run.
 
 The model, per fragment (``n`` unit normal, ``V`` towards the eye)::
@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 import softrender
-from softrender.shading import common_vertex, light_directions, normalize
+from softrender.shading.shaders import common_vertex, light_directions, normalize
 
 
 class CelShading(softrender.Shader):

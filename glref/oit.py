@@ -11,7 +11,7 @@ All methods compare a fragment's depth as the 24-bit integer the depth buffer
 would hold (``oit_depth24`` in ``oit_common.glsl``, bit-exact with llvmpipe's
 depth buffer) and keep it only if it is strictly in front of the opaque depth,
 which they read from a copy of the frame's depth buffer, as the software path
-does (``softrender.transparency``).
+does (``softrender.transparency.methods``).
 
 ``depth_peeling`` (Everitt 2001)
     One pass per layer: a fragment takes part if its depth is strictly behind
@@ -21,7 +21,7 @@ does (``softrender.transparency``).
     blend ``ONE_MINUS_DST_ALPHA, ONE``), ``peel_layers`` passes or, with 0,
     until an occlusion query counts no sample. The accumulation is then
     blended over the frame with ``ONE, ONE_MINUS_SRC_ALPHA`` for colour and
-    alpha: ``softrender.merge.finish_under``.
+    alpha: ``softrender.pipeline.merge.finish_under``.
 ``dual_depth_peeling`` (Bavoil and Myers 2008)
     A first pass finds each pixel's depth range (RG32F ``(-near, far)``, MAX
     blending); each later pass peels the nearest layer under a front
@@ -36,10 +36,10 @@ does (``softrender.transparency``).
 ``weighted`` (McGuire and Bavoil 2013)
     ``sum (c a w, a w)`` in RGBA32F (``ONE, ONE``) and the revealage
     ``prod (1 - a)`` in R32F (``ZERO, ONE_MINUS_SRC_COLOR``), with equation
-    (7) weights exactly as ``softrender.merge.weight``; a full-screen pass
+    (7) weights exactly as ``softrender.pipeline.merge.weight``; a full-screen pass
     blends ``(sum c a w / max(sum a w, 1e-5), revealage)`` with
     ``ONE_MINUS_SRC_ALPHA, SRC_ALPHA`` (colour) and ``ZERO, ONE`` (alpha):
-    ``softrender.merge.weighted_resolve``.
+    ``softrender.pipeline.merge.weighted_resolve``.
 ``linked_list`` (and ``abuffer``, which OpenGL draws this way)
     Per-pixel linked lists (OpenGL 4.3 shader storage): a head per pixel
     (cleared to 0xFFFFFFFF), an atomic node counter and a node buffer
@@ -48,7 +48,7 @@ does (``softrender.transparency``).
     kept), sorts it back to front (equal depths in submission order, the
     earlier first) and blends each fragment over the opaque colour with its
     own draw's blend state in llvmpipe's RGBA8 integer arithmetic
-    (``softrender.merge.blend_into``), writing the result with blending off;
+    (``softrender.pipeline.merge.blend_into``), writing the result with blending off;
     so any blend state works. The node buffer grows to what a frame needs, up
     to :data:`LIST_CAPACITY` nodes; a frame that needs more is a
     :class:`softrender.SceneError` saying how many.
@@ -63,7 +63,7 @@ After a frame, ``renderer.last_oit`` holds an :class:`OITStats`: how many
 passes and layers a peeling method used, how many list nodes, and so on.
 
 GL resources: texture units 0 and 1 (the shaders' own textures start at
-``softrender.materials.TEXTURE_UNIT0`` = 4), image unit 0, shader storage
+``softrender.shading.materials.TEXTURE_UNIT0`` = 4), image unit 0, shader storage
 bindings 0 to 4; the targets are made once per renderer and frame size.
 The linked-list resolve is a compute shader: as a full-screen fragment pass
 its list loops came out wrong on llvmpipe (Mesa 22.3) in the blocks the
@@ -77,9 +77,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from softrender.blend import GL_EQUATIONS, GL_FACTORS
+from softrender.scene.blend import GL_EQUATIONS, GL_FACTORS
 from softrender.errors import SceneError
-from softrender.shading import camera_matrices, light_uniforms
+from softrender.shading.shaders import camera_matrices, light_uniforms
 
 from .programs import GLSL_DIR, preprocess
 
@@ -511,7 +511,7 @@ def draw_transparent(renderer, scene, items, order, fbo) -> OITStats:
     """
     import moderngl
 
-    from softrender.transparency import drawing_order
+    from softrender.transparency.methods import drawing_order
 
     method = scene.render.transparency
     try:

@@ -1,6 +1,6 @@
 """Render a :class:`softrender.Scene` with OpenGL: the reference the software path is compared with.
 
-The same scene model, the same uniforms (``softrender.shading.object_uniforms``
+The same scene model, the same uniforms (``softrender.shading.shaders.object_uniforms``
 computes them for both back ends), the GLSL twins of the shaders, into an
 RGBA8 + 24-bit depth framebuffer object. The result keeps the one contract:
 ``(H, W, 4) uint8`` with row 0 at the top.
@@ -12,7 +12,7 @@ import weakref
 
 import numpy as np
 
-from softrender.shading import camera_matrices, get_shader, light_uniforms, object_uniforms
+from softrender.shading.shaders import camera_matrices, get_shader, light_uniforms, object_uniforms
 
 from .context import get_context
 from .programs import build_program, build_variant
@@ -67,14 +67,14 @@ class GLRenderer:
         return vao
 
     def _extra_buffer(self, entry, mesh, name):
-        """The mesh's UVs (``in_uv``) or tangent frames (``in_tangent``, ``softrender.materials.tangents_of``)."""
+        """The mesh's UVs (``in_uv``) or tangent frames (``in_tangent``, ``softrender.shading.materials.tangents_of``)."""
         buf = entry.get(name)
         if buf is None:
             n = len(mesh.positions)
             if name == "in_uv":
                 data = mesh.uvs if mesh.uvs is not None else np.zeros((n, 2), np.float32)
             elif mesh.uvs is not None or mesh.tangents is not None:
-                from softrender.materials import tangents_of
+                from softrender.shading.materials import tangents_of
 
                 data = tangents_of(mesh)
             else:
@@ -103,14 +103,14 @@ class GLRenderer:
         """Draw ``scene`` into ``fbo`` (default: an RGBA8 + depth24 framebuffer of the scene's size); returns it.
 
         Objects are drawn in the order of the scene's transparency method
-        (``softrender.transparency.drawing_order``, shared with the software
+        (``softrender.transparency.methods.drawing_order``, shared with the software
         path). ``none``, ``ordered``, ``sorted`` and ``bsp`` are plain OpenGL
         blending in that order; the order-independent methods draw the opaque
         objects here and hand the transparent ones to ``glref.oit``.
         """
         import moderngl
 
-        from softrender.transparency import draw_items, drawing_order
+        from softrender.transparency.methods import draw_items, drawing_order
 
         ctx = self.ctx
         width, height = scene.render.size
@@ -160,7 +160,7 @@ class GLRenderer:
         """glBlendFuncSeparate, glBlendEquationSeparate, glBlendColor and the depth mask for one draw."""
         import moderngl
 
-        from softrender.blend import GL_EQUATIONS, GL_FACTORS
+        from softrender.scene.blend import GL_EQUATIONS, GL_FACTORS
 
         from .glcalls import blend_color
 
@@ -219,7 +219,7 @@ class GLRenderer:
 def set_uniforms(prog, uniforms: dict) -> None:
     """Write every uniform the program uses; matrices go column-major, as GLSL reads them.
 
-    ``uniforms["textures"]`` (slot -> ``softrender.texture.BoundTexture``) is no
+    ``uniforms["textures"]`` (slot -> ``softrender.shading.texture.BoundTexture``) is no
     uniform: those textures are bound to the units their sampler uniforms name.
     """
     if uniforms.get("textures"):

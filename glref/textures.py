@@ -1,6 +1,6 @@
 """Textures on the OpenGL side: the same images and mip chains the software path samples.
 
-A ``softrender.texture.Texture`` becomes one ``GL_TEXTURE_2D`` per context,
+A ``softrender.shading.texture.Texture`` becomes one ``GL_TEXTURE_2D`` per context,
 ``GL_RGBA8`` (linear, no sRGB decoding), every level of its numpy-built mip
 chain uploaded explicitly with ``glTexImage2D`` (no ``glGenerateMipmap``, so
 both paths filter the same texels). The sampler state (filter, wrap) belongs
@@ -58,7 +58,7 @@ def gl_texture(ctx, texture, unit: int):
 
 
 def bind(ctx, bound, unit: int) -> None:
-    """Bind a ``softrender.texture.BoundTexture`` to texture ``unit`` with its sampler state."""
+    """Bind a ``softrender.shading.texture.BoundTexture`` to texture ``unit`` with its sampler state."""
     tex = gl_texture(ctx, bound.texture, unit)
     tex.use(location=unit)
     smp = bound.sampler

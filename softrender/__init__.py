@@ -5,10 +5,10 @@
 >>> img = softrender.render(scene)      # (H, W, 4) uint8, row 0 at the top
 """
 
-from .errors import SceneError
-from .pipeline import draw_frame, render
-from .scene import Camera, Light, Object, RenderState, Scene, Tolerance, dumps_scene, load_scene, loads_scene, save_scene
-from .shading import SHADERS, Param, Shader, get_shader, register_shader
+from softrender.errors import SceneError
+from softrender.pipeline.draw import draw_frame, render
+from softrender.scene.model import Camera, Light, Object, RenderState, Scene, Tolerance, dumps_scene, load_scene, loads_scene, save_scene
+from softrender.shading.shaders import SHADERS, Param, Shader, get_shader, register_shader
 
 __all__ = [
     "Camera", "Light", "Object", "Param", "RenderState", "Scene", "SceneError", "Shader", "SHADERS", "Tolerance",

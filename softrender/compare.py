@@ -29,8 +29,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .framebuffer import to_unorm8
-from .scene import Scene, Tolerance
+from softrender.pipeline.framebuffer import to_unorm8
+from softrender.scene.model import Scene, Tolerance
 
 DEFAULTS = {
     "flat": Tolerance(color=1, within=1.0, outlier=1, outlier_fraction=0.0, coverage_fraction=1e-4),

@@ -10,7 +10,7 @@ thresholds so freed blocks stay in the process and the next frame reuses
 them; the process keeps its peak heap instead of shrinking after each frame
 (bounded by the A-buffer cap, ``transparency.ABUFFER_CAP``).
 
-It is called once when ``softrender.pipeline`` is imported. It changes the
+It is called once when ``softrender.pipeline.draw`` is imported. It changes the
 whole process's allocator settings, which is the point for a renderer; set
 ``SOFTRENDER_KEEP_MEMORY=0`` to leave malloc as it is. Where the C library
 is not glibc (no ``mallopt``) it does nothing.

@@ -13,8 +13,8 @@ import pytest
 import trimesh
 
 from support import dump_images
-from softrender.blend import EQUATIONS, FACTORS, BlendState
-from softrender.scene import Camera, Object, RenderState, Scene
+from softrender.scene.blend import EQUATIONS, FACTORS, BlendState
+from softrender.scene.model import Camera, Object, RenderState, Scene
 
 pytestmark = pytest.mark.gl
 CONSTANT = (0.2, 0.4, 0.6, 0.8)
@@ -103,7 +103,7 @@ def test_the_scene_blends_at_all(base_scene, gl):
 
 
 def test_blendgrid_marks_no_cell_on_the_flat_scene_and_shows_every_pair(base_scene, gl, tmp_path):
-    from softrender.blendgrid import HEADER, LABEL, blend_grid, describe
+    from softrender_tools.blendgrid import HEADER, LABEL, blend_grid, describe
 
     grid, differing = blend_grid(base_scene, "add", (24, 24))
     assert differing == 0

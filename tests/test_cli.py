@@ -1,7 +1,7 @@
 """The ``softrender`` command line: render, compare, export, bench, and bad input (exit 2, one line, nothing written).
 
-Most checks call :func:`softrender.cli.main` in this process (quick); a few run
-``python -m softrender.cli`` as a subprocess to see the real exit status and
+Most checks call :func:`softrender_tools.cli.main` in this process (quick); a few run
+``python -m softrender_tools.cli`` as a subprocess to see the real exit status and
 that no traceback reaches stderr.
 """
 
@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from softrender import cli
+from softrender_tools import cli
 from softrender.image_io import load_png
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -44,12 +44,12 @@ sides = 12
 
 def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    return subprocess.run([sys.executable, "-m", "softrender.cli", *map(str, args)], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "softrender_tools.cli", *map(str, args)], capture_output=True, text=True,
                           cwd=cwd, env=env, timeout=300)
 
 
 def main(capsys, *args) -> tuple[int, str, str]:
-    """``softrender.cli.main(args)`` in this process: (exit status, stdout, stderr)."""
+    """``softrender_tools.cli.main(args)`` in this process: (exit status, stdout, stderr)."""
     try:
         rc = cli.main([str(a) for a in args])
     except SystemExit as e:  # argparse errors
@@ -316,7 +316,7 @@ def test_bench_bad_scene_file(capsys, tmp_path):
 def test_a_scene_over_the_abuffer_cap_is_a_clear_error(capsys, tmp_path, monkeypatch, method):
     """The software order-independent methods keep every transparent fragment: past ``ABUFFER_CAP`` the scene is
     refused with how many it needs and the cap, before the fragments are stored; nothing is written."""
-    import softrender.transparency as transparency
+    import softrender.transparency.methods as transparency
 
     text = (ROOT / "scenes" / "transparency_layers.toml").read_text()
     assert 'transparency = "abuffer"' in text

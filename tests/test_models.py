@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from support import assert_matches_gl
-from softrender.scene import Camera, Light, Object, RenderState, Scene
+from softrender.scene.model import Camera, Light, Object, RenderState, Scene
 
 pytestmark = pytest.mark.gl
 

@@ -16,7 +16,8 @@ from pathlib import Path
 
 import pytest
 
-from softrender import pack, variants
+from softrender_tools import pack
+from softrender.algorithms import variants
 
 ROOT = Path(__file__).resolve().parent.parent
 LINE = next(n for n in variants.names("line") if n != variants.default("line"))  # not the default
@@ -26,7 +27,7 @@ OTHER_TESTS = ["tests/softrender/test_transform.py", "tests/softrender/test_proj
 
 
 def cli(*args, cwd=ROOT):
-    return subprocess.run([sys.executable, "-m", "softrender.cli", *args], capture_output=True, text=True, cwd=cwd)
+    return subprocess.run([sys.executable, "-m", "softrender_tools.cli", *args], capture_output=True, text=True, cwd=cwd)
 
 
 def env_for(folder: Path) -> dict:
@@ -66,7 +67,7 @@ def test_the_algorithms_not_chosen_are_gone_without_a_trace(handout):
 
 
 def test_the_handout_imports_and_fails_only_its_task_s_tests(handout):
-    r = subprocess.run([sys.executable, "-c", "import softrender; from softrender import variants; "
+    r = subprocess.run([sys.executable, "-c", "import softrender; from softrender.algorithms import variants; "
                         "print(softrender.__file__, variants.names('line'))"],
                        capture_output=True, text=True, cwd=handout, env=env_for(handout))
     assert r.returncode == 0, r.stderr

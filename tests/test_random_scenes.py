@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from support import assert_matches_gl
-from softrender.scene import Camera, Light, Object, RenderState, Scene
-from softrender.shading import SHADERS
+from softrender.scene.model import Camera, Light, Object, RenderState, Scene
+from softrender.shading.shaders import SHADERS
 
 pytestmark = pytest.mark.gl
 SHAPES = ["cube", "sphere", "torus", "helix", "plane", "cylinder", "gizmo"]

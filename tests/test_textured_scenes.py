@@ -12,7 +12,7 @@ import pytest
 from PIL import Image
 
 import softrender
-from softrender.scene import Camera, Light, Object, RenderState, Scene, TextureSpec, Tolerance
+from softrender.scene.model import Camera, Light, Object, RenderState, Scene, TextureSpec, Tolerance
 
 from conftest import ROOT, assert_matches_gl
 
@@ -49,7 +49,7 @@ def test_spot_texture_from_an_obj_material(models, gl, tmp_path):
     (tmp_path / "spot.mtl").write_text("newmtl spot\nKd 1 1 1\nmap_Kd spot_texture.png\n")
     (tmp_path / "spot.obj").write_text("mtllib spot.mtl\nusemtl spot\n" + (models / "spot.obj").read_text())
     scene = spot_scene(models, tmp_path / "spot.obj")
-    from softrender.geometry import object_meshes
+    from softrender.scene.geometry import object_meshes
 
     (mesh,) = object_meshes(scene, scene.objects[0])
     expect = np.asarray(Image.open(models / "spot_texture.png").convert("RGBA"))[::-1]
@@ -67,7 +67,7 @@ def textured_glb(tmp_path):
     from trimesh.visual import TextureVisuals
     from trimesh.visual.material import PBRMaterial
 
-    from softrender.shapes import make_shape
+    from softrender.scene.shapes import make_shape
 
     mesh = make_shape("sphere", {"segments": 48, "rings": 24})
     tm = trimesh.Trimesh(mesh.positions, mesh.indices, vertex_normals=mesh.normals, process=False)
@@ -86,7 +86,7 @@ def test_gltf_material_textures_match_gl(textured_glb, gl):
                   objects=[Object(shape=None, mesh=str(textured_glb), shader="texture", color=(1.0, 1.0, 1.0),
                                   textures={"normal": TextureSpec(filter="linear")})],  # sampling set, image from the file
                   tolerance=MIPMAP)
-    from softrender.materials import object_textures
+    from softrender.shading.materials import object_textures
 
     bound = object_textures(scene, scene.objects[0])
     assert set(bound) == {"base", "normal"} and bound["normal"].sampler.filter == "linear"
@@ -107,14 +107,14 @@ def test_texture_alpha_blends_the_same(gl, tmp_path):
                            Object(shape="sphere", shader="blinn_phong", color=(0.9, 0.4, 0.3), scale=(0.6, 0.6, 0.6),
                                   translate=(0.0, 0.6, 0.0))],
                   tolerance=TIGHT)
-    from softrender.shading import get_shader, object_uniforms
+    from softrender.shading.shaders import get_shader, object_uniforms
 
     assert not get_shader("texture").opaque(object_uniforms(scene, scene.objects[0]))
     assert_matches_gl(scene, "texture-alpha")
 
 
 def test_cel_shading_example_matches_gl(gl):
-    from softrender.shading import load_shader_module, unregister_shader
+    from softrender.shading.shaders import load_shader_module, unregister_shader
 
     load_shader_module(ROOT / "examples" / "cel_shading.py")
     try:
@@ -156,8 +156,8 @@ def write_gltf_plane(path, tangent):
 
 
 def test_tangents_from_a_gltf_file_are_used_on_both_paths(gl, tmp_path):
-    from softrender.geometry import object_meshes
-    from softrender.materials import tangents_of, vertex_tangents
+    from softrender.scene.geometry import object_meshes
+    from softrender.shading.materials import tangents_of, vertex_tangents
 
     path = write_gltf_plane(tmp_path / "plane.gltf", [0.0, 1.0, 0.0, -1.0])  # not what the UVs would give
 
@@ -186,7 +186,7 @@ def test_level_of_detail_is_llvmpipes(gl, monkeypatch):
     grey): llvmpipe's lod (rho from both axes, fast_log2) matches within 2/255 nearly everywhere, while
     the exact log2 would already put about 3 % of the pixels beyond 2/255."""
     import glref
-    import softrender.texture as texture
+    import softrender.shading.texture as texture
     from softrender.compare import compare_images
 
     scene = softrender.load_scene(ROOT / "scenes" / "texture_lod.toml")

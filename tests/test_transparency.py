@@ -59,7 +59,7 @@ def gl_image(name: str, method: str, peel_layers: int = 0) -> np.ndarray:
 def agreement(a: np.ndarray, b: np.ndarray, scene) -> tuple[float, int, int]:
     """(fraction of covered pixels within TOLERANCE, max channel difference, covered pixels)."""
     from softrender.compare import coverage
-    from softrender.framebuffer import to_unorm8
+    from softrender.pipeline.framebuffer import to_unorm8
 
     clear = to_unorm8(scene.render.clear_color)
     covered = coverage(a, clear) | coverage(b, clear)

@@ -35,7 +35,7 @@ is that of the pixel under the cursor in the current scene), ``["fragment", 1]``
 ``["grid", "add", 16, 12]``, ``["wait_grid"]``, ``["grid_click", x, y]`` (grid-image pixels) and
 ``["dump", "out/state.json"]`` (what the inspector, the blend panel and the grid show, as JSON).
 
-The pixel inspector's fragment list (:func:`softrender.inspect.pixel_fragments`)
+The pixel inspector's fragment list (:func:`softrender.pipeline.inspect.pixel_fragments`)
 is computed as a job on the software worker's thread once the cursor rests on
 a pixel for ``INSPECT_REST`` seconds, and again whenever the scene changes;
 the blend grid runs in a child process (:mod:`viewer.grid`).
@@ -54,7 +54,7 @@ from pathlib import Path
 
 import numpy as np
 
-from softrender.framebuffer import to_unorm8
+from softrender.pipeline.framebuffer import to_unorm8
 from softrender.image_io import save_png
 
 from . import blending

@@ -16,7 +16,7 @@ in this order:
    ``RENDER_MODES``, ``Light.kind`` -> ``LIGHT_KINDS``, ``BlendState.equation``
    -> ``EQUATIONS`` (suffixes: :data:`SUFFIXES`); or a registry named by a
    suffix alone in a ``softrender`` module named after the field
-   (``transparency`` -> ``softrender.transparency.METHODS``);
+   (``transparency`` -> ``softrender.transparency.methods.METHODS``);
 3. the strict scene reader itself (:func:`probe_choices`): the field is set to
    a value no reader accepts and the reader's "must be one of ..." message
    lists what it does accept. The same probe finds the keys of a ``dict`` of

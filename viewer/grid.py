@@ -1,4 +1,4 @@
-"""The blend grid in the viewer: ``softrender.blendgrid.blend_grid`` off the interface, and its cells.
+"""The blend grid in the viewer: ``softrender_tools.blendgrid.blend_grid`` off the interface, and its cells.
 
 The grid (15 x 15 source/destination factor pairs, 225 renders on each path)
 takes tens of seconds, so it runs in a child process, ``python -m viewer.grid
@@ -10,8 +10,8 @@ output (``progress K 225``, one per cell, then ``done N`` with the number of
 differing cells) and loads the PNG at the end. :class:`GridJob` is that
 process seen from the interface: poll it once per frame, never wait on it.
 
-The grid's layout is ``softrender.blendgrid``'s: rows are source factors and
-columns destination factors in the order of ``softrender.blend.FACTORS``,
+The grid's layout is ``softrender_tools.blendgrid``'s: rows are source factors and
+columns destination factors in the order of ``softrender.scene.blend.FACTORS``,
 after a label column of ``LABEL`` pixels and a header of ``HEADER`` pixels,
 each cell ``cell + 2 * BORDER`` pixels wide and high (a green frame where
 software and OpenGL agree within 1/255, red where they differ, differing
@@ -33,8 +33,8 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from softrender.blend import EQUATIONS, FACTORS
-from softrender.blendgrid import BORDER, HEADER, LABEL
+from softrender.scene.blend import EQUATIONS, FACTORS
+from softrender_tools.blendgrid import BORDER, HEADER, LABEL
 
 FACTOR_NAMES = tuple(FACTORS)
 N = len(FACTOR_NAMES)
@@ -90,7 +90,7 @@ def current_cell(blend, equation: str) -> tuple[int, int] | None:
 def select_cell(scene, src: str, dst: str, equation: str) -> list[str]:
     """Make ``scene`` (in place) blend the way grid cell ``(src, dst)`` of ``equation`` shows.
 
-    The cell was rendered with ``softrender.blendgrid.cell_scene``: the scene's
+    The cell was rendered with ``softrender_tools.blendgrid.cell_scene``: the scene's
     blend state with ``src``, ``dst`` and ``equation`` for colour *and* alpha
     (the separate alpha factors and equation unset), the blend colour kept, and
     ``ordered`` in place of ``transparency = "none"``. The same here. Object
@@ -115,8 +115,8 @@ def select_cell(scene, src: str, dst: str, equation: str) -> list[str]:
 def scene_key(scene) -> str | None:
     """What a grid of ``scene`` depends on: the scene as TOML with the blend state and overrides taken out
     (``cell_scene``'s), so that selecting a cell does not make the grid look out of date."""
-    from softrender.blendgrid import cell_scene
-    from softrender.scene import dumps_scene
+    from softrender_tools.blendgrid import cell_scene
+    from softrender.scene.model import dumps_scene
 
     try:
         return dumps_scene(replace(cell_scene(scene, "one", "zero", "add", (1, 1)), path=None))
@@ -133,7 +133,7 @@ class GridJob:
     Parameters
     ----------
     scene : Scene, a snapshot (written to a temporary scene file for the child)
-    equation : str, one of ``softrender.blend.EQUATIONS``
+    equation : str, one of ``softrender.scene.blend.EQUATIONS``
     cell : (int, int), each cell's size in pixels
     generation : int, the session generation of ``scene``
 
@@ -254,7 +254,7 @@ def main(argv=None) -> int:
 
     import glref
     import softrender
-    from softrender.blendgrid import blend_grid
+    from softrender_tools.blendgrid import blend_grid
     from softrender.image_io import save_png
 
     scene = softrender.load_scene(args.scene)

@@ -103,7 +103,7 @@ def fmt_rgbaf(c) -> str:
 class FragmentList:
     """The transparent fragments at one pixel, in the order they are blended, with each blend step.
 
-    What :func:`softrender.inspect.pixel_fragments` returns for the scene of
+    What :func:`softrender.pipeline.inspect.pixel_fragments` returns for the scene of
     ``generation``, plus the objects' names; computed on the software worker's
     thread (:func:`fragments_job`), never on the interface's.
 
@@ -112,7 +112,7 @@ class FragmentList:
     col, row : int, the image pixel, row 0 at the top
     generation : int, the session generation of the scene it was computed for
     opaque : tuple of 4 ints, the framebuffer after the opaque pass (before the first step)
-    steps : tuple of ``softrender.inspect.FragmentStep``
+    steps : tuple of ``softrender.pipeline.inspect.FragmentStep``
     names : tuple of str, the object of each step
     seconds : float, what computing it took
     """
@@ -151,7 +151,7 @@ def fragments_job(scene, col: int, row: int, generation: int) -> FragmentList:
     of the scene's transparent part, so it runs on the software worker's thread."""
     import time
 
-    from softrender.inspect import pixel_fragments
+    from softrender.pipeline.inspect import pixel_fragments
 
     t0 = time.perf_counter()
     opaque, steps = pixel_fragments(scene, col, row)

@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 import softrender
-from softrender.scene import LIGHT_KINDS
+from softrender.scene.model import LIGHT_KINDS
 
 from . import blending
 from . import grid as bgrid
@@ -436,7 +436,7 @@ _PRESET_PROMPT = "preset..."
 
 def blend_panel(app) -> None:
     """The transparency method, the scene's blend state and the selected object's override, each written out."""
-    from softrender.transparency import METHODS
+    from softrender.transparency.methods import METHODS
 
     imgui = app.imgui
     s = app.session
@@ -646,7 +646,7 @@ def inspector_panel(app) -> None:
 
 def fragments_section(app) -> None:
     """The transparent fragments at the inspected pixel, in blending order, each blend step, the selected
-    fragment's blend equation (``softrender.inspect.pixel_fragments``, computed on the worker thread)."""
+    fragment's blend equation (``softrender.pipeline.inspect.pixel_fragments``, computed on the worker thread)."""
     imgui = app.imgui
     s = app.session
     _, app.inspect_pinned = imgui.checkbox("pin this pixel", app.inspect_pinned)

@@ -9,7 +9,7 @@ worker (only the scripted ``--frames`` mode waits, through :meth:`wait_for`).
 
 Only this thread runs the software pipeline: numba's default threading layer
 must not be entered from two threads at once. Other software work the viewer
-needs (the pixel inspector's fragments, :func:`softrender.inspect.pixel_fragments`)
+needs (the pixel inspector's fragments, :func:`softrender.pipeline.inspect.pixel_fragments`)
 runs on the same thread as a *job* (:meth:`~SoftWorker.submit_job`): latest
 wins per key, frames first, the result published as a :class:`JobResult`.
 """

@@ -1,4 +1,4 @@
-"""The registered algorithms of every variation point (see ``softrender.variants``).
+"""The registered algorithms of every variation point (see ``softrender.algorithms.variants``).
 
 One import per algorithm module; each module registers itself. Within a
 point, the first imported is the default.

@@ -1,6 +1,6 @@
 """Sutherland-Hodgman clipping in homogeneous clip space, recursive over the planes.
 
-The same algorithm as the iterative clipper (``softrender.clip`` states it
+The same algorithm as the iterative clipper (``softrender.pipeline.clip`` states it
 and its cases), written the way it is often taught: clipping a
 polygon against the planes ``p, p + 1, ...`` is clipping it against plane
 ``p`` and then clipping the result against the planes after ``p``::
@@ -17,8 +17,8 @@ the source triangle and edge flags ride along with every vertex.
 import numba as nb
 import numpy as np
 
-from ..clip import MAX_POLY, PLANES, ClippedTriangles, clip_with, fan
-from ..variants import ClipAlgorithm, compiled, register
+from softrender.pipeline.clip import MAX_POLY, PLANES, ClippedTriangles, clip_with, fan
+from softrender.algorithms.variants import ClipAlgorithm, compiled, register
 
 _AXES = np.array([a for a, _ in PLANES], np.int64)
 _SIGNS = np.array([s for _, s in PLANES], np.float64)

@@ -19,7 +19,7 @@ whatever their normal says.
 
 import numpy as np
 
-from ..variants import CullAlgorithm, register
+from softrender.algorithms.variants import CullAlgorithm, register
 
 
 def facing(clip: np.ndarray) -> np.ndarray:

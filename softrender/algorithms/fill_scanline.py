@@ -28,10 +28,10 @@ submission order, exactly as the edge-function rasterizer does.
 import numba as nb
 import numpy as np
 
-from ..rasterize import (BAND_ROWS, TIE_HORIZONTAL_B_POSITIVE, TIE_LEFT_A_POSITIVE, FragmentStream,
+from softrender.pipeline.rasterize import (BAND_ROWS, TIE_HORIZONTAL_B_POSITIVE, TIE_LEFT_A_POSITIVE, FragmentStream,
                          TooManyFragments, _sample, _setup, bin_by_band, pixel_bounds)
-from ..variants import FillAlgorithm, compiled, register
-from ..viewport import FIXED_ONE
+from softrender.algorithms.variants import FillAlgorithm, compiled, register
+from softrender.pipeline.viewport import FIXED_ONE
 
 assert TIE_LEFT_A_POSITIVE and TIE_HORIZONTAL_B_POSITIVE  # the one fill rule this module implements
 

@@ -18,8 +18,8 @@ import math
 
 import numba as nb
 
-from ..variants import LineAlgorithm, register
-from .lines import line_stream
+from softrender.algorithms.variants import LineAlgorithm, register
+from softrender.algorithms.lines import line_stream
 
 
 @nb.njit(cache=True, nogil=True)

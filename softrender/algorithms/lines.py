@@ -36,9 +36,9 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from ..rasterize import FragmentStream, TooManyFragments, _depth24
-from ..variants import compiled
-from ..viewport import FIXED_ONE
+from softrender.pipeline.rasterize import FragmentStream, TooManyFragments, _depth24
+from softrender.algorithms.variants import compiled
+from softrender.pipeline.viewport import FIXED_ONE
 
 # Each triangle's edges in the order OpenGL draws them: (first vertex, second vertex).
 EDGE_ORDER = np.array([[2, 0], [0, 1], [1, 2]], np.int64)

@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 import softrender
-import softrender.rasterize as R
-from softrender.mesh import make_mesh
-from softrender.scene import Camera, Object, RenderState, Scene
+import softrender.pipeline.rasterize as R
+from softrender.scene.mesh import make_mesh
+from softrender.scene.model import Camera, Object, RenderState, Scene
 
 pytestmark = pytest.mark.gl
 SIZE = 64
@@ -30,11 +30,11 @@ def flat_triangles_scene(window_xy: np.ndarray, monkeypatch, seed=0) -> Scene:
     colors = np.random.default_rng(seed).integers(20, 236, size=(n, 3)) / 255.0
     mesh = make_mesh(world.reshape(-1, 3), np.tile([0.0, 0.0, 1.0], (3 * n, 1)), np.arange(3 * n).reshape(-1, 3),
                      colors=np.repeat(colors, 3, axis=0))
-    import softrender.geometry as geometry
+    import softrender.scene.geometry as geometry
 
     real = geometry.object_meshes
     fake = lambda scene, obj, key=None: [mesh] if obj.name == "triangles" else real(scene, obj, key)
-    for module in ("softrender.geometry", "softrender.pipeline"):
+    for module in ("softrender.scene.geometry", "softrender.pipeline.draw"):
         monkeypatch.setattr(f"{module}.object_meshes", fake)
     return Scene(render=RenderState(size=(SIZE, SIZE), clear_color=(0.0, 0.0, 0.0, 1.0)),
                  camera=Camera(eye=(0, 0, 1), target=(0, 0, 0), up=(0, 1, 0), fov_y=90.0, near=0.5, far=2.0),

@@ -26,10 +26,10 @@ import numpy as np
 import pytest
 
 import softrender
-from softrender import variants
+from softrender.algorithms import variants
 from softrender.compare import compare_images, coverage
-from softrender.framebuffer import to_unorm8
-from softrender.scene import load_scene
+from softrender.pipeline.framebuffer import to_unorm8
+from softrender.scene.model import load_scene
 
 pytestmark = pytest.mark.gl
 ROOT = Path(__file__).resolve().parents[2]
@@ -200,9 +200,9 @@ def test_antialiased_coverage_against_the_supersampled_ideal_line(name):
 @pytest.mark.parametrize("name", SMOOTH)
 def test_antialiased_lines_are_blended_with_their_coverage(name, tmp_path):
     """White edges on black through the whole pipeline: each pixel is its first fragment's coverage, blended."""
-    from softrender.pipeline import batch, vertex_stage
-    from softrender.rasterize import DEPTH_MAX
-    from softrender.scene import Camera, Object, RenderState, Scene
+    from softrender.pipeline.draw import batch, vertex_stage
+    from softrender.pipeline.rasterize import DEPTH_MAX
+    from softrender.scene.model import Camera, Object, RenderState, Scene
 
     (tmp_path / "t.obj").write_text("v -0.71 -0.62 0\nv 0.83 -0.2 0\nv -0.1 0.77 0\nf 1 2 3\n")
     scene = Scene(render=RenderState(size=(64, 64), clear_color=(0.0, 0.0, 0.0, 1.0), mode="line",

@@ -104,7 +104,7 @@ def test_depth24_is_the_depth_buffers(gl_context):
 @pytest.mark.parametrize("epilogue", EPILOGUES)
 def test_every_twin_has_every_variant(epilogue, gl_context):
     from glref.programs import build_variant, variant_sources
-    from softrender.shading import SHADERS
+    from softrender.shading.shaders import SHADERS
 
     for name, shader in sorted(SHADERS.items()):
         vertex, fragment = variant_sources(shader, epilogue)
@@ -128,7 +128,7 @@ def test_variant_needs_frag_color(tmp_path):
 
 def test_blend_table_is_std430():
     from glref.oit import blend_table
-    from softrender.blend import BlendState
+    from softrender.scene.blend import BlendState
 
     item = types.SimpleNamespace(blend=BlendState("constant_color", "one", equation="max", equation_alpha="min",
                                                   color=(0.25, 0.5, 0.75, 1.0)))
@@ -251,10 +251,10 @@ def test_linked_list_keeps_the_nearest_when_a_list_is_too_long(renderer, monkeyp
 
 @pytest.mark.parametrize("distance", [1.5, 5.0, 12.0])
 def test_weighted_weights_are_equation_7(distance, renderer):
-    """sum(a w) in the accumulation is a * softrender.merge.weight for one plane at a known distance."""
+    """sum(a w) in the accumulation is a * softrender.pipeline.merge.weight for one plane at a known distance."""
     import softrender
     from glref import oit
-    from softrender.merge import weight
+    from softrender.pipeline.merge import weight
 
     scene = softrender.loads_scene(f"""
 [render]

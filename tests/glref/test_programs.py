@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from glref.programs import GLSL_DIR, build_program
-from softrender.shading import SHADERS
+from softrender.shading.shaders import SHADERS
 
 pytestmark = pytest.mark.gl
 

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 import softrender
-from softrender import bsp, shapes
+from softrender.transparency import bsp
+from softrender.scene import shapes
 from softrender.compare import compare_images
 
 
@@ -109,7 +110,7 @@ def test_bsp_agrees_with_the_abuffer_without_intersections_and_not_with_them():
 def test_split_vertices_carry_every_attribute_interpolated():
     """Attributes that are linear in the position stay so at the new vertices; normals and tangents stay unit,
     and a tangent keeps its handedness."""
-    from softrender.mesh import make_mesh
+    from softrender.scene.mesh import make_mesh
 
     torus = shapes.make_shape("torus", {"segments": 24, "sides": 12})
     p = torus.positions.astype(np.float64)

@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from softrender.clip import clip_triangles, plane_distances
+from softrender.pipeline.clip import clip_triangles, plane_distances
 
 coord = st.floats(-3.0, 3.0, allow_nan=False, width=64)
 w_coord = st.floats(-1.0, 3.0, allow_nan=False, width=64)

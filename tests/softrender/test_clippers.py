@@ -34,9 +34,9 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from softrender import variants
+from softrender.algorithms import variants
 from softrender.transform import perspective
-from softrender.viewport import FIXED_ONE, to_window
+from softrender.pipeline.viewport import FIXED_ONE, to_window
 
 W, H = 64, 48
 NEAR, FAR = 0.5, 10.0
@@ -281,7 +281,7 @@ def test_area_against_the_plane_reference(name, xs, ys, d):
 @SETTINGS
 @given(tris=triangles)
 def test_output_lies_in_the_view_volume(name, tris):
-    from softrender.clip import plane_distances
+    from softrender.pipeline.clip import plane_distances
 
     out = run(name, tris)
     if len(out.clip):

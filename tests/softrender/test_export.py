@@ -7,10 +7,10 @@ import json
 import numpy as np
 import pytest
 
-from softrender import shapes
+from softrender.scene import shapes
 from softrender.errors import SceneError
-from softrender.export import EXPORT_EXTENSIONS, export_meshes
-from softrender.loaders import load_mesh_file
+from softrender.scene.export import EXPORT_EXTENSIONS, export_meshes
+from softrender.scene.loaders import load_mesh_file
 
 #: glTF keeps colours as 8 bits, trimesh keeps base colours as 8 bits
 COLOUR_TOL = 0.5 / 255 + 1e-6
@@ -174,7 +174,7 @@ def test_bad_parts(tmp_path, bad, message):
 def test_failure_leaves_the_old_file_and_no_temporary(tmp_path, monkeypatch):
     path = tmp_path / "s.glb"
     path.write_bytes(b"old contents")
-    import softrender.export as export
+    import softrender.scene.export as export
 
     def broken_replace(src, dst):
         raise OSError(28, "No space left on device")

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import softrender
-from softrender.inspect import pixel_fragments
+from softrender.pipeline.inspect import pixel_fragments
 from support import SCENES
 
 

@@ -19,7 +19,8 @@ from support import ROOT
 
 RENDER = """
 from dataclasses import replace
-from softrender import load_scene, render, variants
+from softrender import load_scene, render
+from softrender.algorithms import variants
 scene = load_scene("scenes/lines.toml").with_size(64, 48)
 for name in variants.names("line"):  # the line kernel takes each algorithm's compiled function
     render(replace(scene, render=replace(scene.render, variants={"line": name})))

@@ -12,7 +12,7 @@ from trimesh.visual.material import PBRMaterial
 from trimesh.visual.texture import TextureVisuals
 
 from softrender.errors import SceneError
-from softrender.loaders import MESH_EXTENSIONS, load_mesh_file, smooth_normals
+from softrender.scene.loaders import MESH_EXTENSIONS, load_mesh_file, smooth_normals
 
 MODELS = Path(__file__).resolve().parents[2] / ".." / "shared" / "models"
 

@@ -11,14 +11,14 @@ import numpy as np
 import pytest
 
 import softrender
-from softrender import cli
+from softrender_tools import cli
 from softrender.errors import SceneError
-from softrender.lighting import COOK_TORRANCE, OREN_NAYAR, beckmann, cook_torrance_brdf, oren_nayar_factor
-from softrender.materials import (brdf_light, cook_torrance_reference, oren_nayar_ab, oren_nayar_full,
+from softrender.shading.lighting import COOK_TORRANCE, OREN_NAYAR, beckmann, cook_torrance_brdf, oren_nayar_factor
+from softrender.shading.materials import (brdf_light, cook_torrance_reference, oren_nayar_ab, oren_nayar_full,
                                   oren_nayar_simplified, perturb_normal, reference_brdf_light, vertex_tangents)
-from softrender.scene import Camera, Light, Object, RenderState, Scene, TextureSpec, loads_scene
-from softrender.shading import SHADERS, get_shader, load_shader_module, object_uniforms, unregister_shader
-from softrender.shapes import make_shape
+from softrender.scene.model import Camera, Light, Object, RenderState, Scene, TextureSpec, loads_scene
+from softrender.shading.shaders import SHADERS, get_shader, load_shader_module, object_uniforms, unregister_shader
+from softrender.scene.shapes import make_shape
 
 from support import ROOT
 
@@ -273,7 +273,7 @@ def test_normal_map_under_a_mirroring_scale_looks_the_same(monkeypatch, symmetri
     mirrored = softrender.render(normal_mapped_plane((-1.0, 1.0, 1.0), symmetric_bumps))
     diff = np.abs(plain.astype(int) - mirrored.astype(int)).max(axis=2)
     assert diff.max() <= 2
-    from softrender.materials import TextureShader
+    from softrender.shading.materials import TextureShader
 
     right = TextureShader.extra_uniforms
     monkeypatch.setattr(TextureShader, "extra_uniforms", lambda self, scene, obj: {**right(self, scene, obj),

@@ -1,4 +1,4 @@
-"""``memory.keep_freed_memory``: on glibc it takes effect when ``softrender.pipeline`` is imported; the variable
+"""``memory.keep_freed_memory``: on glibc it takes effect when ``softrender.pipeline.draw`` is imported; the variable
 ``SOFTRENDER_KEEP_MEMORY=0`` leaves malloc alone."""
 
 from __future__ import annotations
@@ -31,9 +31,9 @@ def test_a_frame_reuses_the_previous_frames_memory():
     with the setting off it takes thousands a frame."""
     code = """
 import resource
-from softrender.bench import transparent
-from softrender.pipeline import render
-from softrender.scene import load_scene
+from softrender_tools.bench import transparent
+from softrender.pipeline.draw import render
+from softrender.scene.model import load_scene
 s = transparent(load_scene("scenes/cube.toml").with_size(400, 300), "soft")
 for _ in range(3):
     render(s)

@@ -15,10 +15,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from softrender.blend import EQUATIONS, FACTORS
-from softrender.fragment import interpolate, interpolate_runs
-from softrender.merge import blend_into, pixel_lists, resolve_abuffer, resolve_back_to_front, unorm8_colors
-from softrender.rasterize import TooManyFragments, fragment_stream
+from softrender.scene.blend import EQUATIONS, FACTORS
+from softrender.pipeline.fragment import interpolate, interpolate_runs
+from softrender.pipeline.merge import blend_into, pixel_lists, resolve_abuffer, resolve_back_to_front, unorm8_colors
+from softrender.pipeline.rasterize import TooManyFragments, fragment_stream
 
 
 # -- the blend arithmetic, plainly -------------------------------------------
@@ -145,8 +145,8 @@ def test_pixel_lists_are_back_to_front_with_ties_in_stream_order():
 
 def clipped_batch():
     """A scene whose triangles cross the near plane (clip weights that are not the identity)."""
-    from softrender.pipeline import batch, vertex_stage
-    from softrender.scene import load_scene
+    from softrender.pipeline.draw import batch, vertex_stage
+    from softrender.scene.model import load_scene
     from support import SCENES
 
     scene = load_scene(SCENES / "clip_near.toml").with_size(160, 120)

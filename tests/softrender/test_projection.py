@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from softrender.fragment import interpolate
-from softrender.viewport import FIXED_ONE, to_window
+from softrender.pipeline.fragment import interpolate
+from softrender.pipeline.viewport import FIXED_ONE, to_window
 
 
 def test_divide_viewport_and_snapping():

@@ -8,8 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from softrender.rasterize import VisibilityBuffer, rasterize_fill, rasterize_reference
-from softrender.viewport import FIXED_ONE, ScreenTriangles, signed_area2
+from softrender.pipeline.rasterize import VisibilityBuffer, rasterize_fill, rasterize_reference
+from softrender.pipeline.viewport import FIXED_ONE, ScreenTriangles, signed_area2
 
 
 def screen_tris(xy: np.ndarray, z: np.ndarray | None = None) -> ScreenTriangles:

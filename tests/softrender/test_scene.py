@@ -18,11 +18,11 @@ from hypothesis import strategies as st
 
 import softrender.image_io
 from softrender.errors import SceneError
-from softrender.geometry import object_meshes
-from softrender.scene import (CULL_MODES, LIGHT_KINDS, RENDER_MODES, Camera, Light, Object, RenderState, Scene,
+from softrender.scene.geometry import object_meshes
+from softrender.scene.model import (CULL_MODES, LIGHT_KINDS, RENDER_MODES, Camera, Light, Object, RenderState, Scene,
                               Tolerance, default_lights, dumps_scene, load_scene, loads_scene, save_scene)
-from softrender.shading import SHADERS
-from softrender.shapes import SHAPES
+from softrender.shading.shaders import SHADERS
+from softrender.scene.shapes import SHAPES
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENE_FILES = sorted((ROOT / "scenes").glob("*.toml"))
@@ -241,7 +241,7 @@ def test_shape_params_only_for_shape_objects(tmp_path):
 
 
 def test_at_most_16_directional_and_point_lights(tmp_path):
-    from softrender.shading import MAX_LIGHTS
+    from softrender.shading.shaders import MAX_LIGHTS
 
     many = "[[lights]]\nkind = 'point'\n" * (MAX_LIGHTS + 1)
     err, path = load_error(tmp_path, many)
@@ -613,7 +613,7 @@ def test_save_scene_failing_to_dump_writes_nothing(tmp_path):
 
 def test_readme_documents_every_key_shape_shader_and_scene():
     """scenes/README.md keeps up with the parser, the shape and shader registries and the folder."""
-    import softrender.scene as sc
+    import softrender.scene.model as sc
     from softrender.compare import DEFAULTS
 
     readme = (ROOT / "scenes" / "README.md").read_text()
@@ -623,14 +623,14 @@ def test_readme_documents_every_key_shape_shader_and_scene():
         assert f"`{key}`" in readme or f"[{key}]" in readme or f".{key}]" in readme, key
     for name in (*CULL_MODES, *RENDER_MODES, *LIGHT_KINDS):
         assert f'"{name}"' in readme, name
-    from softrender.blend import EQUATIONS, FACTORS
-    from softrender.transparency import METHODS
+    from softrender.scene.blend import EQUATIONS, FACTORS
+    from softrender.transparency.methods import METHODS
 
     for name in METHODS:
         assert f'"{name}"' in readme, f"transparency method {name}"
     for name in (*FACTORS, *EQUATIONS):
         assert f"`{name}`" in readme, f"blend factor or equation {name}"
-    from softrender import variants
+    from softrender.algorithms import variants
 
     for point in variants.POINTS:
         assert f'| `{point}` | `"{variants.default(point)}"` |' in readme, f"variation point {point}"

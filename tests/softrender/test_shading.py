@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import softrender
-from softrender.lighting import BLINN, LAMBERT
-from softrender.scene import Light, Object, Scene
-from softrender.shading import SHADERS, Param, Shader, light, object_uniforms, reference_light, register_shader
+from softrender.shading.lighting import BLINN, LAMBERT
+from softrender.scene.model import Light, Object, Scene
+from softrender.shading.shaders import SHADERS, Param, Shader, light, object_uniforms, reference_light, register_shader
 
 
 def uniforms(shader="blinn_phong", **params):
@@ -62,7 +62,7 @@ def test_every_shader_declares_params_with_sane_ranges():
 
 
 def test_view_angle_alpha_is_opaque_at_grazing_angles():
-    from softrender.shading import surface_alpha
+    from softrender.shading.shaders import surface_alpha
 
     u = uniforms("lambert_phong")
     u["alpha_mode"] = np.int32(1)

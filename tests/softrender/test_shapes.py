@@ -8,10 +8,10 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from softrender import shapes
+from softrender.scene import shapes
 from softrender.errors import SceneError
-from softrender.mesh import Mesh
-from softrender.shapes import SHAPES, make_shape
+from softrender.scene.mesh import Mesh
+from softrender.scene.shapes import SHAPES, make_shape
 
 CLOSED = ["cube", "sphere", "torus", "cylinder"]
 ALL = sorted(SHAPES)
@@ -369,7 +369,7 @@ def test_params_must_be_a_table():
 
 def test_gizmo_axes_are_closed_prisms_wound_outward():
     """Each axis alone is a closed, consistently wound box of positive volume (visible with any culling)."""
-    from softrender.mesh import make_mesh
+    from softrender.scene.mesh import make_mesh
 
     mesh = shapes.gizmo()
     for axis in range(3):

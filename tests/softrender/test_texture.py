@@ -11,9 +11,9 @@ from PIL import Image
 
 import softrender
 from softrender.errors import SceneError
-from softrender.scene import Camera, Object, RenderState, Scene, TextureSpec, dumps_scene, loads_scene
-from softrender.shading import Shader, register_shader, unregister_shader
-from softrender.texture import (BoundTexture, Sampler, Texture, downsample, fast_log2, load_texture, mip_sizes,
+from softrender.scene.model import Camera, Object, RenderState, Scene, TextureSpec, dumps_scene, loads_scene
+from softrender.shading.shaders import Shader, register_shader, unregister_shader
+from softrender.shading.texture import (BoundTexture, Sampler, Texture, downsample, fast_log2, load_texture, mip_sizes,
                                 quad_lod, reference_lod, reference_sample, sample, texture_from_image)
 
 from support import ROOT
@@ -65,7 +65,7 @@ def test_compiled_sampling_equals_the_reference(filt, wrap):
     n = 400
     uv = rng.uniform(-2.3, 2.7, (n, 2)).astype(np.float32)
     lod = rng.uniform(-1.0, 4.5, n)
-    from softrender.texture import FILTER_CODES, WRAP_CODES, sample_points
+    from softrender.shading.texture import FILTER_CODES, WRAP_CODES, sample_points
 
     data, offsets, widths, heights = tex.packed
     fast = sample_points(data, offsets, widths, heights, uv, lod, FILTER_CODES[filt], WRAP_CODES[wrap],
@@ -264,7 +264,7 @@ class _UVColor(Shader):
     varyings = (("uv", 2),)
 
     def vertex(self, u, mesh):
-        from softrender.shading import common_vertex
+        from softrender.shading.shaders import common_vertex
 
         return common_vertex(u, mesh)[3], mesh.uvs.copy()
 
@@ -291,7 +291,7 @@ def test_uvs_are_interpolated_perspective_correctly(uv_shader):
     ys, xs = np.nonzero(covered)
     assert len(ys) > 1500
     # the ray through pixel centre (x + 1/2, y + 1/2), window y up
-    from softrender.shading import camera_matrices
+    from softrender.shading.shaders import camera_matrices
 
     view, proj = camera_matrices(scene)
     inv = np.linalg.inv(proj @ view)
@@ -307,7 +307,7 @@ def test_uvs_are_interpolated_perspective_correctly(uv_shader):
     assert np.abs(got[:, 0] - expect_u).max() <= 0.6 / 255 + 2e-3
     assert np.abs(got[:, 1] - expect_v).max() <= 0.6 / 255 + 2e-3
     # an affine (screen-space) interpolation of the same triangles would be far off on this plane
-    from softrender.shapes import make_shape
+    from softrender.scene.shapes import make_shape
 
     mesh = make_shape("plane", {})
     corners = np.c_[mesh.positions * [1.0, 1.5, 1.0], np.ones(len(mesh.positions))] @ (proj @ view).T
@@ -325,7 +325,7 @@ def test_uvs_are_interpolated_perspective_correctly(uv_shader):
 
 
 def test_command_line_reports_bad_images_and_missing_uvs_with_exit_2(tmp_path, capsys):
-    from softrender import cli
+    from softrender_tools import cli
 
     Image.fromarray(np.zeros((4, 4), np.uint16)).save(tmp_path / "deep.png")
     import trimesh

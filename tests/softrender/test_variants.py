@@ -1,6 +1,6 @@
 """The variation points: the registry, selecting algorithms, and algorithms of one point agreeing.
 
-Every check here goes through the registry (``softrender.variants``), so it
+Every check here goes through the registry (``softrender.algorithms.variants``), so it
 covers whatever algorithms are registered. Figures:
 
 - fill: every algorithm gives the default's visibility buffer and fragment
@@ -23,12 +23,12 @@ import numpy as np
 import pytest
 
 import softrender
-from softrender import variants
+from softrender.algorithms import variants
 from softrender.errors import SceneError
-from softrender.pipeline import batch, vertex_stage
-from softrender.rasterize import DEPTH_MAX, VisibilityBuffer
-from softrender.scene import Camera, Object, RenderState, Scene, load_scene
-from softrender.viewport import FIXED_ONE, ScreenTriangles, signed_area2
+from softrender.pipeline.draw import batch, vertex_stage
+from softrender.pipeline.rasterize import DEPTH_MAX, VisibilityBuffer
+from softrender.scene.model import Camera, Object, RenderState, Scene, load_scene
+from softrender.pipeline.viewport import FIXED_ONE, ScreenTriangles, signed_area2
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENES = sorted((ROOT / "scenes").glob("*.toml"))
@@ -87,7 +87,7 @@ def test_scene_key_with_an_unknown_algorithm_names_the_key_and_lists_the_valid_o
 
 def test_command_line_variant_with_an_unknown_name_is_exit_2_listing_the_valid_ones(tmp_path):
     scene = ROOT / "scenes" / "lines_grid.toml"
-    out = subprocess.run([sys.executable, "-m", "softrender.cli", "render", str(scene), "-o", str(tmp_path / "x.png"),
+    out = subprocess.run([sys.executable, "-m", "softrender_tools.cli", "render", str(scene), "-o", str(tmp_path / "x.png"),
                           "--variant", "line=no_such_line"], capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 2 and "Traceback" not in out.stderr
     for name in variants.names("line"):
@@ -105,7 +105,7 @@ def test_every_algorithm_is_documented_in_the_scene_readme():
 
 
 def test_selection_round_trips_through_the_scene_file(tmp_path):
-    from softrender.scene import save_scene
+    from softrender.scene.model import save_scene
 
     scene = load_scene(ROOT / "scenes" / "lines_grid.toml")
     for point in variants.POINTS:
@@ -162,7 +162,7 @@ def test_fill_bit_identical_on_random_triangles(name, seed):
 @pytest.mark.parametrize("seed", range(6))
 def test_fill_matches_the_reference_rasterizer(name, seed):
     """Against the slow, obvious per-pixel loop (``rasterize.rasterize_reference``): triangles, depths, barycentrics."""
-    from softrender.rasterize import rasterize_reference
+    from softrender.pipeline.rasterize import rasterize_reference
 
     rng = np.random.default_rng(100 + seed)
     w, h = 23, 17
@@ -222,7 +222,7 @@ def closed_mesh_scene(shape, seed):
 @pytest.mark.parametrize("shape", ["sphere", "torus", "cube"])
 @pytest.mark.parametrize("seed", range(4))
 def test_cull_agrees_on_closed_meshes_from_outside(name, shape, seed):
-    from softrender.viewport import to_window
+    from softrender.pipeline.viewport import to_window
 
     scene = closed_mesh_scene(shape, seed)
     for mode in ("back", "front"):
@@ -241,9 +241,9 @@ def test_cull_agrees_on_closed_meshes_from_outside(name, shape, seed):
 @pytest.mark.parametrize("shape", ["sphere", "torus"])
 def test_cull_keeps_the_faces_that_look_at_the_eye(name, shape):
     """Against world-space geometry: a face is front when its normal points to the eye (edge-on ones aside)."""
-    from softrender.geometry import object_meshes
+    from softrender.scene.geometry import object_meshes
     from softrender.transform import model_matrix
-    from softrender.viewport import to_window
+    from softrender.pipeline.viewport import to_window
 
     scene = closed_mesh_scene(shape, 7)
     mesh = object_meshes(scene, scene.objects[0])[0]
@@ -265,7 +265,7 @@ def test_cull_keeps_the_faces_that_look_at_the_eye(name, shape):
 def test_cull_never_keeps_triangles_of_no_area(name):
     scene = closed_mesh_scene("sphere", 0)
     draw = vertex_stage(scene)[0]
-    from softrender.viewport import to_window
+    from softrender.pipeline.viewport import to_window
 
     screen = to_window(draw.triangles.clip, *scene.render.size)
     for mode in ("none", "back", "front"):

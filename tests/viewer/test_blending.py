@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 import softrender
-from softrender.blend import EQUATIONS, FACTORS, BlendState
-from softrender.blendgrid import BORDER, HEADER, LABEL, describe
-from softrender.scene import dumps_scene, loads_scene
+from softrender.scene.blend import EQUATIONS, FACTORS, BlendState
+from softrender_tools.blendgrid import BORDER, HEADER, LABEL, describe
+from softrender.scene.model import dumps_scene, loads_scene
 from viewer import blending
 from viewer import grid as bgrid
 from viewer.state import Session
@@ -46,19 +46,19 @@ def _code(i, j):
 
 @pytest.fixture()
 def fake_grid(monkeypatch):
-    """``softrender.blendgrid.blend_grid``'s real layout, with each cell's renders replaced by a colour that
+    """``softrender_tools.blendgrid.blend_grid``'s real layout, with each cell's renders replaced by a colour that
     names the factor pair the cell was rendered with (both paths the same: no cell differs)."""
     import glref
-    import softrender.pipeline
+    import softrender.pipeline.draw
 
     def fake(scene):
         w, h = scene.render.size
         b = scene.render.blend
         return np.tile(np.array(_code(*bgrid.cell_of(b.src, b.dst)), np.uint8), (h, w, 1))
 
-    monkeypatch.setattr(softrender.pipeline, "render", fake)
+    monkeypatch.setattr(softrender.pipeline.draw, "render", fake)
     monkeypatch.setattr(glref, "render", fake)
-    from softrender.blendgrid import blend_grid
+    from softrender_tools.blendgrid import blend_grid
 
     image, differing = blend_grid(loads_scene(SCENE), "subtract", CELL)
     assert differing == 0

@@ -7,7 +7,7 @@ import types
 from dataclasses import dataclass, field
 
 import softrender
-from softrender.scene import CULL_MODES, RENDER_MODES
+from softrender.scene.model import CULL_MODES, RENDER_MODES
 from viewer.fields import specs
 
 

@@ -179,8 +179,8 @@ def test_scene_for_another_folder_keeps_file_paths_valid(tmp_path):
     assert out.objects[0].mesh == "../../a/models/m.obj"
     assert scene.objects[0].mesh == "models/m.obj"  # the original is untouched
     assert scene_for_file(scene, tmp_path / "a" / "other.toml").objects[0].mesh == "models/m.obj"
-    if spec_cls is not None and hasattr(softrender.scene, "TextureSpec"):
-        tex = softrender.scene.TextureSpec(path="tex/t.png")
+    if spec_cls is not None and hasattr(softrender.scene.model, "TextureSpec"):
+        tex = softrender.scene.model.TextureSpec(path="tex/t.png")
         scene.objects[0].textures = {"base": tex}
         out = scene_for_file(scene, tmp_path / "b" / "copy.toml")
         assert out.objects[0].textures["base"].path == "../a/tex/t.png"

@@ -8,7 +8,7 @@ clicks a cell. At each checkpoint it writes a screenshot (the images and the
 scene state) and a dump of what the inspector, the blend panel and the grid
 show. This process then checks
 
-- the listed fragments equal ``softrender.inspect.pixel_fragments`` of that
+- the listed fragments equal ``softrender.pipeline.inspect.pixel_fragments`` of that
   scene state at that pixel, and the last step's ``after`` is the software
   image's pixel;
 - after the blend edits the software image equals ``softrender.render`` of
@@ -27,9 +27,9 @@ import numpy as np
 import pytest
 
 import softrender
-from softrender.blendgrid import BORDER, HEADER, LABEL, cell_scene, describe
+from softrender_tools.blendgrid import BORDER, HEADER, LABEL, cell_scene, describe
 from softrender.image_io import load_png
-from softrender.inspect import pixel_fragments
+from softrender.pipeline.inspect import pixel_fragments
 from viewer.compositor import Rect, place
 from viewer.panels import SIDEBAR_W, STATUS_H
 
@@ -79,8 +79,8 @@ def _window_point(size, col, row):
 
 
 def _grid_point(src, dst, cell):
-    """The middle of cell (src, dst) in the grid image, from softrender.blendgrid's own layout constants."""
-    names = list(softrender.blend.FACTORS)
+    """The middle of cell (src, dst) in the grid image, from softrender_tools.blendgrid's own layout constants."""
+    names = list(softrender.scene.blend.FACTORS)
     i, j = names.index(src), names.index(dst)
     w, h = cell
     return LABEL + j * (w + 2 * BORDER) + BORDER + w / 2, HEADER + i * (h + 2 * BORDER) + BORDER + h / 2

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 import softrender
-from softrender.framebuffer import to_unorm8
+from softrender.pipeline.framebuffer import to_unorm8
 from softrender.image_io import load_png
 from viewer import camera as cam
 from viewer import motion

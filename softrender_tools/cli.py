@@ -24,7 +24,7 @@ import math
 import sys
 from pathlib import Path
 
-from .errors import SceneError
+from softrender.errors import SceneError
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 SCENES_DIR = REPO_ROOT / "scenes"
@@ -58,7 +58,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _load(args):
-    from .scene import load_scene
+    from softrender.scene.model import load_scene
 
     scene = load_scene(args.scene)
     if getattr(args, "size", None):
@@ -72,7 +72,7 @@ def with_variant(scene, choice: str):
     """The scene with one ``POINT=NAME`` algorithm choice applied (``--variant``)."""
     from dataclasses import replace
 
-    from . import variants
+    from softrender.algorithms import variants
 
     point, _, name = choice.partition("=")
     try:
@@ -84,7 +84,7 @@ def with_variant(scene, choice: str):
 
 
 def cmd_render(args) -> int:
-    from .image_io import save_png
+    from softrender.image_io import save_png
 
     scene = _load(args)
     if args.backend == "gl":
@@ -92,7 +92,7 @@ def cmd_render(args) -> int:
 
         image = glref.render(scene)
     else:
-        from .pipeline import render
+        from softrender.pipeline.draw import render
 
         image = render(scene)
     out = args.output or f"{Path(args.scene).stem}-{args.backend}.png"
@@ -104,10 +104,10 @@ def cmd_render(args) -> int:
 def cmd_compare(args) -> int:
     import glref
 
-    from .compare import compare_images, diff_image, side_by_side
-    from .framebuffer import to_unorm8
-    from .image_io import save_png
-    from .pipeline import render
+    from softrender.compare import compare_images, diff_image, side_by_side
+    from softrender.pipeline.framebuffer import to_unorm8
+    from softrender.image_io import save_png
+    from softrender.pipeline.draw import render
 
     scene = _load(args)
     soft = render(scene)
@@ -124,8 +124,8 @@ def cmd_compare(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .bench import run_bench, scene_path
-    from .scene import load_scene
+    from softrender_tools.bench import run_bench, scene_path
+    from softrender.scene.model import load_scene
 
     names = [s.strip() for s in args.scenes.split(",") if s.strip()]
     if not names:
@@ -136,8 +136,8 @@ def cmd_bench(args) -> int:
 
 
 def cmd_blendgrid(args) -> int:
-    from .blendgrid import blend_grid
-    from .image_io import save_png
+    from softrender_tools.blendgrid import blend_grid
+    from softrender.image_io import save_png
 
     scene = _load(args)
     grid, differing = blend_grid(scene, args.equation, args.cell)
@@ -148,8 +148,8 @@ def cmd_blendgrid(args) -> int:
 
 
 def cmd_export(args) -> int:
-    from .export import EXPORT_EXTENSIONS
-    from .export_scene import export_scene
+    from softrender.scene.export import EXPORT_EXTENSIONS
+    from softrender.scene.export_scene import export_scene
 
     ext = Path(args.out).suffix.lower()
     if ext not in EXPORT_EXTENSIONS:  # before loading anything
@@ -162,7 +162,7 @@ def cmd_export(args) -> int:
 
 
 def cmd_pack(args) -> int:
-    from .pack import PackError, build_handout, check_handout
+    from softrender_tools.pack import PackError, build_handout, check_handout
 
     if args.check:
         if args.task is not None or args.variant or args.output:
@@ -194,7 +194,7 @@ def _shader_module_option(parser) -> None:
 
 def load_shader_modules(args) -> None:
     """Import the ``--shader-module`` files (each once per process)."""
-    from .shading import load_shader_module
+    from softrender.shading.shaders import load_shader_module
 
     for path in getattr(args, "shader_module", None) or ():
         load_shader_module(path)

@@ -35,8 +35,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from .lighting import BLINN, LAMBERT, LIGHT_DIRECTIONAL, LIGHT_POINT, light_points, light_table, with_alpha
-from .transform import look_at, model_matrix, normal_matrix, perspective
+from softrender.shading.lighting import BLINN, LAMBERT, LIGHT_DIRECTIONAL, LIGHT_POINT, light_points, light_table, with_alpha
+from softrender.transform import look_at, model_matrix, normal_matrix, perspective
 
 MAX_LIGHTS = 16  # the GLSL twins size their light arrays with this
 ALPHA_MODES = ("constant", "view_angle")  # the uniform alpha_mode is the index
@@ -184,7 +184,7 @@ def light_uniforms(scene) -> dict:
         colors.append(c)
     n = len(types)
     if n > MAX_LIGHTS:
-        from .errors import SceneError
+        from softrender.errors import SceneError
 
         raise SceneError(f"at most {MAX_LIGHTS} directional and point lights are supported, got {n}",
                          scene.path, "lights")
@@ -468,7 +468,7 @@ def load_shader_module(path) -> tuple[str, ...]:
     import importlib.util
     from pathlib import Path
 
-    from .errors import SceneError
+    from softrender.errors import SceneError
 
     shown = str(path)
     p = Path(path).expanduser()
@@ -499,4 +499,4 @@ def load_shader_module(path) -> tuple[str, ...]:
 for _cls in (ColorShader, LambertGouraud, BlinnGouraud, LambertPhong, BlinnPhong):
     register_shader(_cls)
 
-from . import materials  # noqa: E402,F401 - registers the texture and reflectance shaders
+from softrender.shading import materials  # noqa: E402,F401 - registers the texture and reflectance shaders

@@ -78,7 +78,7 @@ def register(point: str, algorithm) -> None:
 
 
 def _loaded() -> dict[str, dict[str, object]]:
-    from . import algorithms  # noqa: F401 - importing registers every algorithm
+    from softrender import algorithms  # noqa: F401 - importing registers every algorithm
 
     return _REGISTRY
 

@@ -24,8 +24,8 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-from .blend import EQUATIONS, FACTORS, BlendState
-from .errors import SceneError
+from softrender.scene.blend import EQUATIONS, FACTORS, BlendState
+from softrender.errors import SceneError
 
 CULL_MODES = ("none", "back", "front")
 RENDER_MODES = ("fill", "line")
@@ -67,7 +67,7 @@ class Light:
 
 @dataclass
 class TextureSpec:
-    """An image an object's shader samples, and how (see ``softrender.texture``).
+    """An image an object's shader samples, and how (see ``softrender.shading.texture``).
 
     ``path`` is relative to the scene file; None takes the image from the
     mesh file's material (OBJ ``map_Kd``, glTF ``baseColorTexture`` and
@@ -327,7 +327,7 @@ def _read_blend(t: _Table, base: BlendState) -> BlendState:
 
 
 def _read_variants(t: _Table) -> dict[str, str]:
-    from . import variants
+    from softrender.algorithms import variants
 
     chosen = {p: t.choice(p, None, tuple(variants.names(p))) for p in variants.POINTS}
     t.finish(variants.POINTS)
@@ -335,7 +335,7 @@ def _read_variants(t: _Table) -> dict[str, str]:
 
 
 def _read_render(t: _Table) -> RenderState:
-    from .transparency import METHODS
+    from softrender.transparency.methods import METHODS
 
     d = RenderState()
     r = RenderState(
@@ -402,7 +402,7 @@ def _read_light(t: _Table) -> Light:
 
 
 def _read_object(t: _Table) -> Object:
-    from .shading import get_shader  # the shader registry validates names and params
+    from softrender.shading.shaders import get_shader  # the shader registry validates names and params
 
     shape = t.string("shape", None)
     mesh = t.string("mesh", None)
@@ -417,7 +417,7 @@ def _read_object(t: _Table) -> Object:
     if shape_params and shape is None:
         raise t.error("shape_params", "only applies to 'shape' objects")
     if shape is not None:
-        from .shapes import SHAPES, make_shape
+        from softrender.scene.shapes import SHAPES, make_shape
 
         if shape not in SHAPES:
             raise t.error("shape", f"unknown shape {shape!r} (valid shapes: {', '.join(sorted(SHAPES))})")
@@ -520,7 +520,7 @@ def parse_scene(data: dict, file: str | None = None, expand_parts: bool = True) 
         if not isinstance(lights, list):
             raise SceneError("must be an array of tables ([[lights]])", file, "lights")
         scene.lights = [_read_light(_Table(x, file, f"lights[{i}]")) for i, x in enumerate(lights)]
-        from .shading import MAX_LIGHTS  # the GLSL twins size their light arrays with it
+        from softrender.shading.shaders import MAX_LIGHTS  # the GLSL twins size their light arrays with it
 
         n = sum(light.kind != "ambient" for light in scene.lights)
         if n > MAX_LIGHTS:
@@ -534,10 +534,10 @@ def parse_scene(data: dict, file: str | None = None, expand_parts: bool = True) 
     top.finish(TOP_KEYS)
 
     # Resolve the geometry now, so that a bad shape or mesh file is reported at load time.
-    from .geometry import object_meshes
+    from softrender.scene.geometry import object_meshes
 
     expanded = []
-    from .materials import check_object_inputs
+    from softrender.shading.materials import check_object_inputs
 
     for i, obj in enumerate(scene.objects):
         meshes = object_meshes(scene, obj, key=f"objects[{i}]")
@@ -677,7 +677,7 @@ def save_scene(scene: Scene, path: str | os.PathLike) -> None:
     ValueError or TypeError
         From :func:`dumps_scene`, for a value no scene file can hold.
     """
-    from .image_io import atomic_write_bytes
+    from softrender.image_io import atomic_write_bytes
 
     data = dumps_scene(scene).encode()
     try:

@@ -14,7 +14,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from .blend import EQUATIONS, FACTORS, BlendState
+from softrender.scene.blend import EQUATIONS, FACTORS, BlendState
 
 LABEL = 150   # pixels for the row labels
 HEADER = 18   # pixels for the column labels
@@ -35,7 +35,7 @@ def blend_grid(scene, equation: str = "add", cell: tuple[int, int] = (96, 72)):
     """The grid image ``(H, W, 4) uint8`` and the number of cells where software and GL differ by more than 1/255."""
     import glref
 
-    from .pipeline import render
+    from softrender.pipeline.draw import render
 
     names = list(FACTORS)
     w, h = cell

@@ -101,7 +101,7 @@ def with_alpha(rgb, alpha):
 
 
 # ---------------------------------------------------------------------------
-# Reflectance models beyond Blinn-Phong (softrender.materials documents them)
+# Reflectance models beyond Blinn-Phong (softrender.shading.materials documents them)
 
 OREN_NAYAR, COOK_TORRANCE = 2, 3
 

@@ -26,20 +26,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .blend import BlendState
-from .clip import ClippedTriangles
-from .fragment import (barycentric_gradients, covered_pixels, group_by_draw, interpolate, interpolate_runs,
+from softrender.scene.blend import BlendState
+from softrender.pipeline.clip import ClippedTriangles
+from softrender.pipeline.fragment import (barycentric_gradients, covered_pixels, group_by_draw, interpolate, interpolate_runs,
                        quad_barycentrics)
-from .framebuffer import Framebuffer
-from .geometry import object_meshes
-from .memory import keep_freed_memory
-from .mesh import Mesh
-from .rasterize import FragmentStream, VisibilityBuffer, resolve_visibility
-from .scene import Scene
-from .shading import Shader, camera_matrices, get_shader, light_uniforms, object_uniforms
-from .transparency import get_method, is_opaque, mesh_to_draw, object_blend
-from .variants import selected
-from .viewport import ScreenTriangles, to_window
+from softrender.pipeline.framebuffer import Framebuffer
+from softrender.scene.geometry import object_meshes
+from softrender.memory import keep_freed_memory
+from softrender.scene.mesh import Mesh
+from softrender.pipeline.rasterize import FragmentStream, VisibilityBuffer, resolve_visibility
+from softrender.scene.model import Scene
+from softrender.shading.shaders import Shader, camera_matrices, get_shader, light_uniforms, object_uniforms
+from softrender.transparency.methods import get_method, is_opaque, mesh_to_draw, object_blend
+from softrender.algorithms.variants import selected
+from softrender.pipeline.viewport import ScreenTriangles, to_window
 
 keep_freed_memory()  # frames reuse the blocks the previous frame freed (see ``memory``)
 

@@ -8,7 +8,7 @@ Shaders registered here (each with its GLSL twin in ``shaders_glsl/``):
     with the declared choice ``lighting``: ``"unlit"``, ``"lambert"`` or
     ``"blinn"`` (the formulas of ``shading``). ``uv = mesh uv * uv_scale +
     uv_offset`` per vertex, interpolated perspective-correctly like every
-    varying; sampling follows ``softrender.texture`` (OpenGL's rules,
+    varying; sampling follows ``softrender.shading.texture`` (OpenGL's rules,
     llvmpipe's level of detail from the 2 x 2 quad). With a ``normal``
     texture, the normal is mapped in tangent space::
 
@@ -45,11 +45,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import SceneError
-from .lighting import BLINN, COOK_TORRANCE, LAMBERT, OREN_NAYAR, brdf_points, light_table, with_alpha
-from .shading import (ALPHA_MODES, BLINN_PARAMS, Choice, Param, Shader, _normalize, _Phong, _vertex_common, get_shader,
+from softrender.errors import SceneError
+from softrender.shading.lighting import BLINN, COOK_TORRANCE, LAMBERT, OREN_NAYAR, brdf_points, light_table, with_alpha
+from softrender.shading.shaders import (ALPHA_MODES, BLINN_PARAMS, Choice, Param, Shader, _normalize, _Phong, _vertex_common, get_shader,
                       light, surface_alpha)
-from .texture import BoundTexture, Sampler, load_texture, sample
+from softrender.shading.texture import BoundTexture, Sampler, load_texture, sample
 
 TEXTURE_UNIT0 = 4  # GL texture unit of the first slot (units 0-3 are left to other passes, e.g. depth peeling)
 UNLIT, LIT_LAMBERT, LIT_BLINN = 0, 1, 2
@@ -142,7 +142,7 @@ def object_textures(scene, obj, meshes=None, key=None) -> dict[str, BoundTexture
         A missing, unreadable or unsupported image, or a slot given only
         sampling settings when the mesh has no image of its own.
     """
-    from .geometry import object_meshes
+    from softrender.scene.geometry import object_meshes
 
     shader = get_shader(obj.shader)
     if not shader.texture_slots:
@@ -380,7 +380,7 @@ def cook_torrance_reference(n, l, v, m, f0):
 
 def reference_brdf_light(model: int, u: dict, world, normal, color) -> np.ndarray:
     """:func:`brdf_light` written with numpy over arrays (the slow reference of ``lighting.brdf_points``)."""
-    from .shading import _light_dirs
+    from softrender.shading.shaders import _light_dirs
 
     world = np.asarray(world, np.float64)
     n = np.asarray(normal, np.float64)
@@ -412,7 +412,7 @@ def reference_brdf_light(model: int, u: dict, world, normal, color) -> np.ndarra
 
 
 def _register():
-    from .shading import register_shader
+    from softrender.shading.shaders import register_shader
 
     for cls in (TextureShader, OrenNayar, CookTorrance):
         register_shader(cls)

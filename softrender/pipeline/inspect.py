@@ -40,14 +40,14 @@ class FragmentStep:
 
 def pixel_fragments(scene, x: int, y: int) -> tuple[tuple, list[FragmentStep]]:
     """``(opaque colour, steps)`` at image pixel ``(x, y)`` (row 0 at the top)."""
-    from .blendgrid import describe
-    from .framebuffer import Framebuffer
-    from .merge import blend_into
-    from .pipeline import opaque_pass, vertex_stage
-    from .rasterize import DEPTH_MAX
-    from .framebuffer import to_unorm8
-    from .merge import BLEND, WRITE_DEPTH
-    from .transparency import draw_ordered, draw_states, get_method, transparent_fragments
+    from softrender_tools.blendgrid import describe
+    from softrender.pipeline.framebuffer import Framebuffer
+    from softrender.pipeline.merge import blend_into
+    from softrender.pipeline.draw import opaque_pass, vertex_stage
+    from softrender.pipeline.rasterize import DEPTH_MAX
+    from softrender.pipeline.framebuffer import to_unorm8
+    from softrender.pipeline.merge import BLEND, WRITE_DEPTH
+    from softrender.transparency.methods import draw_ordered, draw_states, get_method, transparent_fragments
 
     width, height = scene.render.size
     if not (0 <= x < width and 0 <= y < height):

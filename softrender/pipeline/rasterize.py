@@ -45,7 +45,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from .viewport import FIXED_ONE, SUBPIXEL_BITS, ScreenTriangles
+from softrender.pipeline.viewport import FIXED_ONE, SUBPIXEL_BITS, ScreenTriangles
 
 DEPTH_BITS = 24
 DEPTH_MAX = (1 << DEPTH_BITS) - 1  # the cleared depth, 1.0 as a 24-bit unorm

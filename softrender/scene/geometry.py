@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .errors import SceneError
-from .mesh import Mesh
+from softrender.errors import SceneError
+from softrender.scene.mesh import Mesh
 
 
 def mesh_path(scene, obj) -> Path:
@@ -24,8 +24,8 @@ def object_meshes(scene, obj, key: str | None = None) -> list[Mesh]:
         missing, unreadable or holds no usable triangles; ``key`` names the
         object in the message.
     """
-    from .loaders import load_mesh_file
-    from .shapes import make_shape
+    from softrender.scene.loaders import load_mesh_file
+    from softrender.scene.shapes import make_shape
 
     if obj.shape is not None:
         return [make_shape(obj.shape, obj.shape_params, file=scene.path,

@@ -45,8 +45,8 @@ from typing import Callable
 
 import numpy as np
 
-from .errors import SceneError
-from .rasterize import DEPTH_MAX, TooManyFragments
+from softrender.errors import SceneError
+from softrender.pipeline.rasterize import DEPTH_MAX, TooManyFragments
 
 ABUFFER_CAP = 20_000_000  # fragments: about 1 GB of lists and shaded colours
 
@@ -127,7 +127,7 @@ def is_opaque(scene, obj, shader, uniforms) -> bool:
 def mesh_to_draw(scene, mesh, opaque: bool, model):
     """The mesh as the method draws it: under ``bsp`` a transparent mesh is split and ordered back to front."""
     if scene.render.transparency == "bsp" and not opaque:
-        from .bsp import ordered_mesh
+        from softrender.transparency.bsp import ordered_mesh
 
         return ordered_mesh(mesh, model, scene.camera.eye)
     return mesh
@@ -135,8 +135,8 @@ def mesh_to_draw(scene, mesh, opaque: bool, model):
 
 def draw_items(scene) -> list[DrawItem]:
     """Every visible object's meshes, in submission order, with what the orders need."""
-    from .geometry import object_meshes
-    from .shading import get_shader, object_uniforms
+    from softrender.scene.geometry import object_meshes
+    from softrender.shading.shaders import get_shader, object_uniforms
 
     items = []
     for i, obj in enumerate(scene.objects):
@@ -201,8 +201,8 @@ def transparent_fragments(scene, draws, order, fb, bound=None, cap=None):
 
     More than ``cap`` fragments (default :data:`ABUFFER_CAP`) is a :class:`SceneError` saying how many.
     """
-    from .fragment import scatter_rows
-    from .pipeline import batch, rasterize_stream, shade
+    from softrender.pipeline.fragment import scatter_rows
+    from softrender.pipeline.draw import batch, rasterize_stream, shade
 
     b = batch(draws, order)
     cap = ABUFFER_CAP if cap is None else cap
@@ -229,7 +229,7 @@ def transparent_fragments(scene, draws, order, fb, bound=None, cap=None):
 
 def draw_states(scene, draws):
     """codes (D, 6), constant (D, 4) and flags (D,) for every draw of the frame."""
-    from .merge import BLEND, WRITE_DEPTH
+    from softrender.pipeline.merge import BLEND, WRITE_DEPTH
 
     n = len(draws)
     codes = np.zeros((n, 6), np.int64)
@@ -251,7 +251,7 @@ def draw_states(scene, draws):
 
 def draw_ordered(scene, draws, order, fb) -> None:
     """OpenGL's per-fragment operations on the fragments of ``order``, in order."""
-    from .merge import merge_ordered
+    from softrender.pipeline.merge import merge_ordered
 
     depth_test = scene.render.depth_test
     bound = fb.depth if depth_test else np.full(fb.depth.shape, np.iinfo(np.uint32).max, np.uint32)
@@ -264,7 +264,7 @@ def draw_ordered(scene, draws, order, fb) -> None:
 def draw_abuffer(scene, draws, order, fb) -> None:
     """Per-pixel lists, sorted back to front, blended over the opaque colour (band by band, see
     ``merge.resolve_abuffer``)."""
-    from .merge import resolve_abuffer, unorm8_colors
+    from softrender.pipeline.merge import resolve_abuffer, unorm8_colors
 
     b, frags, rgba = transparent_fragments(scene, draws, order, fb)
     codes, constant, _ = draw_states(scene, draws)
@@ -274,7 +274,7 @@ def draw_abuffer(scene, draws, order, fb) -> None:
 
 def draw_depth_peeling(scene, draws, order, fb) -> None:
     """Everitt's depth peeling, one layer per pass, composited front to back (under operator)."""
-    from .merge import composite_under, finish_under, peel_layer
+    from softrender.pipeline.merge import composite_under, finish_under, peel_layer
 
     b, frags, rgba = transparent_fragments(scene, draws, order, fb)
     n_pix = fb.depth.size
@@ -294,7 +294,7 @@ def draw_depth_peeling(scene, draws, order, fb) -> None:
 
 def draw_weighted(scene, draws, order, fb) -> None:
     """Weighted blended order-independent transparency (McGuire and Bavoil 2013), approximate."""
-    from .merge import weighted_resolve
+    from softrender.pipeline.merge import weighted_resolve
 
     b, frags, rgba = transparent_fragments(scene, draws, order, fb)
     cam = scene.camera

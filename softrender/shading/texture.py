@@ -74,8 +74,8 @@ from pathlib import Path
 import numba as nb
 import numpy as np
 
-from .errors import SceneError
-from .scene import TEXTURE_FILTERS, TEXTURE_WRAPS
+from softrender.errors import SceneError
+from softrender.scene.model import TEXTURE_FILTERS, TEXTURE_WRAPS
 
 NEAREST, LINEAR, LINEAR_MIPMAP_LINEAR = 0, 1, 2
 REPEAT, MIRRORED_REPEAT, CLAMP_TO_EDGE = 0, 1, 2

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from softrender.errors import SceneError
-from softrender.mesh import Mesh
+from softrender.scene.mesh import Mesh
 
 #: File extensions :func:`export_meshes` writes (lower case).
 EXPORT_EXTENSIONS = (".dae", ".gltf", ".glb")

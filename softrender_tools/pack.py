@@ -56,7 +56,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import SceneError
+from softrender.errors import SceneError
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 TASKS_FILE = REPO_ROOT / "tasks.toml"
@@ -112,7 +112,7 @@ class Course:
 
 def load_course(root: Path = REPO_ROOT) -> Course:
     """``tasks.toml`` checked against the registry and the tree, with every marked block attributed."""
-    from . import variants
+    from softrender.algorithms import variants
 
     path = root / "tasks.toml"
     try:
@@ -169,7 +169,7 @@ def find_blocks(root: Path, course: Course) -> list[Block]:
             tasks_of.setdefault(f, []).append(t.number)
     blocks = []
     for rel in project_files(root):
-        if not rel.endswith(".py") or rel == "softrender/pack.py":
+        if not rel.endswith(".py") or rel == "softrender_tools/pack.py":
             continue
         lines = (root / rel).read_text().split("\n")
         open_at = None
@@ -236,7 +236,7 @@ def task_of_point(course: Course, point: str) -> int | None:
 
 def selection(course: Course, task: int, choices) -> dict[str, str]:
     """One algorithm per point: ``choices`` (``POINT=NAME`` strings) over the defaults; errors before anything."""
-    from . import variants
+    from softrender.algorithms import variants
 
     if task not in course.tasks:
         raise PackError(f"--task: there is no task {task} (tasks: {', '.join(map(str, sorted(course.tasks)))})")
@@ -465,7 +465,7 @@ def check_handout(folder, scenes=None, out=sys.stdout) -> int:
     import softrender
     from dataclasses import replace
 
-    from .compare import compare_images
+    from softrender.compare import compare_images
 
     identical = within = 0
     with tempfile.TemporaryDirectory() as tmp:

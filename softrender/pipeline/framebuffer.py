@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from .rasterize import DEPTH_MAX
+from softrender.pipeline.rasterize import DEPTH_MAX
 
 
 def to_unorm8(x) -> np.ndarray:

@@ -34,7 +34,7 @@ from dataclasses import dataclass, replace
 import numba as nb
 import numpy as np
 
-from .mesh import Mesh, make_mesh
+from softrender.scene.mesh import Mesh, make_mesh
 
 EPSILON = 1e-6          # relative to the mesh's size
 CANDIDATES = 6          # splitting planes tried per node

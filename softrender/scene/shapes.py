@@ -46,7 +46,7 @@ from functools import lru_cache
 import numpy as np
 
 from softrender.errors import SceneError
-from softrender.mesh import Mesh, make_mesh
+from softrender.scene.mesh import Mesh, make_mesh
 
 TAU = 2.0 * np.pi
 

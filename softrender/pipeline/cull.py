@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .viewport import ScreenTriangles
+from softrender.pipeline.viewport import ScreenTriangles
 
 
 def cull_mask(area2: np.ndarray, mode: str) -> np.ndarray:

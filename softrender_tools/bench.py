@@ -21,12 +21,12 @@ import sys
 import time
 from pathlib import Path
 
-from .errors import SceneError
+from softrender.errors import SceneError
 
 
 def scene_path(name: str) -> Path:
     """A scene name in ``scenes/`` (``torus``) or a path to a scene file."""
-    from .cli import SCENES_DIR
+    from softrender_tools.cli import SCENES_DIR
 
     p = Path(name)
     if p.suffix == ".toml" or p.exists():
@@ -51,7 +51,7 @@ def transparent(scene, backend: str):
 
 def measure(backend: str, path: str, size: tuple[int, int], seconds: float, see_through: bool = False) -> dict:
     """Render in this process for ``seconds``; returns ``{"fps": ..., "frames": ...}``."""
-    from .scene import load_scene
+    from softrender.scene.model import load_scene
 
     scene = load_scene(path).with_size(*size)
     if see_through:
@@ -61,7 +61,7 @@ def measure(backend: str, path: str, size: tuple[int, int], seconds: float, see_
 
         render = glref.render
     else:
-        from .pipeline import render
+        from softrender.pipeline.draw import render
     render(scene)  # warm-up: compiled kernels, GL programs and buffers
     frames, start = 0, time.perf_counter()
     while True:
@@ -74,7 +74,7 @@ def measure(backend: str, path: str, size: tuple[int, int], seconds: float, see_
 
 
 def _in_subprocess(backend: str, path: Path, size, seconds: float, see_through: bool = False) -> dict:
-    cmd = [sys.executable, "-m", "softrender.bench", backend, str(path), str(size[0]), str(size[1]), str(seconds),
+    cmd = [sys.executable, "-m", "softrender_tools.bench", backend, str(path), str(size[0]), str(size[1]), str(seconds),
            "transparent" if see_through else "opaque"]
     done = subprocess.run(cmd, capture_output=True, text=True)
     if done.returncode != 0:
@@ -84,13 +84,13 @@ def _in_subprocess(backend: str, path: Path, size, seconds: float, see_through: 
 
 def bsp_build_times() -> list[tuple[str, int, int, float]]:
     """(name, triangles, triangles after splitting, seconds) for the helix and, when present, the bunny."""
-    from .bsp import build
-    from .shapes import make_shape
+    from softrender.transparency.bsp import build
+    from softrender.scene.shapes import make_shape
 
     meshes = [("helix", make_shape("helix", {}))]
     bunny = Path(__file__).resolve().parent.parent.parent / "shared" / "models" / "stanford-bunny.obj"
     if bunny.exists():
-        from .loaders import load_mesh_file
+        from softrender.scene.loaders import load_mesh_file
 
         meshes.append(("stanford-bunny", load_mesh_file(bunny)[0]))
     build(make_shape("cube", {}), progress=False)  # loads the compiled build: not part of a build's time
@@ -133,6 +133,6 @@ def run_bench(names: list[str], size: tuple[int, int], seconds: float, see_throu
     return 0
 
 
-if __name__ == "__main__":  # worker: python -m softrender.bench BACKEND SCENE W H SECONDS opaque|transparent
+if __name__ == "__main__":  # worker: python -m softrender_tools.bench BACKEND SCENE W H SECONDS opaque|transparent
     backend, path, w, h, secs, kind = sys.argv[1:7]
     print(json.dumps(measure(backend, path, (int(w), int(h)), float(secs), kind == "transparent")))
