@@ -30,11 +30,12 @@ from softrender.scene.blend import BlendState
 from softrender.pipeline.clip import ClippedTriangles
 from softrender.pipeline.fragment import (barycentric_gradients, covered_pixels, group_by_draw, interpolate, interpolate_runs,
                        quad_barycentrics)
+from softrender.pipeline import fused
 from softrender.pipeline.framebuffer import Framebuffer
 from softrender.scene.geometry import object_meshes
 from softrender.memory import keep_freed_memory
 from softrender.scene.mesh import Mesh
-from softrender.pipeline.rasterize import FragmentStream, VisibilityBuffer, resolve_visibility
+from softrender.pipeline.rasterize import FragmentStream, VisibilityBuffer, rasterize_fill, resolve_visibility
 from softrender.scene.model import Scene
 from softrender.shading.shaders import Shader, camera_matrices, get_shader, light_uniforms, object_uniforms
 from softrender.transparency.methods import get_method, is_opaque, mesh_to_draw, object_blend
@@ -190,12 +191,26 @@ def opaque_pass(scene: Scene, draws: list[Draw], order, fb: Framebuffer) -> None
     height, width = fb.depth.shape
     b = batch(draws, order)
     vis = VisibilityBuffer.empty(width, height, depth=fb.depth)  # the depth test writes the framebuffer's depth
-    if scene.render.mode == "line":
-        resolve_visibility(selected(scene, "line").stream(b.screen, b.edges, vis.depth, np.iinfo(np.int64).max), vis)
-    else:
-        selected(scene, "fill").fill(b.screen, vis)
+    # Draws whose shader declares a compiled fragment function are shaded by the fused kernel, band by band
+    # while the band is in cache (``fused``); with the edge-function fill it rasterizes the band too.
+    table = fused.draw_table(draws, order) if fused.enabled() else None
+    fill = selected(scene, "fill")
+    if not (table is not None and scene.render.mode != "line" and fill.fill is rasterize_fill
+            and fused.run(b, vis, table, fb.color, rasterize=True)):
+        if scene.render.mode == "line":
+            resolve_visibility(selected(scene, "line").stream(b.screen, b.edges, vis.depth,
+                                                              np.iinfo(np.int64).max), vis)
+        else:
+            fill.fill(b.screen, vis)
+        if table is not None and not fused.run(b, vis, table, fb.color, rasterize=False):
+            table = None
+    if table is not None and table.complete:
+        return
     tri = vis.tri.ravel()
-    for pixels, rgba in shade(draws, b, covered_pixels(tri), tri, vis.b1.ravel(), vis.b2.ravel(), width=width):
+    pixels = covered_pixels(tri)
+    if table is not None:  # what the kernel left: the draws without a fused fragment function
+        pixels = pixels[table.kind[b.draw[tri[pixels]]] == fused.NOT_FUSED]
+    for pixels, rgba in shade(draws, b, pixels, tri, vis.b1.ravel(), vis.b2.ravel(), width=width):
         fb.write(pixels, rgba)
 
 

@@ -18,6 +18,30 @@ import numba as nb
 import numpy as np
 
 
+@nb.njit(cache=True, nogil=True, inline="always")
+def source_weights(l1, l2, inv_w, weights, t):
+    """Perspective-correct weights ``(lam0, lam1, lam2)`` on triangle ``t``'s source vertices, float64.
+
+    ``l1, l2`` are the screen-space barycentrics of vertices 1 and 2 (float64);
+    ``inv_w`` and ``weights`` as in :func:`interpolate`. The one formula both
+    :func:`interpolate` and the fused fragment kernels (``pipeline.fused``) use.
+    """
+    ### BEGIN SOLUTION (task 3)
+    q0 = (1.0 - l1 - l2) * inv_w[t, 0]
+    q1 = l1 * inv_w[t, 1]
+    q2 = l2 * inv_w[t, 2]
+    s = q0 + q1 + q2
+    q0 /= s
+    q1 /= s
+    q2 /= s
+    # Weights on the source triangle's vertices: q @ weights[t].
+    lam0 = q0 * weights[t, 0, 0] + q1 * weights[t, 1, 0] + q2 * weights[t, 2, 0]
+    lam1 = q0 * weights[t, 0, 1] + q1 * weights[t, 1, 1] + q2 * weights[t, 2, 1]
+    lam2 = q0 * weights[t, 0, 2] + q1 * weights[t, 1, 2] + q2 * weights[t, 2, 2]
+    return lam0, lam1, lam2
+    ### END SOLUTION
+
+
 @nb.njit(parallel=True, cache=True, nogil=True)
 def interpolate(pixels, vis_tri, vis_b1, vis_b2, inv_w, weights, source, indices, varyings):
     """Interpolate ``varyings`` (n, c) at P fragments.
@@ -44,19 +68,7 @@ def interpolate(pixels, vis_tri, vis_b1, vis_b2, inv_w, weights, source, indices
     for p in nb.prange(P):
         i = pixels[p]
         t = vis_tri[i]
-        l1 = np.float64(vis_b1[i])
-        l2 = np.float64(vis_b2[i])
-        q0 = (1.0 - l1 - l2) * inv_w[t, 0]
-        q1 = l1 * inv_w[t, 1]
-        q2 = l2 * inv_w[t, 2]
-        s = q0 + q1 + q2
-        q0 /= s
-        q1 /= s
-        q2 /= s
-        # Weights on the source triangle's vertices: q @ weights[t].
-        lam0 = q0 * weights[t, 0, 0] + q1 * weights[t, 1, 0] + q2 * weights[t, 2, 0]
-        lam1 = q0 * weights[t, 0, 1] + q1 * weights[t, 1, 1] + q2 * weights[t, 2, 1]
-        lam2 = q0 * weights[t, 0, 2] + q1 * weights[t, 1, 2] + q2 * weights[t, 2, 2]
+        lam0, lam1, lam2 = source_weights(np.float64(vis_b1[i]), np.float64(vis_b2[i]), inv_w, weights, t)
         src = source[t]
         v0, v1, v2 = indices[src, 0], indices[src, 1], indices[src, 2]
         for k in range(c):

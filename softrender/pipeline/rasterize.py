@@ -159,28 +159,34 @@ def _sample(e, x, r1, r2):
     return l1, l2, _depth24(e[13] + l1 * e[14] + l2 * e[15])
 
 
+@nb.njit(cache=True, nogil=True, inline="always")
+def _fill_band(X, Y, Z, area2, x0, x1, y0, y1, row_lo, row_hi, tris, tie_left_pos, tie_horiz_pos,
+               vis_tri, vis_depth, vis_b1, vis_b2):
+    """Rasterize ``tris`` (one band's triangles, in submission order) into rows ``row_lo..row_hi`` of ``vis``."""
+    ### BEGIN SOLUTION (fill=barycentric)
+    for t in tris:
+        e = _setup(X, Y, Z, area2, t, tie_left_pos, tie_horiz_pos)
+        for y in range(max(y0[t], row_lo), min(y1[t], row_hi) + 1):
+            r1, r2, xa, xb = _row(e, y, x0[t], x1[t])
+            for x in range(xa, xb + 1):
+                l1, l2, d = _sample(e, x, r1, r2)
+                if d < vis_depth[y, x]:
+                    vis_depth[y, x] = d
+                    vis_tri[y, x] = t
+                    vis_b1[y, x] = l1
+                    vis_b2[y, x] = l2
+    ### END SOLUTION
+
+
 @nb.njit(parallel=True, cache=True, nogil=True)
 def _fill_kernel(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
                  vis_tri, vis_depth, vis_b1, vis_b2):
-    ### BEGIN SOLUTION (fill=barycentric)
     height = vis_tri.shape[0]
-    n_bands = band_start.shape[0] - 1
-    for band in nb.prange(n_bands):
+    for band in nb.prange(band_start.shape[0] - 1):
         row_lo = band * band_rows
-        row_hi = min(height, row_lo + band_rows) - 1
-        for j in range(band_start[band], band_start[band + 1]):  # this band's triangles, in submission order
-            t = band_tris[j]
-            e = _setup(X, Y, Z, area2, t, tie_left_pos, tie_horiz_pos)
-            for y in range(max(y0[t], row_lo), min(y1[t], row_hi) + 1):
-                r1, r2, xa, xb = _row(e, y, x0[t], x1[t])
-                for x in range(xa, xb + 1):
-                    l1, l2, d = _sample(e, x, r1, r2)
-                    if d < vis_depth[y, x]:
-                        vis_depth[y, x] = d
-                        vis_tri[y, x] = t
-                        vis_b1[y, x] = l1
-                        vis_b2[y, x] = l2
-    ### END SOLUTION
+        _fill_band(X, Y, Z, area2, x0, x1, y0, y1, row_lo, min(height, row_lo + band_rows) - 1,
+                   band_tris[band_start[band]:band_start[band + 1]], tie_left_pos, tie_horiz_pos,
+                   vis_tri, vis_depth, vis_b1, vis_b2)
 
 
 @nb.njit(parallel=True, cache=True, nogil=True)

@@ -17,6 +17,9 @@ import numba as nb
 import numpy as np
 
 LAMBERT, BLINN = 0, 1
+# The compiled fragment functions a shader can declare for the fused path (``pipeline.fused``):
+# the interpolated colour, unlit; light_one of the interpolated world, normal and colour.
+FRAGMENT_UNLIT, FRAGMENT_LIT = 0, 1
 LIGHT_DIRECTIONAL, LIGHT_POINT = 0, 1
 
 
@@ -49,6 +52,38 @@ def _light_at(lights, i, px, py, pz):
     return dx * inv, dy * inv, dz * inv, lights[i, 4] * att, lights[i, 5] * att, lights[i, 6] * att
 
 
+@nb.njit(cache=True, nogil=True, inline="always")
+def light_one(model, px, py, pz, nx, ny, nz, ar, ag, ab, ambient, lights, first, last, eye, shininess, specular):
+    """Lit, clamped colour (r, g, b) float64 of one point: ``p`` the world position, ``n`` the normal (need not
+    be unit length), ``a`` the unlit colour (albedo), ``ambient`` and ``eye`` (3-tuples), the lights
+    ``lights[first:last]``; the rest as in :func:`light_points`, which runs this per point.
+
+    Scalars and tuples only (no array views): a kernel calls it per pixel without reference counting.
+    """
+    ### BEGIN SOLUTION
+    nx, ny, nz = _normalize3(nx, ny, nz)
+    dr, dg, db = ambient[0], ambient[1], ambient[2]
+    sr, sg, sb = 0.0, 0.0, 0.0
+    vx = vy = vz = 0.0
+    if model == BLINN:  # the view direction matters only to the highlight
+        vx, vy, vz = _normalize3(eye[0] - px, eye[1] - py, eye[2] - pz)
+    for i in range(first, last):
+        lx, ly, lz, cr, cg, cb = _light_at(lights, i, px, py, pz)
+        ndl = nx * lx + ny * ly + nz * lz
+        k = max(ndl, 0.0)
+        dr += cr * k
+        dg += cg * k
+        db += cb * k
+        if model == BLINN and ndl > 0.0:
+            hx, hy, hz = _normalize3(lx + vx, ly + vy, lz + vz)
+            s = specular * max(nx * hx + ny * hy + nz * hz, 0.0) ** shininess
+            sr += cr * s
+            sg += cg * s
+            sb += cb * s
+    return (min(max(ar * dr + sr, 0.0), 1.0), min(max(ag * dg + sg, 0.0), 1.0), min(max(ab * db + sb, 0.0), 1.0))
+    ### END SOLUTION
+
+
 @nb.njit(parallel=True, cache=True, nogil=True)
 def light_points(model, world, normal, color, ambient, lights, eye, shininess, specular, alpha):
     """Lit, clamped colour (P, 4) float32 of P points, with ``alpha`` in the last channel.
@@ -59,30 +94,14 @@ def light_points(model, world, normal, color, ambient, lights, eye, shininess, s
     ### BEGIN SOLUTION
     P = world.shape[0]
     out = np.empty((P, 4), np.float32)
+    amb, e = (ambient[0], ambient[1], ambient[2]), (eye[0], eye[1], eye[2])
     for p in nb.prange(P):
-        px, py, pz = world[p, 0], world[p, 1], world[p, 2]
-        nx, ny, nz = _normalize3(normal[p, 0], normal[p, 1], normal[p, 2])
-        dr, dg, db = ambient[0], ambient[1], ambient[2]
-        sr, sg, sb = 0.0, 0.0, 0.0
-        vx = vy = vz = 0.0
-        if model == BLINN:  # the view direction matters only to the highlight
-            vx, vy, vz = _normalize3(eye[0] - px, eye[1] - py, eye[2] - pz)
-        for i in range(lights.shape[0]):
-            lx, ly, lz, cr, cg, cb = _light_at(lights, i, px, py, pz)
-            ndl = nx * lx + ny * ly + nz * lz
-            k = max(ndl, 0.0)
-            dr += cr * k
-            dg += cg * k
-            db += cb * k
-            if model == BLINN and ndl > 0.0:
-                hx, hy, hz = _normalize3(lx + vx, ly + vy, lz + vz)
-                s = specular * max(nx * hx + ny * hy + nz * hz, 0.0) ** shininess
-                sr += cr * s
-                sg += cg * s
-                sb += cb * s
-        out[p, 0] = min(max(color[p, 0] * dr + sr, 0.0), 1.0)
-        out[p, 1] = min(max(color[p, 1] * dg + sg, 0.0), 1.0)
-        out[p, 2] = min(max(color[p, 2] * db + sb, 0.0), 1.0)
+        r, g, b = light_one(model, world[p, 0], world[p, 1], world[p, 2], normal[p, 0], normal[p, 1], normal[p, 2],
+                            color[p, 0], color[p, 1], color[p, 2], amb, lights, 0, lights.shape[0], e, shininess,
+                            specular)
+        out[p, 0] = r
+        out[p, 1] = g
+        out[p, 2] = b
         out[p, 3] = alpha
     return out
     ### END SOLUTION

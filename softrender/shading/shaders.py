@@ -35,7 +35,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from softrender.shading.lighting import BLINN, LAMBERT, LIGHT_DIRECTIONAL, LIGHT_POINT, light_points, light_table, with_alpha
+from softrender.shading.lighting import BLINN, FRAGMENT_LIT, FRAGMENT_UNLIT, LAMBERT, LIGHT_DIRECTIONAL, LIGHT_POINT, light_points, light_table, with_alpha
 from softrender.transform import look_at, model_matrix, normal_matrix, perspective
 
 MAX_LIGHTS = 16  # the GLSL twins size their light arrays with this
@@ -110,6 +110,9 @@ class Shader:
     texture_slots: ClassVar[tuple[str, ...]] = ()  # texture slots, set under [objects.textures]
     needs_uvs: ClassVar[bool] = False            # its meshes need UVs (when it has a texture bound)
     quad: ClassVar[bool] = False                 # fragment() also gets v["quad"] (see pipeline.shade)
+    # The compiled fragment function that computes what fragment() does, for the fused path (pipeline.fused):
+    # lighting.FRAGMENT_UNLIT or FRAGMENT_LIT; None: fragment() on arrays only.
+    fused: ClassVar[int | None] = None
 
     def extra_uniforms(self, scene, obj) -> dict:
         """Uniforms beyond the common ones and the declared params and choices (textures, ...); by GLSL name."""
@@ -319,6 +322,7 @@ class ColorShader(Shader):
     name = "color"
     doc = "Unlit: the base colour times the vertex colour."
     varyings = (("color", 3),)
+    fused = FRAGMENT_UNLIT
 
     def vertex(self, u, mesh):
         _, _, color, clip = _vertex_common(u, mesh)
@@ -352,6 +356,7 @@ class _Gouraud(Shader):
 
     varyings = (("color", 3),)
     model: ClassVar[int] = LAMBERT
+    fused = FRAGMENT_UNLIT
 
     def vertex(self, u, mesh):
         world, n, color, clip = _vertex_common(u, mesh)
@@ -366,6 +371,7 @@ class _Phong(Shader):
 
     varyings = (("world", 3), ("normal", 3), ("color", 3))
     model: ClassVar[int] = LAMBERT
+    fused = FRAGMENT_LIT  # light() is light_points, which runs lighting.light_one per fragment
 
     def vertex(self, u, mesh):
         world, n, color, clip = _vertex_common(u, mesh)

@@ -1,0 +1,279 @@
+"""The fused fragment path: rasterize, interpolate, depth test, shade and write each band in one pass.
+
+The array path (``draw.shade``) makes several passes through memory: the
+visibility buffer, the list of covered pixels, the interpolated varyings
+(P, c), the shaded colours (P, 4), the write. Mesa's llvmpipe instead
+compiles the whole fragment pipeline per shader state and runs it over each
+tile while the tile is in cache (``lp_state_fs.c``, ``lp_rast_tri.c``). This
+module does the same with one compiled kernel per frame: each thread owns a
+band of rows; it rasterizes the band's triangles into the band's part of the
+visibility buffer (``rasterize._fill_band``, the very code of the array
+path), then walks the band's pixels once more while they are in its cache:
+the perspective-correct weights (``fragment.source_weights``), the
+varyings, the shader's compiled fragment function, and the RGBA8 store.
+
+A built-in shader declares its compiled fragment function with the class
+attribute ``fused`` (``Shader.fused``):
+
+``FRAGMENT_UNLIT``
+    the interpolated colour (varying ``color``, 3) with the object's alpha:
+    ``color``, ``lambert_gouraud``, ``blinn_gouraud``;
+``FRAGMENT_LIT``
+    ``lighting.light_one`` of the interpolated ``world``, ``normal`` and
+    ``color`` (Lambert or Blinn-Phong): ``lambert_phong``, ``blinn_phong``.
+
+numba keys a kernel that takes a compiled function as an argument by that
+function's object, which defeats its on-disk cache (see
+``tests/softrender/test_kernel_cache.py``), so the kernel takes each draw's
+function as this code and calls it by a branch; per pixel the branch is
+always predicted. Shaders without a declaration (custom Python shaders,
+textures, the other reflectance models) stay on the array path, and so do
+pixels of draws whose declaration does not cover their uniforms; the kernel
+leaves those pixels for it.
+
+Every operation is the array path's, in the same order and precision
+(float64 weights and lighting, varyings and colours rounded to float32 where
+the array path stores them, float32 unorm conversion), so the two paths give
+the same image bit for bit (``tests/softrender/test_fused.py``). The
+environment variable ``SOFTRENDER_FUSED=0`` selects the array path, the
+readable reference.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from softrender.pipeline.fragment import source_weights
+from softrender.pipeline.rasterize import BAND_ROWS, TIE_HORIZONTAL_B_POSITIVE, TIE_LEFT_A_POSITIVE, _fill_band
+from softrender.shading.lighting import BLINN, FRAGMENT_LIT, FRAGMENT_UNLIT, LAMBERT, light_one, light_table
+
+NOT_FUSED = -1  # a draw the kernel leaves to the array path
+VARYINGS = 9    # the widest built-in layout: world (3), normal (3), colour (3)
+
+
+def enabled() -> bool:
+    """Whether the fused path is on (the default; ``SOFTRENDER_FUSED=0`` turns it off)."""
+    return os.environ.get("SOFTRENDER_FUSED", "1") != "0"
+
+
+def fragment_kind(shader, uniforms: dict) -> int:
+    """The code of the compiled fragment function the kernel runs for a draw, or ``NOT_FUSED``.
+
+    A declaration counts only on the class that also defines the ``fragment``
+    it stands for (a subclass that overrides ``fragment`` without declaring
+    ``fused`` again falls back to its own code), and only for the uniforms it
+    covers: the ``view_angle`` alpha mode changes alpha only below 1.
+    """
+    kind = getattr(shader, "fused", None)
+    if kind is None:
+        return NOT_FUSED
+    mro = type(shader).__mro__
+    declared = next(c for c in mro if "fused" in c.__dict__)
+    defined = next((c for c in mro if "fragment" in c.__dict__), None)
+    if defined is None or mro.index(declared) > mro.index(defined):
+        return NOT_FUSED
+    if int(uniforms.get("alpha_mode", 0)) != 0 and float(uniforms["alpha"]) < 1.0:
+        return NOT_FUSED
+    return int(kind)
+
+
+@dataclass(frozen=True)
+class DrawTable:
+    """The batch's draws as the kernel reads them (D draws, k triangles).
+
+    Attributes
+    ----------
+    kind : (D,) int64, each draw's fragment function (``FRAGMENT_*``) or ``NOT_FUSED``
+    tri_base : (D,) int64, the draw's first row in ``indices``
+    indices : (m, 3) int32, every draw's triangles, vertex numbers offset into ``varyings``
+    varyings : (n, c) float32, every draw's vertex varyings (c = 3, or 9 padded when draws differ)
+    params : (D, 4) float64, alpha (rounded to float32), shininess, specular, lighting model
+    ambient, eye : (D, 3) float64
+    lights : (L, 10) float64, the draws' light tables one after the other (``lighting.light_table``)
+    light_start : (D + 1,) int64, draw ``d``'s lights are rows ``light_start[d]:light_start[d + 1]``
+    """
+
+    kind: np.ndarray
+    tri_base: np.ndarray
+    indices: np.ndarray
+    varyings: np.ndarray
+    params: np.ndarray
+    ambient: np.ndarray
+    eye: np.ndarray
+    lights: np.ndarray
+    light_start: np.ndarray
+
+    @property
+    def complete(self) -> bool:
+        """Whether the kernel shades every draw (nothing is left to the array path)."""
+        return bool((self.kind != NOT_FUSED).all())
+
+
+def draw_table(draws, order) -> DrawTable | None:
+    """The kernel's view of ``draws[i] for i in order`` (indexed like the frame's draw list ``draws``; the
+    others are ``NOT_FUSED``); None when none of them has a fused fragment function."""
+    wanted = set(order)
+    kinds = np.array([fragment_kind(d.shader, d.uniforms) if i in wanted else NOT_FUSED
+                      for i, d in enumerate(draws)], np.int64)
+    if not (kinds != NOT_FUSED).any():
+        return None
+    widths = {d.varyings.shape[1] for d, k in zip(draws, kinds) if k != NOT_FUSED}
+    if len(draws) == 1:
+        indices = np.ascontiguousarray(draws[0].mesh.indices, np.int32)
+        varyings = np.ascontiguousarray(draws[0].varyings, np.float32)
+        tri_base = np.zeros(1, np.int64)
+    else:
+        c = widths.pop() if len(widths) == 1 else VARYINGS
+        vbase = np.cumsum([0] + [len(d.varyings) for d in draws])
+        tri_base = np.cumsum([0] + [len(d.mesh.indices) for d in draws])[:-1].astype(np.int64)
+        indices = np.concatenate([np.asarray(d.mesh.indices, np.int32) + np.int32(vbase[i])
+                                  for i, d in enumerate(draws)])
+        varyings = np.zeros((vbase[-1], c), np.float32)
+        for i, (d, k) in enumerate(zip(draws, kinds)):
+            if k != NOT_FUSED:
+                varyings[vbase[i]:vbase[i + 1], :d.varyings.shape[1]] = d.varyings
+    params = np.zeros((len(draws), 4))
+    ambient, eye = np.zeros((len(draws), 3)), np.zeros((len(draws), 3))
+    tables = []
+    for i, d in enumerate(draws):
+        u = d.uniforms
+        blinn = kinds[i] == FRAGMENT_LIT and d.shader.model == BLINN
+        # the array path's very arguments (shaders.light and with_alpha)
+        params[i] = (np.float32(u["alpha"]), float(u["shininess"]) if blinn else 1.0,
+                     float(u["specular"]) if blinn else 0.0, BLINN if blinn else LAMBERT)
+        ambient[i], eye[i] = u["ambient"].astype(np.float64), u["eye"].astype(np.float64)
+        tables.append(light_table(u) if kinds[i] == FRAGMENT_LIT else np.zeros((0, 10)))
+    light_start = np.cumsum([0] + [len(t) for t in tables]).astype(np.int64)
+    return DrawTable(kinds, tri_base, indices, varyings, params, ambient, eye,
+                     np.ascontiguousarray(np.concatenate(tables)), light_start)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _unorm8(v):
+    """``framebuffer.to_unorm8`` of one float32 value: clamp, scale and round in float32."""
+    v = min(max(v, np.float32(0.0)), np.float32(1.0))
+    return np.uint32(np.uint8(v * np.float32(255.0) + np.float32(0.5)))
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, c):
+    """Varying ``c`` at the fragment, in float64 and rounded to float32 as ``fragment.interpolate`` stores it."""
+    return np.float32(lam0 * varyings[v0, c] + lam1 * varyings[v1, c] + lam2 * varyings[v2, c])
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source, tri_draw, kind, tri_base, indices,
+                varyings, params, ambient, eye, lights, light_start, color):
+    """Shade the covered pixels of rows ``row_lo..row_hi`` whose draw is fused, writing ``color`` (H, W) uint32."""
+    width = vis_tri.shape[1]
+    last = -1  # the triangle whose draw, vertices and alpha are loaded (pixels come in runs of one triangle)
+    d = k = v0 = v1 = v2 = 0
+    alpha = np.float32(0.0)
+    for y in range(row_lo, row_hi + 1):
+        for x in range(width):
+            t = vis_tri[y, x]
+            if t < 0:
+                continue
+            if t != last:
+                last = t
+                d = tri_draw[t]
+                k = kind[d]
+                src = tri_base[d] + source[t]
+                v0, v1, v2 = indices[src, 0], indices[src, 1], indices[src, 2]
+                alpha = np.float32(params[d, 0])
+            if k == NOT_FUSED:
+                continue
+            lam0, lam1, lam2 = source_weights(np.float64(vis_b1[y, x]), np.float64(vis_b2[y, x]), inv_w, weights, t)
+            if k == FRAGMENT_UNLIT:  # the interpolated colour, as interpolate() rounds it
+                r = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 0)
+                g = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 1)
+                b = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 2)
+            else:  # FRAGMENT_LIT: world, normal, colour interpolated and rounded to float32, then lit
+                rr, gg, bb = light_one(np.int64(params[d, 3]),
+                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 0),
+                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 1),
+                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 2),
+                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 3),
+                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 4),
+                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 5),
+                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 6),
+                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 7),
+                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 8),
+                                       (ambient[d, 0], ambient[d, 1], ambient[d, 2]), lights, light_start[d],
+                                       light_start[d + 1], (eye[d, 0], eye[d, 1], eye[d, 2]), params[d, 1],
+                                       params[d, 2])
+                r, g, b = np.float32(rr), np.float32(gg), np.float32(bb)
+            # RGBA8 little-endian in one store
+            color[y, x] = _unorm8(r) | (_unorm8(g) << 8) | (_unorm8(b) << 16) | (_unorm8(alpha) << 24)
+
+
+@nb.njit(parallel=True, cache=True, nogil=True)
+def _fused_kernel(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
+                  rasterize, vis_tri, vis_depth, vis_b1, vis_b2, inv_w, weights, source, tri_draw, kind, tri_base,
+                  indices, varyings, params, ambient, eye, lights, light_start, color):
+    height = vis_tri.shape[0]
+    for band in nb.prange((height + band_rows - 1) // band_rows):
+        row_lo = band * band_rows
+        row_hi = min(height, row_lo + band_rows) - 1
+        if rasterize:
+            _fill_band(X, Y, Z, area2, x0, x1, y0, y1, row_lo, row_hi, band_tris[band_start[band]:band_start[band + 1]],
+                       tie_left_pos, tie_horiz_pos, vis_tri, vis_depth, vis_b1, vis_b2)
+        _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source, tri_draw, kind, tri_base, indices,
+                    varyings, params, ambient, eye, lights, light_start, color)
+
+
+_EMPTY = np.zeros(0, np.int64)
+_EMPTY_XY = np.zeros((0, 3), np.int64)
+
+
+_unavailable: list[str] = []  # why the kernel could not be compiled, once it could not
+
+
+def run(b, vis, table: DrawTable, color: np.ndarray, rasterize: bool) -> bool:
+    """Shade batch ``b``'s fused draws into ``color`` (H, W, 4) uint8; with ``rasterize``, fill ``vis`` first.
+
+    ``rasterize`` True: each band is rasterized (as ``rasterize.rasterize_fill``
+    does) and shaded in one pass. False: ``vis`` is already resolved (line
+    mode, another fill algorithm) and only the shading is fused.
+
+    Returns False, having done nothing, when the kernel cannot be compiled: in
+    a course handout the helpers it shares with the array path are a TODO,
+    and the array path is where the student's code runs and its
+    ``NotImplementedError`` shows.
+    """
+    from numba.core.errors import TypingError
+
+    from softrender.pipeline.rasterize import bin_by_band, pixel_bounds
+
+    if _unavailable:
+        return False
+
+    s = b.screen
+    height, width = vis.tri.shape
+    if rasterize and len(s):
+        x0, x1, y0, y1 = pixel_bounds(s, width, height)
+        start, band_tris = bin_by_band(y0, y1, (x0 > x1) | (y0 > y1), BAND_ROWS, height)
+    else:
+        rasterize = False
+        x0 = x1 = y0 = y1 = band_tris = _EMPTY
+        start = np.zeros((height + BAND_ROWS - 1) // BAND_ROWS + 1, np.int64)
+    try:
+        _fused_kernel(*_arguments(b, vis, table, color, rasterize, x0, x1, y0, y1, start, band_tris))
+    except TypingError as e:
+        _unavailable.append(str(e).splitlines()[0])
+        return False
+    return True
+
+
+def _arguments(b, vis, table, color, rasterize, x0, x1, y0, y1, start, band_tris):
+    s = b.screen
+    height, width = vis.tri.shape
+    return (s.x if rasterize else _EMPTY_XY, s.y if rasterize else _EMPTY_XY, s.z, s.area2, x0, x1, y0, y1,
+            BAND_ROWS, start, band_tris, TIE_LEFT_A_POSITIVE, TIE_HORIZONTAL_B_POSITIVE, rasterize,
+            vis.tri, vis.depth, vis.b1, vis.b2, s.inv_w, b.weights, b.source, b.draw, table.kind,
+            table.tri_base, table.indices, table.varyings, table.params, table.ambient, table.eye,
+            table.lights, table.light_start, color.view(np.uint32).reshape(height, width))
