@@ -4,9 +4,12 @@
 from __future__ import annotations
 
 import re
+from importlib import resources
 from pathlib import Path
 
-GLSL_DIR = Path(__file__).resolve().parent.parent / "shaders_glsl"
+# The package data of ``shaders_glsl`` (a clone's folder or the installed one). A wheel installs
+# package data as plain files, so this is a real folder: ``#include`` resolves beside each file.
+GLSL_DIR = Path(resources.files("shaders_glsl")).resolve()
 _INCLUDE = re.compile(r'^\s*#include\s+"([^"]+)"\s*$', re.M)
 
 

@@ -25,17 +25,14 @@ from softrender.errors import SceneError
 
 
 def scene_path(name: str) -> Path:
-    """A scene name in ``scenes/`` (``torus``) or a path to a scene file."""
-    from softrender_tools.cli import SCENES_DIR
+    """A built-in scene's name (``torus``) or a path to a scene file (``cli.scene_file``)."""
+    from softrender_tools.cli import SCENES_DIR, scene_file
 
-    p = Path(name)
+    p = Path(scene_file(name))
     if p.suffix == ".toml" or p.exists():
         return p
-    candidate = SCENES_DIR / f"{name}.toml"
-    if not candidate.exists():
-        known = sorted(q.stem for q in SCENES_DIR.glob("*.toml"))
-        raise SceneError(f"no scene named {name!r} in {SCENES_DIR} (known: {', '.join(known)})", key="--scenes")
-    return candidate
+    known = sorted(q.stem for q in SCENES_DIR.glob("*.toml"))
+    raise SceneError(f"no scene named {name!r} in {SCENES_DIR} (known: {', '.join(known)})", key="--scenes")
 
 
 TRANSPARENT = {"soft": "abuffer", "gl": "depth_peeling"}

@@ -22,12 +22,36 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from importlib import resources
 from pathlib import Path
 
 from softrender.errors import SceneError
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-SCENES_DIR = REPO_ROOT / "scenes"
+# The built-in scenes: the package data of ``scenes`` (a clone's folder or the installed one; a
+# wheel installs package data as plain files, so a texture path relative to a scene resolves).
+SCENES_DIR = Path(resources.files("scenes")).resolve()
+
+
+def scene_file(text: str) -> str:
+    """The scene file that a SCENE argument names.
+
+    A file that exists is itself. Otherwise a built-in scene stands in for a
+    bare name (``torus``) or for ``scenes/NAME.toml``, the path in a clone, so
+    that ``softrender compare scenes/default.toml`` works from any folder once
+    the package is installed. Anything else comes back as given and fails to
+    load with the usual message.
+    """
+    p = Path(text)
+    if p.exists():
+        return text
+    if len(p.parts) == 1 and not p.suffix:
+        name = f"{text}.toml"
+    elif p.parent == Path("scenes") and p.suffix == ".toml":
+        name = p.name
+    else:
+        return text
+    builtin = SCENES_DIR / name
+    return str(builtin) if builtin.is_file() else text
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -60,7 +84,7 @@ class _Parser(argparse.ArgumentParser):
 def _load(args):
     from softrender.scene.model import load_scene
 
-    scene = load_scene(args.scene)
+    scene = load_scene(scene_file(args.scene))
     if getattr(args, "size", None):
         scene = scene.with_size(*args.size)
     for choice in getattr(args, "variant", None) or ():
@@ -184,7 +208,8 @@ def cmd_view(args) -> int:
     except ImportError as e:
         print(f"softrender: error: the viewer needs its extras (pip install -e '.[viewer]'): {e}", file=sys.stderr)
         return 2
-    return run(args.scene, frames=args.frames, screenshot=args.screenshot, size=args.size)
+    scene = scene_file(args.scene) if args.scene else None
+    return run(scene, frames=args.frames, screenshot=args.screenshot, size=args.size)
 
 
 def _shader_module_option(parser) -> None:

@@ -18,14 +18,15 @@ import dataclasses
 import os
 import time
 from dataclasses import dataclass, replace
+from importlib import resources
 from pathlib import Path
 
 import softrender
 from softrender import Light, Object, Scene, SceneError
 from softrender.scene.model import LIGHT_KINDS, dumps_scene, loads_scene
 
-REPO_ROOT = Path(softrender.__file__).resolve().parent.parent
-SCENES_DIR = REPO_ROOT / "scenes"
+# the built-in scenes: the package data of ``scenes`` (a clone's folder or the installed one)
+SCENES_DIR = Path(resources.files("scenes")).resolve()
 DEFAULT_SCENE = SCENES_DIR / "default.toml"
 MAX_MESSAGES = 100
 
