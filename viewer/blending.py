@@ -12,8 +12,7 @@ from __future__ import annotations
 
 from dataclasses import fields, replace
 
-from softrender.scene.blend import EQUATIONS, FACTORS, BlendState
-from softrender_tools.blendgrid import describe
+from softrender.scene.blend import EQUATIONS, FACTORS, BlendState, describe
 
 from .fields import set_path
 
@@ -117,5 +116,5 @@ def apply_preset(session, target, preset: str) -> bool:
 
 
 def equation_lines(blend: BlendState) -> list[str]:
-    """The blend equation written out per channel (``softrender_tools.blendgrid.describe``)."""
+    """The blend equation written out per channel (``softrender.scene.blend.describe``)."""
     return describe(blend)

@@ -1,4 +1,4 @@
-"""The blend grid in the viewer: ``softrender_tools.blendgrid.blend_grid`` off the interface, and its cells.
+"""The blend grid in the viewer: ``softrender.transparency.blendgrid.compose_grid`` off the interface, and its cells.
 
 The grid (15 x 15 source/destination factor pairs, 225 renders on each path)
 takes tens of seconds, so it runs in a child process, ``python -m viewer.grid
@@ -10,7 +10,7 @@ output (``progress K 225``, one per cell, then ``done N`` with the number of
 differing cells) and loads the PNG at the end. :class:`GridJob` is that
 process seen from the interface: poll it once per frame, never wait on it.
 
-The grid's layout is ``softrender_tools.blendgrid``'s: rows are source factors and
+The grid's layout is ``softrender.transparency.blendgrid``'s: rows are source factors and
 columns destination factors in the order of ``softrender.scene.blend.FACTORS``,
 after a label column of ``LABEL`` pixels and a header of ``HEADER`` pixels,
 each cell ``cell + 2 * BORDER`` pixels wide and high (a green frame where
@@ -33,8 +33,15 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+import glref
+import softrender
+from softrender import save_scene
+from softrender.image_io import load_png, save_png
 from softrender.scene.blend import EQUATIONS, FACTORS
-from softrender_tools.blendgrid import BORDER, HEADER, LABEL
+from softrender.scene.model import dumps_scene
+from softrender.transparency.blendgrid import BORDER, HEADER, LABEL, cell_scene, compose_grid
+
+from .state import scene_for_file
 
 FACTOR_NAMES = tuple(FACTORS)
 N = len(FACTOR_NAMES)
@@ -90,7 +97,7 @@ def current_cell(blend, equation: str) -> tuple[int, int] | None:
 def select_cell(scene, src: str, dst: str, equation: str) -> list[str]:
     """Make ``scene`` (in place) blend the way grid cell ``(src, dst)`` of ``equation`` shows.
 
-    The cell was rendered with ``softrender_tools.blendgrid.cell_scene``: the scene's
+    The cell was rendered with ``softrender.transparency.blendgrid.cell_scene``: the scene's
     blend state with ``src``, ``dst`` and ``equation`` for colour *and* alpha
     (the separate alpha factors and equation unset), the blend colour kept, and
     ``ordered`` in place of ``transparency = "none"``. The same here. Object
@@ -115,9 +122,6 @@ def select_cell(scene, src: str, dst: str, equation: str) -> list[str]:
 def scene_key(scene) -> str | None:
     """What a grid of ``scene`` depends on: the scene as TOML with the blend state and overrides taken out
     (``cell_scene``'s), so that selecting a cell does not make the grid look out of date."""
-    from softrender_tools.blendgrid import cell_scene
-    from softrender.scene.model import dumps_scene
-
     try:
         return dumps_scene(replace(cell_scene(scene, "one", "zero", "add", (1, 1)), path=None))
     except (TypeError, ValueError):
@@ -148,10 +152,6 @@ class GridJob:
     """
 
     def __init__(self, scene, equation: str, cell: tuple[int, int], generation: int, python: str | None = None):
-        from softrender import save_scene
-
-        from .state import scene_for_file
-
         if equation not in EQUATIONS:
             raise ValueError(f"unknown blend equation {equation!r}; valid: {', '.join(EQUATIONS)}")
         self.scene, self.equation, self.cell, self.generation = scene, equation, tuple(cell), generation
@@ -201,8 +201,6 @@ class GridJob:
         self._reader.join(2.0)
         self._t1 = time.monotonic()
         if self.proc.returncode == 0 and self.output.is_file():
-            from softrender.image_io import load_png
-
             try:
                 self.image = load_png(self.output)
                 self.state = "done"
@@ -243,7 +241,7 @@ class GridJob:
 
 
 def main(argv=None) -> int:
-    """``python -m viewer.grid SCENE --equation EQ --cell WxH -o OUT.png``: ``blend_grid`` with progress lines."""
+    """``python -m viewer.grid SCENE --equation EQ --cell WxH -o OUT.png``: ``compose_grid`` with progress lines."""
     ap = argparse.ArgumentParser(prog="python -m viewer.grid", description=main.__doc__)
     ap.add_argument("scene")
     ap.add_argument("--equation", choices=tuple(EQUATIONS), default="add")
@@ -252,27 +250,17 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     w, h = (int(v) for v in args.cell.lower().split("x"))
 
-    import glref
-    import softrender
-    from softrender_tools.blendgrid import blend_grid
-    from softrender.image_io import save_png
-
     scene = softrender.load_scene(args.scene)
-    gl_render = glref.render
     count = [0]
 
     def counted(s):
-        # blend_grid renders each cell in software, then with glref.render: one GL render is one cell done
-        out = gl_render(s)
+        # compose_grid renders each cell in software, then with this: one GL render is one cell done
+        out = glref.render(s)
         count[0] += 1
         print(f"progress {count[0]} {TOTAL}", flush=True)
         return out
 
-    glref.render = counted
-    try:
-        grid, differing = blend_grid(scene, args.equation, (w, h))
-    finally:
-        glref.render = gl_render
+    grid, differing = compose_grid(scene, softrender.render, counted, args.equation, (w, h))
     save_png(args.output, grid)
     print(f"done {differing}", flush=True)
     return 0

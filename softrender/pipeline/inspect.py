@@ -40,7 +40,7 @@ class FragmentStep:
 
 def pixel_fragments(scene, x: int, y: int) -> tuple[tuple, list[FragmentStep]]:
     """``(opaque colour, steps)`` at image pixel ``(x, y)`` (row 0 at the top)."""
-    from softrender_tools.blendgrid import describe
+    from softrender.scene.blend import describe
     from softrender.pipeline.framebuffer import Framebuffer
     from softrender.pipeline.merge import blend_into
     from softrender.pipeline.draw import opaque_pass, vertex_stage

@@ -3,7 +3,8 @@
 The tables below are the one place the blend factors and equations are
 defined: the software merger evaluates them (``merge.blend_pixel``), glref
 hands the same names to OpenGL (``GL_FACTORS``, ``GL_EQUATIONS``), the scene
-parser and the viewer list them.
+parser and the viewer list them; :func:`describe` writes one state out per
+channel (the viewer and the inspector show it).
 
 OpenGL's arithmetic on an RGBA8 (unorm) framebuffer, which the merger follows:
 the fragment colour ``s`` is clamped to [0, 1]; the stored colour ``d`` is the
@@ -92,3 +93,28 @@ class BlendState:
 
 
 OVER = BlendState()
+
+
+_TERMS = {
+    "zero": "0", "one": "1", "src_color": "S{c}", "one_minus_src_color": "(1 - S{c})",
+    "dst_color": "D{c}", "one_minus_dst_color": "(1 - D{c})", "src_alpha": "Sa", "one_minus_src_alpha": "(1 - Sa)",
+    "dst_alpha": "Da", "one_minus_dst_alpha": "(1 - Da)", "constant_color": "K{c}",
+    "one_minus_constant_color": "(1 - K{c})", "constant_alpha": "Ka", "one_minus_constant_alpha": "(1 - Ka)",
+    "src_alpha_saturate": "min(Sa, 1 - Da)",
+}
+
+
+def describe(blend: BlendState) -> list[str]:
+    """The blend equation written out per channel, e.g. ``R = Sr * Sa + Dr * (1 - Sa)``."""
+    s, d, sa, da, e, ea = blend.resolved()
+    lines = []
+    for c in "rgba":
+        alpha = c == "a"
+        fs, fd, eq = (sa, da, ea) if alpha else (s, d, e)
+        S = _TERMS[fs].format(c=c) if not (alpha and fs == "src_alpha_saturate") else "1"
+        D = _TERMS[fd].format(c=c) if not (alpha and fd == "src_alpha_saturate") else "1"
+        src, dst = f"S{c} * {S}", f"D{c} * {D}"
+        expr = {"add": f"{src} + {dst}", "subtract": f"{src} - {dst}", "reverse_subtract": f"{dst} - {src}",
+                "min": f"min(S{c}, D{c})", "max": f"max(S{c}, D{c})"}[eq]
+        lines.append(f"{c.upper()} = clamp({expr}, 0, 1)")
+    return lines
