@@ -51,7 +51,7 @@ def transparent(scene, backend: str):
 
 def measure(backend: str, path: str, size: tuple[int, int], seconds: float, see_through: bool = False) -> dict:
     """Render in this process for ``seconds``; returns ``{"fps": ..., "frames": ...}``."""
-    from softrender.scene.model import load_scene
+    from softrender.resolve import load_scene
 
     scene = load_scene(path).with_size(*size)
     if see_through:

@@ -58,7 +58,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _load(args):
-    from softrender.scene.model import load_scene
+    from softrender.resolve import load_scene
 
     scene = load_scene(args.scene)
     if getattr(args, "size", None):
@@ -125,7 +125,7 @@ def cmd_compare(args) -> int:
 
 def cmd_bench(args) -> int:
     from softrender_tools.bench import run_bench, scene_path
-    from softrender.scene.model import load_scene
+    from softrender.resolve import load_scene
 
     names = [s.strip() for s in args.scenes.split(",") if s.strip()]
     if not names:

@@ -38,7 +38,7 @@ import softrender
 from softrender import save_scene
 from softrender.image_io import load_png, save_png
 from softrender.scene.blend import EQUATIONS, FACTORS
-from softrender.scene.model import dumps_scene
+from softrender.scene.toml_io import dumps_scene
 from softrender.transparency.blendgrid import BORDER, HEADER, LABEL, cell_scene, compose_grid
 
 from .state import scene_for_file

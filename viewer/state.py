@@ -22,7 +22,9 @@ from pathlib import Path
 
 import softrender
 from softrender import Light, Object, Scene, SceneError
-from softrender.scene.model import LIGHT_KINDS, dumps_scene, loads_scene
+from softrender.resolve import loads_scene
+from softrender.scene.model import LIGHT_KINDS
+from softrender.scene.toml_io import dumps_scene
 
 REPO_ROOT = Path(softrender.__file__).resolve().parent.parent
 SCENES_DIR = REPO_ROOT / "scenes"

@@ -5,7 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from softrender.errors import SceneError
+from softrender.scene.loaders import load_mesh_file
 from softrender.scene.mesh import Mesh
+from softrender.scene.shapes import make_shape
 
 
 def mesh_path(scene, obj) -> Path:
@@ -24,9 +26,6 @@ def object_meshes(scene, obj, key: str | None = None) -> list[Mesh]:
         missing, unreadable or holds no usable triangles; ``key`` names the
         object in the message.
     """
-    from softrender.scene.loaders import load_mesh_file
-    from softrender.scene.shapes import make_shape
-
     if obj.shape is not None:
         return [make_shape(obj.shape, obj.shape_params, file=scene.path,
                            key=f"{key}.shape" if key else "shape")]

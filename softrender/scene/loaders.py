@@ -32,7 +32,7 @@ geometry *instance* in the scene graph becomes one :class:`Mesh`, in world space
   UVs when a shader needs them (``materials.tangents_of``).
 * textures: the material's images become ``Mesh.textures`` (slot ``"base"``:
   OBJ ``map_Kd``, glTF ``baseColorTexture``; ``"normal"``: glTF
-  ``normalTexture``), decoded by ``softrender.shading.texture`` (8-bit RGBA, linear);
+  ``normalTexture``), decoded by ``softrender.scene.images`` (8-bit RGBA, linear);
   an image of an unsupported pixel format makes the file an error.
 
 Results are cached on (absolute path, modification time, size); the meshes
@@ -65,6 +65,7 @@ from pathlib import Path
 import numpy as np
 
 from softrender.errors import SceneError
+from softrender.scene.images import texture_from_image
 from softrender.scene.mesh import Mesh, make_mesh
 
 #: File extensions :func:`load_mesh_file` reads (lower case).
@@ -345,8 +346,6 @@ def _matching_tangents(geometry, tangents) -> np.ndarray | None:
 def _material_textures(geometry, name: str) -> dict | None:
     """The images of a trimesh geometry's material by slot (``"base"``, ``"normal"``), or None."""
     from trimesh.visual.material import PBRMaterial, SimpleMaterial
-
-    from softrender.shading.texture import texture_from_image
 
     material = getattr(geometry.visual, "material", None)
     images = {}

@@ -27,7 +27,7 @@ class Mesh:
         handedness w = +-1 of the bitangent ``w * cross(normal, tangent)``.
         None: ``materials.tangents_of`` derives them from the UVs.
     textures : dict or None
-        The material's images, ``slot -> softrender.shading.texture.Texture`` (``"base"``:
+        The material's images, ``slot -> softrender.scene.images.Texture`` (``"base"``:
         OBJ ``map_Kd``, glTF ``baseColorTexture``; ``"normal"``: glTF ``normalTexture``).
     """
 

@@ -46,9 +46,10 @@ from pathlib import Path
 import numpy as np
 
 from softrender.errors import SceneError
+from softrender.scene.geometry import object_meshes
 from softrender.shading.lighting import BLINN, COOK_TORRANCE, LAMBERT, OREN_NAYAR, brdf_points, light_table, with_alpha
-from softrender.shading.shaders import (ALPHA_MODES, BLINN_PARAMS, Choice, Param, Shader, _normalize, _Phong, _vertex_common, get_shader,
-                      light, surface_alpha)
+from softrender.shading.shaders import (ALPHA_MODES, BLINN_PARAMS, Choice, Param, Shader, _light_dirs, _normalize, _Phong, _vertex_common, get_shader,
+                      light, register_shader, surface_alpha)
 from softrender.shading.texture import BoundTexture, Sampler, load_texture, sample
 
 TEXTURE_UNIT0 = 4  # GL texture unit of the first slot (units 0-3 are left to other passes, e.g. depth peeling)
@@ -142,8 +143,6 @@ def object_textures(scene, obj, meshes=None, key=None) -> dict[str, BoundTexture
         A missing, unreadable or unsupported image, or a slot given only
         sampling settings when the mesh has no image of its own.
     """
-    from softrender.scene.geometry import object_meshes
-
     shader = get_shader(obj.shader)
     if not shader.texture_slots:
         return {}
@@ -380,8 +379,6 @@ def cook_torrance_reference(n, l, v, m, f0):
 
 def reference_brdf_light(model: int, u: dict, world, normal, color) -> np.ndarray:
     """:func:`brdf_light` written with numpy over arrays (the slow reference of ``lighting.brdf_points``)."""
-    from softrender.shading.shaders import _light_dirs
-
     world = np.asarray(world, np.float64)
     n = np.asarray(normal, np.float64)
     n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
@@ -412,8 +409,6 @@ def reference_brdf_light(model: int, u: dict, world, normal, color) -> np.ndarra
 
 
 def _register():
-    from softrender.shading.shaders import register_shader
-
     for cls in (TextureShader, OrenNayar, CookTorrance):
         register_shader(cls)
 

@@ -30,11 +30,14 @@ reference, and the tests hold the two together.
 
 from __future__ import annotations
 
+import importlib.util
 from dataclasses import dataclass
+from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
 
+from softrender.errors import SceneError
 from softrender.shading.lighting import BLINN, LAMBERT, LIGHT_DIRECTIONAL, LIGHT_POINT, light_points, light_table, with_alpha
 from softrender.transform import look_at, model_matrix, normal_matrix, perspective
 
@@ -184,8 +187,6 @@ def light_uniforms(scene) -> dict:
         colors.append(c)
     n = len(types)
     if n > MAX_LIGHTS:
-        from softrender.errors import SceneError
-
         raise SceneError(f"at most {MAX_LIGHTS} directional and point lights are supported, got {n}",
                          scene.path, "lights")
     pad = lambda rows: np.array(list(rows) + [(0.0, 0.0, 0.0)] * (MAX_LIGHTS - n), np.float32).reshape(MAX_LIGHTS, 3)
@@ -465,11 +466,6 @@ def load_shader_module(path) -> tuple[str, ...]:
         When the file is missing, not a ``.py`` file, fails to import, or
         registers no shader (key ``--shader-module``).
     """
-    import importlib.util
-    from pathlib import Path
-
-    from softrender.errors import SceneError
-
     shown = str(path)
     p = Path(path).expanduser()
     if p.suffix != ".py":
@@ -498,5 +494,3 @@ def load_shader_module(path) -> tuple[str, ...]:
 
 for _cls in (ColorShader, LambertGouraud, BlinnGouraud, LambertPhong, BlinnPhong):
     register_shader(_cls)
-
-from softrender.shading import materials  # noqa: E402,F401 - registers the texture and reflectance shaders

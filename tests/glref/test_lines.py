@@ -29,7 +29,7 @@ import softrender
 from softrender.algorithms import variants
 from softrender.compare import compare_images, coverage
 from softrender.pipeline.framebuffer import to_unorm8
-from softrender.scene.model import load_scene
+from softrender.resolve import load_scene
 
 pytestmark = pytest.mark.gl
 ROOT = Path(__file__).resolve().parents[2]

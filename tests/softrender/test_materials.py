@@ -16,7 +16,8 @@ from softrender.errors import SceneError
 from softrender.shading.lighting import COOK_TORRANCE, OREN_NAYAR, beckmann, cook_torrance_brdf, oren_nayar_factor
 from softrender.shading.materials import (brdf_light, cook_torrance_reference, oren_nayar_ab, oren_nayar_full,
                                   oren_nayar_simplified, perturb_normal, reference_brdf_light, vertex_tangents)
-from softrender.scene.model import Camera, Light, Object, RenderState, Scene, TextureSpec, loads_scene
+from softrender.resolve import loads_scene
+from softrender.scene.model import Camera, Light, Object, RenderState, Scene, TextureSpec
 from softrender.shading.shaders import SHADERS, get_shader, load_shader_module, object_uniforms, unregister_shader
 from softrender.scene.shapes import make_shape
 

@@ -33,7 +33,7 @@ def test_a_frame_reuses_the_previous_frames_memory():
 import resource
 from softrender_tools.bench import transparent
 from softrender.pipeline.draw import render
-from softrender.scene.model import load_scene
+from softrender.resolve import load_scene
 s = transparent(load_scene("scenes/cube.toml").with_size(400, 300), "soft")
 for _ in range(3):
     render(s)

@@ -146,7 +146,7 @@ def test_pixel_lists_are_back_to_front_with_ties_in_stream_order():
 def clipped_batch():
     """A scene whose triangles cross the near plane (clip weights that are not the identity)."""
     from softrender.pipeline.draw import batch, vertex_stage
-    from softrender.scene.model import load_scene
+    from softrender.resolve import load_scene
     from support import SCENES
 
     scene = load_scene(SCENES / "clip_near.toml").with_size(160, 120)

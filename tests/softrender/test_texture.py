@@ -11,7 +11,9 @@ from PIL import Image
 
 import softrender
 from softrender.errors import SceneError
-from softrender.scene.model import Camera, Object, RenderState, Scene, TextureSpec, dumps_scene, loads_scene
+from softrender.resolve import loads_scene
+from softrender.scene.model import Camera, Object, RenderState, Scene, TextureSpec
+from softrender.scene.toml_io import dumps_scene
 from softrender.shading.shaders import Shader, register_shader, unregister_shader
 from softrender.shading.texture import (BoundTexture, Sampler, Texture, downsample, fast_log2, load_texture, mip_sizes,
                                 quad_lod, reference_lod, reference_sample, sample, texture_from_image)

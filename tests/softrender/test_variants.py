@@ -27,7 +27,8 @@ from softrender.algorithms import variants
 from softrender.errors import SceneError
 from softrender.pipeline.draw import batch, vertex_stage
 from softrender.pipeline.rasterize import DEPTH_MAX, VisibilityBuffer
-from softrender.scene.model import Camera, Object, RenderState, Scene, load_scene
+from softrender.resolve import load_scene
+from softrender.scene.model import Camera, Object, RenderState, Scene
 from softrender.pipeline.viewport import FIXED_ONE, ScreenTriangles, signed_area2
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -105,7 +106,7 @@ def test_every_algorithm_is_documented_in_the_scene_readme():
 
 
 def test_selection_round_trips_through_the_scene_file(tmp_path):
-    from softrender.scene.model import save_scene
+    from softrender.scene.toml_io import save_scene
 
     scene = load_scene(ROOT / "scenes" / "lines_grid.toml")
     for point in variants.POINTS:

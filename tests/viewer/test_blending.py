@@ -11,7 +11,8 @@ import pytest
 import softrender
 from softrender.scene.blend import EQUATIONS, FACTORS, BlendState
 from softrender_tools.blendgrid import BORDER, HEADER, LABEL, describe
-from softrender.scene.model import dumps_scene, loads_scene
+from softrender.resolve import loads_scene
+from softrender.scene.toml_io import dumps_scene
 from viewer import blending
 from viewer import grid as bgrid
 from viewer.state import Session
