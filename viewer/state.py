@@ -23,7 +23,9 @@ from pathlib import Path
 
 import softrender
 from softrender import Light, Object, Scene, SceneError
-from softrender.scene.model import LIGHT_KINDS, dumps_scene, loads_scene
+from softrender.resolve import loads_scene
+from softrender.scene.model import LIGHT_KINDS
+from softrender.scene.toml_io import dumps_scene
 
 # the built-in scenes: the package data of ``scenes`` (a clone's folder or the installed one)
 SCENES_DIR = Path(resources.files("scenes")).resolve()
