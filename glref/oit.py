@@ -79,7 +79,6 @@ import numpy as np
 
 from softrender.scene.blend import GL_EQUATIONS, GL_FACTORS
 from softrender.errors import SceneError
-from softrender.shading.shaders import camera_matrices, light_uniforms
 
 from .programs import GLSL_DIR, preprocess
 
@@ -259,11 +258,9 @@ def _blend_per_buffer(ctx, states):
 
 def _draw_all(renderer, scene, items, order, variant, uniforms, per_draw=None):
     """Draw ``items[i] for i in order`` with the ``variant`` of their twins; ``per_draw(k)`` adds uniforms."""
-    view, proj = camera_matrices(scene)
-    lights = light_uniforms(scene)
     for k, i in enumerate(order):
         extra = uniforms if per_draw is None else {**uniforms, **per_draw(k)}
-        renderer.draw_item(scene, items[i], view, proj, lights, variant=variant, extra_uniforms=extra)
+        renderer.draw_item(scene, items[i], variant=variant, extra_uniforms=extra)
 
 
 def _finish(renderer, res, fbo, pass_id, a, b=None, blend=("one", "one_minus_src_alpha", "one", "one_minus_src_alpha")):
@@ -493,13 +490,14 @@ def _linked_list(renderer, scene, items, order, fbo, res, opaque, stats):
                       "transparent fragments; only the nearest are blended", RuntimeWarning, stacklevel=3)
 
 
-_METHODS = {
+PASSES = {
     "depth_peeling": _depth_peeling,
     "dual_depth_peeling": _dual_depth_peeling,
     "weighted": _weighted,
     "linked_list": _linked_list,
-    "abuffer": _linked_list,
 }
+"""The order-independent passes by name: what a transparency method's ``gl`` fact names
+(``softrender.transparency.registry.Method``; a test checks that the two agree)."""
 
 
 def draw_transparent(renderer, scene, items, order, fbo) -> OITStats:
@@ -511,15 +509,17 @@ def draw_transparent(renderer, scene, items, order, fbo) -> OITStats:
     """
     import moderngl
 
-    from softrender.transparency.methods import drawing_order
+    from softrender.pipeline.drawlist import drawing_order
+    from softrender.transparency.registry import get_method, gl_of, methods
 
     method = scene.render.transparency
-    try:
-        run = _METHODS[method]
-    except KeyError:
-        raise ValueError(f"glref.oit has no method {method!r}; it draws {', '.join(_METHODS)}") from None
+    gl = gl_of(get_method(method))
+    if gl not in PASSES:
+        drawn = [m.name for m in methods().values() if gl_of(m) in PASSES]
+        raise ValueError(f"glref.oit has no method {method!r}; it draws {', '.join(drawn)}")
+    run = PASSES[gl]
     ctx = renderer.ctx
-    stats = OITStats("linked_list" if method == "abuffer" else method)
+    stats = OITStats(gl)
     renderer.last_oit = stats
     if not scene.render.depth_test:
         # nothing was depth tested: as on the software path, every draw goes through the method

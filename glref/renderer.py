@@ -12,8 +12,6 @@ import weakref
 
 import numpy as np
 
-from softrender.shading.shaders import camera_matrices, get_shader, light_uniforms, object_uniforms
-
 from .context import get_context
 from .programs import build_program, build_variant
 
@@ -102,15 +100,15 @@ class GLRenderer:
     def draw(self, scene, fbo=None):
         """Draw ``scene`` into ``fbo`` (default: an RGBA8 + depth24 framebuffer of the scene's size); returns it.
 
-        Objects are drawn in the order of the scene's transparency method
-        (``softrender.transparency.methods.drawing_order``, shared with the software
-        path). ``none``, ``ordered``, ``sorted`` and ``bsp`` are plain OpenGL
-        blending in that order; the order-independent methods draw the opaque
-        objects here and hand the transparent ones to ``glref.oit``.
+        The draw list and its order are the software path's
+        (``softrender.pipeline.drawlist``). A method whose OpenGL pass is
+        ``IN_ORDER`` (``none``, ``ordered``, ``sorted``, ``bsp``) is plain
+        OpenGL blending in that order; the order-independent ones draw the
+        opaque items here and hand the transparent ones to their pass in
+        ``glref.oit.PASSES``.
         """
-        import moderngl
-
-        from softrender.transparency.methods import draw_items, drawing_order
+        from softrender.pipeline.drawlist import draw_list, drawing_order
+        from softrender.transparency.registry import IN_ORDER, get_method, gl_of
 
         ctx = self.ctx
         width, height = scene.render.size
@@ -120,10 +118,9 @@ class GLRenderer:
         fbo.clear(*scene.render.clear_color, depth=1.0)
         self.set_raster_state(scene)
 
-        items = draw_items(scene)
+        items = draw_list(scene)
         order = drawing_order(scene, items)
-        method = scene.render.transparency
-        if method in ("none", "ordered", "sorted", "bsp"):
+        if gl_of(get_method(scene.render.transparency)) == IN_ORDER:
             self.draw_items(scene, items, order, fbo)
         else:
             from .oit import draw_transparent
@@ -175,29 +172,26 @@ class GLRenderer:
         blend_color(*blend.color)
         fbo.depth_mask = depth_write
 
-    def draw_item(self, scene, item, view=None, proj=None, lights=None, index_buffer=None, vertex_array=None,
-                  variant=None, extra_uniforms=None):
-        """Draw one mesh of one object with its shader and uniforms (the blend state is the caller's).
+    def draw_item(self, scene, item, variant=None, extra_uniforms=None):
+        """Draw one item of the draw list with its shader and uniforms (the blend state is the caller's).
 
         ``variant`` draws with a variant of the twin (``program``), ``extra_uniforms`` are its own.
         """
         import moderngl
 
-        obj = scene.objects[item.object_index]
-        shader = get_shader(obj.shader)
-        prog = self.program(shader, variant)
-        set_uniforms(prog, {**object_uniforms(scene, obj, view, proj, lights), **(extra_uniforms or {})})
-        (vertex_array or self.vertex_array(shader, item.mesh, variant)).render(moderngl.TRIANGLES)
+        prog = self.program(item.shader, variant)
+        set_uniforms(prog, {**item.uniforms, **(extra_uniforms or {})})
+        self.vertex_array(item.shader, item.mesh, variant).render(moderngl.TRIANGLES)
 
     def draw_items(self, scene, items, order, fbo) -> None:
         """Draw ``items[i] for i in order`` with OpenGL blending (opaque items replace, the others blend)."""
-        view, proj = camera_matrices(scene)
-        lights = light_uniforms(scene)
-        blending = scene.render.transparency != "none"
+        from softrender.transparency.registry import get_method
+
+        blending = get_method(scene.render.transparency).blends
         for i in order:
             item = items[i]
             self.set_blend_state(item.blend, fbo, blending and not item.opaque, scene.render.depth_write)
-            self.draw_item(scene, item, view, proj, lights)
+            self.draw_item(scene, item)
         self.set_blend_state(None, fbo, False, True)
 
     def render(self, scene) -> np.ndarray:

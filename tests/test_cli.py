@@ -289,6 +289,21 @@ def test_bench_prints_a_table_with_the_ratio(capsys, gl_context):
     assert "64x48" in lines[0]
 
 
+def test_bench_transparent_draws_each_path_with_its_own_exact_method():
+    """``--transparent``: the registry's first exact order-independent method that each path implements itself."""
+    from softrender.transparency.methods import METHODS
+    from softrender_tools.bench import transparent, transparent_methods
+
+    chosen = transparent_methods()
+    assert chosen == {"soft": "abuffer", "gl": "depth_peeling"}
+    assert METHODS[chosen["soft"]].software is not None and METHODS[chosen["gl"]].gl is not None
+    from softrender.scene.model import load_scene
+
+    scene = transparent(load_scene(TORUS), "gl")
+    assert scene.render.transparency == "depth_peeling" and scene.render.peel_layers == 8
+    assert {o.alpha for o in scene.objects} == {0.5}
+
+
 @pytest.mark.parametrize("args, fragments", [
     (["--scenes", "nosuch"], ["--scenes", "nosuch", "torus"]),
     (["--scenes", ","], ["--scenes"]),
@@ -316,7 +331,7 @@ def test_bench_bad_scene_file(capsys, tmp_path):
 def test_a_scene_over_the_abuffer_cap_is_a_clear_error(capsys, tmp_path, monkeypatch, method):
     """The software order-independent methods keep every transparent fragment: past ``ABUFFER_CAP`` the scene is
     refused with how many it needs and the cap, before the fragments are stored; nothing is written."""
-    import softrender.transparency.methods as transparency
+    import softrender.transparency.common as transparency
 
     text = (ROOT / "scenes" / "transparency_layers.toml").read_text()
     assert 'transparency = "abuffer"' in text

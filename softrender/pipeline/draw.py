@@ -2,7 +2,8 @@
 
 ::
 
-    per object:  uniforms -> vertex shading -> primitive assembly + clipping
+    per item of the draw list (``drawlist``: an object's mesh, shader, uniforms, blend state):
+                 vertex shading -> primitive assembly + clipping
                  -> perspective divide + viewport + snapping -> culling
     per frame:   opaque draws:      rasterization with the depth test (visibility buffer)
                                     -> fragment shading of the surviving fragments -> framebuffer
@@ -16,8 +17,9 @@ run of opaque draws (alpha 1 with a blend state under which an opaque fragment
 simply replaces the stored one) goes through the visibility buffer: for them,
 shading only the fragments that survive the depth test gives exactly the image
 forward shading would, since shading has no side effects. Everything after the
-first transparent draw is shaded fragment by fragment and merged in order, as
-OpenGL does.
+first transparent draw is shaded fragment by fragment and handed to the
+method's software implementation (``transparency.registry``): merged in
+order, as OpenGL does, or resolved by an order-independent method.
 """
 
 from __future__ import annotations
@@ -28,16 +30,16 @@ import numpy as np
 
 from softrender.scene.blend import BlendState
 from softrender.pipeline.clip import ClippedTriangles
+from softrender.pipeline.drawlist import draw_list, drawing_order
 from softrender.pipeline.fragment import (barycentric_gradients, covered_pixels, group_by_draw, interpolate, interpolate_runs,
                        quad_barycentrics)
 from softrender.pipeline.framebuffer import Framebuffer
-from softrender.scene.geometry import object_meshes
 from softrender.memory import keep_freed_memory
 from softrender.scene.mesh import Mesh
 from softrender.pipeline.rasterize import FragmentStream, VisibilityBuffer, resolve_visibility
 from softrender.scene.model import Scene
-from softrender.shading.shaders import Shader, camera_matrices, get_shader, light_uniforms, object_uniforms
-from softrender.transparency.methods import get_method, is_opaque, mesh_to_draw, object_blend
+from softrender.shading.shaders import Shader
+from softrender.transparency.registry import get_method, software_of
 from softrender.algorithms.variants import selected
 from softrender.pipeline.viewport import ScreenTriangles, to_window
 
@@ -97,27 +99,19 @@ class Batch:
 
 
 def vertex_stage(scene: Scene) -> list[Draw]:
-    """Shade the vertices of every visible object, clip, map to the window and cull its triangles."""
+    """Shade the vertices of every item of the draw list, clip, map to the window and cull its triangles."""
     width, height = scene.render.size
-    view, proj = camera_matrices(scene)
-    lights = light_uniforms(scene)
     clipper, culler = selected(scene, "clip"), selected(scene, "cull")
     # Anti-aliased lines put their coverage in the alpha: their draws are always blended.
     aa_lines = scene.render.mode == "line" and selected(scene, "line").antialiased
     draws = []
-    for i, obj in enumerate(scene.objects):
-        if not obj.visible:
-            continue
-        shader = get_shader(obj.shader)
-        u = object_uniforms(scene, obj, view, proj, lights)
-        blend, opaque = object_blend(scene, obj), is_opaque(scene, obj, shader, u)
-        for mesh in object_meshes(scene, obj, key=f"objects[{i}]"):
-            mesh = mesh_to_draw(scene, mesh, opaque, u["model"])
-            clip, varyings = shader.vertex(u, mesh)
-            tris = clipper.clip(clip, mesh.indices, width, height)
-            screen = to_window(tris.clip, width, height)
-            screen = screen.take(culler.mask(screen, tris.clip, scene.render.cull))
-            draws.append(Draw(i, shader, u, mesh, varyings, tris, screen, blend, opaque and not aa_lines))
+    for item in draw_list(scene):
+        clip, varyings = item.shader.vertex(item.uniforms, item.mesh)
+        tris = clipper.clip(clip, item.mesh.indices, width, height)
+        screen = to_window(tris.clip, width, height)
+        screen = screen.take(culler.mask(screen, tris.clip, scene.render.cull))
+        draws.append(Draw(item.object_index, item.shader, item.uniforms, item.mesh, varyings, tris, screen,
+                          item.blend, item.opaque and not aa_lines))
     return draws
 
 
@@ -199,19 +193,30 @@ def opaque_pass(scene: Scene, draws: list[Draw], order, fb: Framebuffer) -> None
         fb.write(pixels, rgba)
 
 
-def draw_frame(scene: Scene) -> Framebuffer:
-    """Render ``scene`` into a new :class:`Framebuffer`."""
+def opaque_frame(scene: Scene) -> tuple[list[Draw], list[int], Framebuffer]:
+    """The frame up to its first transparent draw: ``(draws, rest, fb)``.
+
+    The draws come in the transparency method's order; the leading run of
+    opaque ones (with the depth test on) is drawn into ``fb`` through the
+    visibility buffer, and ``rest`` is the order of the draws after it, which
+    the method draws.
+    """
     width, height = scene.render.size
     draws = vertex_stage(scene)
     fb = Framebuffer.cleared(width, height, scene.render.clear_color)
-    method = get_method(scene.render.transparency)
-    order = method.order(scene, draws)
+    order = drawing_order(scene, draws)
     n_opaque = 0  # the leading run of opaque draws goes through the visibility buffer
     while scene.render.depth_test and n_opaque < len(order) and draws[order[n_opaque]].opaque:
         n_opaque += 1
     opaque_pass(scene, draws, order[:n_opaque], fb)
-    if n_opaque < len(order):
-        (method.draw or get_method("ordered").draw)(scene, draws, order[n_opaque:], fb)
+    return draws, order[n_opaque:], fb
+
+
+def draw_frame(scene: Scene) -> Framebuffer:
+    """Render ``scene`` into a new :class:`Framebuffer`."""
+    draws, rest, fb = opaque_frame(scene)
+    if rest:
+        software_of(get_method(scene.render.transparency))(scene, draws, rest, fb)
     return fb
 
 

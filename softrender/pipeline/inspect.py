@@ -2,10 +2,9 @@
 
 :func:`pixel_fragments` renders the scene's opaque part, rasterizes and
 shades the transparent draws, keeps the fragments at the pixel, puts them in
-the order the scene's transparency method blends them (back to front for the
-A-buffer and the exact order-independent methods, submission order for
-``ordered``, the method's drawing order otherwise), and replays the blend
-stage on that pixel one fragment at a time.
+the order the scene's transparency method blends them (back to front for an
+order-independent method, the method's drawing order otherwise), and replays
+the blend stage on that pixel one fragment at a time.
 """
 
 from __future__ import annotations
@@ -13,6 +12,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from softrender.pipeline.draw import opaque_frame
+from softrender.pipeline.framebuffer import to_unorm8
+from softrender.pipeline.merge import BLEND, WRITE_DEPTH, blend_into
+from softrender.pipeline.rasterize import DEPTH_MAX
+from softrender.transparency.common import draw_states, transparent_fragments
+from softrender.transparency.registry import get_method
 
 
 @dataclass(frozen=True)
@@ -41,38 +47,25 @@ class FragmentStep:
 def pixel_fragments(scene, x: int, y: int) -> tuple[tuple, list[FragmentStep]]:
     """``(opaque colour, steps)`` at image pixel ``(x, y)`` (row 0 at the top)."""
     from softrender_tools.blendgrid import describe
-    from softrender.pipeline.framebuffer import Framebuffer
-    from softrender.pipeline.merge import blend_into
-    from softrender.pipeline.draw import opaque_pass, vertex_stage
-    from softrender.pipeline.rasterize import DEPTH_MAX
-    from softrender.pipeline.framebuffer import to_unorm8
-    from softrender.pipeline.merge import BLEND, WRITE_DEPTH
-    from softrender.transparency.methods import draw_ordered, draw_states, get_method, transparent_fragments
 
     width, height = scene.render.size
     if not (0 <= x < width and 0 <= y < height):
         raise ValueError(f"pixel ({x}, {y}) is outside the {width} x {height} image")
-    draws = vertex_stage(scene)
-    fb = Framebuffer.cleared(width, height, scene.render.clear_color)
-    method = get_method(scene.render.transparency)
-    order = method.order(scene, draws)
-    n_opaque = 0
-    while scene.render.depth_test and n_opaque < len(order) and draws[order[n_opaque]].opaque:
-        n_opaque += 1
-    opaque_pass(scene, draws, order[:n_opaque], fb)
+    draws, rest, fb = opaque_frame(scene)
     p = (height - 1 - y) * width + x  # window coordinates: row 0 at the bottom
     color = fb.color.reshape(-1, 4)
     opaque = tuple(int(c) for c in color[p])
-    rest = order[n_opaque:]
     if not rest:
         return opaque, []
     bound = fb.depth if scene.render.depth_test else np.full(fb.depth.shape, np.iinfo(np.uint32).max, np.uint32)
     b, frags, rgba = transparent_fragments(scene, draws, rest, fb, bound=bound)
     here = np.flatnonzero(frags.pixel == p)
-    if method.name in ("abuffer", "linked_list", "depth_peeling", "dual_depth_peeling", "weighted"):
+    # An order-independent method resolves each pixel's list back to front; the others blend the fragments
+    # in drawing order, each one depth tested (and maybe writing depth) as it comes.
+    in_order = not get_method(scene.render.transparency).order_independent
+    if not in_order:
         here = here[np.argsort(-frags.depth[here].astype(np.int64), kind="stable")]  # back to front
     codes, constant, flags = draw_states(scene, draws)
-    in_order = method.draw in (None, draw_ordered)  # blended in order, each fragment tested and maybe written
     z = int(fb.depth.reshape(-1)[p])
     pixel = color[p:p + 1].copy()
     steps = []

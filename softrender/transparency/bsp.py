@@ -35,6 +35,9 @@ import numba as nb
 import numpy as np
 
 from softrender.scene.mesh import Mesh, make_mesh
+from softrender.transparency.common import eye_distance
+from softrender.transparency.ordered import draw_ordered
+from softrender.transparency.registry import IN_ORDER, Method
 
 EPSILON = 1e-6          # relative to the mesh's size
 CANDIDATES = 6          # splitting planes tried per node
@@ -389,3 +392,27 @@ def ordered_mesh(mesh: Mesh, model: np.ndarray, eye) -> Mesh:
     eye_model = (inv @ np.append(np.asarray(eye, np.float64), 1.0))[:3]
     order = tree.back_to_front(eye_model) if tree.root >= 0 else np.zeros(0, np.int64)
     return replace(tree.mesh, indices=np.ascontiguousarray(tree.mesh.indices[order]))
+
+
+# ---------------------------------------------------------------------------
+# The method
+
+
+def by_render_order(scene, draws) -> list[int]:
+    """Opaque draws first; then transparent ones by ``render_order``, then from the farthest to the nearest."""
+    opaque = [i for i, d in enumerate(draws) if d.opaque]
+    rest = [i for i, d in enumerate(draws) if not d.opaque]
+    return opaque + sorted(rest, key=lambda i: (scene.objects[draws[i].object_index].render_order,
+                                               -eye_distance(scene, draws[i])))
+
+
+def split_back_to_front(scene, mesh: Mesh, model: np.ndarray) -> Mesh:
+    """A transparent mesh as ``bsp`` draws it: split by its tree, back to front from the scene's eye."""
+    return ordered_mesh(mesh, model, scene.camera.eye)
+
+
+BSP = Method(
+    "bsp", "Transparent meshes split and drawn back to front through a BSP tree per mesh, objects by render_order "
+           "then far to near: exact within a mesh, wrong where transparent objects interpenetrate.",
+    order=by_render_order, software=draw_ordered, gl=IN_ORDER,
+    order_independent=False, exact=False, blend_states="any", transparent_mesh=split_back_to_front)

@@ -34,7 +34,7 @@ def flat_triangles_scene(window_xy: np.ndarray, monkeypatch, seed=0) -> Scene:
 
     real = geometry.object_meshes
     fake = lambda scene, obj, key=None: [mesh] if obj.name == "triangles" else real(scene, obj, key)
-    for module in ("softrender.scene.geometry", "softrender.pipeline.draw"):
+    for module in ("softrender.scene.geometry", "softrender.pipeline.drawlist"):
         monkeypatch.setattr(f"{module}.object_meshes", fake)
     return Scene(render=RenderState(size=(SIZE, SIZE), clear_color=(0.0, 0.0, 0.0, 1.0)),
                  camera=Camera(eye=(0, 0, 1), target=(0, 0, 0), up=(0, 1, 0), fov_y=90.0, near=0.5, far=2.0),
