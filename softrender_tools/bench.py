@@ -38,14 +38,26 @@ def scene_path(name: str) -> Path:
     return candidate
 
 
-TRANSPARENT = {"soft": "abuffer", "gl": "depth_peeling"}
+def transparent_methods() -> dict[str, str]:
+    """The method each back end draws ``--transparent`` with, by back end (``soft``, ``gl``).
+
+    From the registry's facts: the first registered exact order-independent
+    method that the back end implements itself (not through a stand-in):
+    software ``abuffer``, OpenGL ``depth_peeling``.
+    """
+    from softrender.transparency.registry import methods
+
+    exact = [m for m in methods().values() if m.order_independent and m.exact]
+    return {"soft": next(m.name for m in exact if m.software is not None),
+            "gl": next(m.name for m in exact if m.gl is not None)}
 
 
 def transparent(scene, backend: str):
     """The scene with every object at alpha 0.5, drawn with the back end's method of ``--transparent``."""
     from dataclasses import replace
 
-    return replace(scene, render=replace(scene.render, transparency=TRANSPARENT[backend], peel_layers=8),
+    method = transparent_methods()[backend]
+    return replace(scene, render=replace(scene.render, transparency=method, peel_layers=8),
                    objects=[replace(o, alpha=0.5) for o in scene.objects])
 
 
@@ -114,7 +126,8 @@ def run_bench(names: list[str], size: tuple[int, int], seconds: float, see_throu
     print(f"softrender bench: {size[0]}x{size[1]}, {seconds:g} s per measurement, "
           f"software threads {numba.config.NUMBA_NUM_THREADS}, GL: {gl_name}")
     if see_through:
-        print("transparent: every object at alpha 0.5; software abuffer, GL depth_peeling with 8 layers")
+        chosen = transparent_methods()
+        print(f"transparent: every object at alpha 0.5; software {chosen['soft']}, GL {chosen['gl']} with 8 layers")
     print(f"{'scene':<12} {'soft fps':>10} {'gl fps':>10} {'soft/gl':>8}")
     for name, path in zip(names, paths):
         soft = _in_subprocess("soft", path, size, seconds, see_through)["fps"]

@@ -436,14 +436,16 @@ _PRESET_PROMPT = "preset..."
 
 def blend_panel(app) -> None:
     """The transparency method, the scene's blend state and the selected object's override, each written out."""
-    from softrender.transparency.methods import METHODS
+    from softrender.transparency.registry import methods as registered
 
     imgui = app.imgui
     s = app.session
     sc = s.scene
-    methods = list(METHODS)
+    methods = list(registered())
     cur = sc.render.transparency
     changed, k = imgui.combo("transparency", methods.index(cur) if cur in methods else 0, methods)
+    if cur in methods and imgui.is_item_hovered():
+        imgui.set_tooltip(registered()[cur].describe())
     if changed and methods[k] != cur:
         s.edit(lambda x, m=methods[k]: set_path(x, "render.transparency", m), "render.transparency")
     imgui.separator_text("scene (render.blend)")
