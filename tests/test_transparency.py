@@ -21,13 +21,21 @@ import functools
 import numpy as np
 import pytest
 
+from softrender.transparency.methods import METHODS
 from support import SCENES, assert_matches_gl, dump_images
 
 TOLERANCE = 2      # per channel, in 1/255
 WITHIN = 0.999     # of the covered pixels
 
 SCENE_NAMES = ["helix", "intersecting", "layers"]
-GL_EXACT = ["depth_peeling", "dual_depth_peeling", "linked_list"]
+
+# The registry's facts decide what is checked: each path's own implementation of an exact method against the
+# software A-buffer, a method drawn through a stand-in against the stand-in, an approximate one shown to differ.
+SOFT_EXACT = [m.name for m in METHODS.values() if m.exact and m.software is not None and m.name != "abuffer"]
+GL_EXACT = [m.name for m in METHODS.values() if m.exact and m.gl is not None]
+SOFT_STAND_INS = [(m.name, m.stand_in) for m in METHODS.values() if m.software is None]
+GL_STAND_INS = [(m.name, m.stand_in) for m in METHODS.values() if m.gl is None]
+APPROXIMATE = [m.name for m in METHODS.values() if not m.exact]
 
 
 def with_render(scene, **changes):
@@ -82,12 +90,34 @@ def assert_agree(test: str, a, b, scene, what: str):
 # The exact methods
 
 
+def test_the_registry_facts_give_the_methods_checked_here():
+    assert SOFT_EXACT == ["depth_peeling"]
+    assert GL_EXACT == ["depth_peeling", "dual_depth_peeling", "linked_list"]
+    assert SOFT_STAND_INS == [("dual_depth_peeling", "abuffer"), ("linked_list", "abuffer")]
+    assert GL_STAND_INS == [("abuffer", "linked_list")]
+
+
+@pytest.mark.parametrize("method", SOFT_EXACT)
 @pytest.mark.parametrize("name", SCENE_NAMES)
-def test_soft_depth_peeling_equals_abuffer(name, record_property):
-    within, max_diff = assert_agree(f"transparency-{name}-soft-depth_peeling", soft_image(name, "abuffer"),
-                                    soft_image(name, "depth_peeling"), load(name), "software depth_peeling")
+def test_soft_exact_method_equals_abuffer(name, method, record_property):
+    within, max_diff = assert_agree(f"transparency-{name}-soft-{method}", soft_image(name, "abuffer"),
+                                    soft_image(name, method), load(name), f"software {method}")
     record_property("within", within)
     record_property("max_diff", max_diff)
+
+
+@pytest.mark.parametrize("method, stand_in", SOFT_STAND_INS)
+def test_soft_draws_a_gl_only_method_as_its_stand_in(method, stand_in):
+    assert np.array_equal(soft_image("intersecting", method), soft_image("intersecting", stand_in))
+
+
+@pytest.mark.parametrize("method", APPROXIMATE)
+def test_an_approximate_method_is_not_the_exact_image(method):
+    """On intersecting objects no order of whole objects is right, and weighted is an average: each method the
+    registry calls approximate differs from the A-buffer beyond the tolerance the exact methods keep."""
+    within, max_diff, _ = agreement(soft_image("intersecting", "abuffer"), soft_image("intersecting", method),
+                                    load("intersecting"))
+    assert within < WITHIN and max_diff > TOLERANCE
 
 
 @pytest.mark.gl
@@ -101,9 +131,10 @@ def test_gl_exact_method_equals_soft_abuffer(name, method, gl, record_property):
 
 
 @pytest.mark.gl
+@pytest.mark.parametrize("method, stand_in", GL_STAND_INS)
 @pytest.mark.parametrize("name", SCENE_NAMES)
-def test_gl_abuffer_is_drawn_as_linked_list(name, gl):
-    assert np.array_equal(gl_image(name, "abuffer"), gl_image(name, "linked_list"))
+def test_gl_draws_a_soft_only_method_as_its_stand_in(name, method, stand_in, gl):
+    assert np.array_equal(gl_image(name, method), gl_image(name, stand_in))
 
 
 @pytest.mark.gl

@@ -126,6 +126,27 @@ def test_variant_needs_frag_color(tmp_path):
         variant_sources(types.SimpleNamespace(name="odd", glsl_path=path), "peel")
 
 
+def test_every_gl_fact_names_a_pass_and_every_pass_is_named():
+    """glref's passes and the registry's ``gl`` facts agree: no method without its pass, no pass unused."""
+    from glref import oit
+    from softrender.transparency.registry import IN_ORDER, methods
+
+    named = {m.gl for m in methods().values() if m.gl is not None}
+    assert IN_ORDER in named
+    assert named - {IN_ORDER} == set(oit.PASSES)
+
+
+def test_an_in_order_method_has_no_oit_pass(renderer):
+    """Handed to glref.oit, a method blended in order is a clear error listing those it draws."""
+    import softrender
+    from glref import oit
+
+    scene = softrender.Scene(render=softrender.RenderState(size=(8, 8), transparency="sorted"))
+    with pytest.raises(ValueError, match="glref.oit has no method 'sorted'; it draws abuffer, depth_peeling, "
+                                         "dual_depth_peeling, linked_list, weighted"):
+        oit.draw_transparent(renderer, scene, [], [], renderer.framebuffer(8, 8))
+
+
 def test_blend_table_is_std430():
     from glref.oit import blend_table
     from softrender.scene.blend import BlendState

@@ -652,3 +652,22 @@ def test_readme_documents_every_key_shape_shader_and_scene():
     for path in SCENE_FILES:
         assert f"[`{path.name}`]({path.name})" in readme, f"{path.name} is not in the table of scenes/README.md"
         assert path.read_text().startswith("#"), f"{path.name} does not start with a comment saying what it tests"
+
+
+def test_readme_table_of_transparency_methods_says_what_the_registry_says():
+    """One row per registered method, in the registry's order, each cell the method's fact."""
+    from softrender.transparency.methods import METHODS
+
+    lines = (ROOT / "scenes" / "README.md").read_text().splitlines()
+    heads = list(next(iter(METHODS.values())).facts())
+    head = "| method | " + " | ".join(heads) + " | what it does |"
+    assert head in lines, head
+    rows = []
+    for line in lines[lines.index(head) + 2:]:
+        if not line.startswith("| "):
+            break
+        rows.append(line)
+    expected = [f"| `{m.name}` | " + " | ".join(m.facts().values()) + f" | {m.summary} |" for m in METHODS.values()]
+    for row in expected:
+        assert row in rows, f"scenes/README.md should have the row\n{row}"
+    assert rows == expected, "the table has a row for a method that is not registered, or rows out of order"
