@@ -5,6 +5,7 @@ and each declared dependency is imported by the package or says why it is needed
 from __future__ import annotations
 
 import ast
+import importlib.util
 import os
 import re
 import shutil
@@ -89,7 +90,7 @@ def wheel(tmp_path_factory) -> Path:
         version = tuple(int(v) for v in metadata.version("setuptools").split(".")[:2])
     except metadata.PackageNotFoundError:
         version = (0, 0)
-    if version < (70, 1):
+    if version < (70, 1) and importlib.util.find_spec("wheel") is None:
         pytest.skip(f"setuptools {'.'.join(map(str, version))} cannot build a wheel without the 'wheel' "
                     "package: install the test extra (pip install -e '.[test]')")
     tmp = tmp_path_factory.mktemp("wheel")
