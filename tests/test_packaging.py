@@ -80,6 +80,26 @@ def test_each_dependency_is_imported_or_explained():
 
 
 # ---------------------------------------------------------------------------------------------------
+# the built-in scenes, wherever the command runs
+
+
+def test_a_scene_argument_that_is_no_file_names_a_built_in_scene(tmp_path, monkeypatch):
+    from softrender_tools.cli import SCENES_DIR, scene_file
+
+    monkeypatch.chdir(tmp_path)
+    assert SCENES_DIR == (ROOT / "scenes").resolve()
+    assert scene_file("scenes/default.toml") == str(SCENES_DIR / "default.toml")
+    assert scene_file("torus") == str(SCENES_DIR / "torus.toml")
+    for other in ("scenes/no_such.toml", "no_such", "x/torus.toml", "torus.toml", "scenes/torus"):
+        assert scene_file(other) == other  # loading it then fails with the usual message
+    (tmp_path / "scenes").mkdir()
+    (tmp_path / "scenes" / "default.toml").write_text("")
+    (tmp_path / "torus").write_text("")
+    assert scene_file("scenes/default.toml") == "scenes/default.toml"  # a file that exists is itself
+    assert scene_file("torus") == "torus"
+
+
+# ---------------------------------------------------------------------------------------------------
 # the wheel
 
 
