@@ -1,21 +1,40 @@
 """``softrender bench``: frames per second of the software path and of OpenGL, each in its own process.
 
 Each back end renders the scene repeatedly for the given time after one
-warm-up frame (which loads the compiled kernels); a frame is a complete
-``render(scene) -> (H, W, 4) uint8`` on both sides, so OpenGL's figure
-includes reading the image back, as the software one includes producing it.
-The ratio soft / gl is the figure to read: machines here are shared and noisy,
-so compare only figures measured in the same run.
+warm-up frame (which loads the compiled kernels and makes the GL objects).
+Three figures per row, each measured in a process of its own:
+
+``soft``
+    ``softrender.render(scene) -> (H, W, 4) uint8``, the whole frame.
+``gl``
+    OpenGL the way a fast OpenGL program uses it: programs, vertex and index
+    buffers, vertex arrays, uniforms and the framebuffer are made once; a
+    frame is the clear, the draws and the read-back of the RGBA8 image into
+    a buffer made once (:func:`gl_frames`). This is the figure the ratio
+    ``soft/gl`` is taken against.
+``glref``
+    ``glref.render(scene)`` per call, which also rebuilds the draw list and
+    the uniforms and flips the image, as the comparisons use it.
+
+Rows: each scene at each size (default cube, torus and helix at 800 x 600
+and at 1920 x 1080, and the Stanford bunny, 69,451 triangles from
+``../shared/models/``, built in code as ``bunny``). ``--rounds N`` measures
+every row N times, the back ends interleaved, and reports the medians
+(the ratio: the median of the rounds' ratios). ``--json`` prints one JSON
+document instead of the table. Machines here are shared and noisy: compare
+only figures measured in the same run.
 
 ``--transparent`` renders the same scenes with every object at alpha 0.5:
-the software A-buffer against OpenGL depth peeling with 8 layers, and reports
-how long the BSP trees of the helix and of the Stanford bunny (in
-``../shared/models/`` when present) take to build.
+the software A-buffer against OpenGL depth peeling with 8 layers (the GL
+figure: the renderer's passes on objects made once, and the read-back), and
+reports how long the BSP trees of the helix and of the Stanford bunny take
+to build.
 """
 
 from __future__ import annotations
 
 import json
+import statistics
 import subprocess
 import sys
 import time
@@ -23,16 +42,44 @@ from pathlib import Path
 
 from softrender.errors import SceneError
 
+BACKENDS = ("soft", "gl", "glref")
+DEFAULT_SCENES = "cube,torus,helix,bunny"
+DEFAULT_SIZES = ((800, 600), (1920, 1080))
+BUNNY = Path(__file__).resolve().parent.parent.parent / "shared" / "models" / "stanford-bunny.obj"
+BUILT_IN = ("bunny",)  # scenes built in code (a mesh outside the project)
+
 
 def scene_path(name: str) -> Path:
-    """A built-in scene's name (``torus``) or a path to a scene file (``cli.scene_file``)."""
+    """A built-in scene's name (``torus``) or a path to a scene file (``cli.scene_file``); ``bunny`` as is."""
     from softrender_tools.cli import SCENES_DIR, scene_file
 
+    if name in BUILT_IN:
+        if not BUNNY.exists():
+            raise SceneError(f"the bunny scene needs {BUNNY}, which is missing", key="--scenes")
+        return Path(name)
     p = Path(scene_file(name))
     if p.suffix == ".toml" or p.exists():
         return p
     known = sorted(q.stem for q in SCENES_DIR.glob("*.toml"))
-    raise SceneError(f"no scene named {name!r} in {SCENES_DIR} (known: {', '.join(known)})", key="--scenes")
+    raise SceneError(f"no scene named {name!r} in {SCENES_DIR} (known: {', '.join(known + list(BUILT_IN))})",
+                     key="--scenes")
+
+
+def bench_scene(path: str):
+    """The scene of a row: a scene file, or ``bunny`` (the Stanford bunny under the benchmark scenes' lights)."""
+    from softrender.resolve import load_scene
+
+    if str(path) != "bunny":
+        return load_scene(path)
+    from softrender.scene.model import Camera, Light, Object, RenderState, Scene
+
+    # the cube scene's lights and colour, the camera of tests/test_models.py; culling off, as in the others
+    return Scene(render=RenderState(size=(800, 600), clear_color=(0.95, 0.95, 0.95, 1.0), cull="none"),
+                 camera=Camera(eye=(-0.05, 0.2, 0.35), target=(-0.02, 0.1, 0.0), up=(0.0, 1.0, 0.0),
+                               near=0.01, far=5.0),
+                 lights=[Light("ambient", (0.15, 0.15, 0.15)),
+                         Light("directional", (0.85, 0.85, 0.85), 1.0, (-0.3, -0.5, -0.8))],
+                 objects=[Object(shape=None, mesh=str(BUNNY), shader="lambert_phong", color=(0.85, 0.55, 0.3))])
 
 
 def transparent_methods() -> dict[str, str]:
@@ -53,28 +100,81 @@ def transparent(scene, backend: str):
     """The scene with every object at alpha 0.5, drawn with the back end's method of ``--transparent``."""
     from dataclasses import replace
 
-    method = transparent_methods()[backend]
+    method = transparent_methods()["soft" if backend == "soft" else "gl"]
     return replace(scene, render=replace(scene.render, transparency=method, peel_layers=8),
                    objects=[replace(o, alpha=0.5) for o in scene.objects])
 
 
+def gl_frames(scene):
+    """A frame function drawing ``scene`` the way a fast OpenGL program does: everything made once.
+
+    The programs, buffers and vertex arrays are ``glref``'s (the same GLSL
+    twins, uniforms and meshes); the uniforms are written once, since they do
+    not change between frames; a frame clears, draws each item and reads the
+    RGBA8 image back into a buffer made once. Transparent scenes draw
+    through the renderer's passes (``GLRenderer.draw``) on the same objects.
+    """
+    import numpy as np
+
+    from glref.renderer import GLRenderer, set_uniforms
+    from softrender.pipeline.drawlist import draw_list, drawing_order
+
+    renderer = GLRenderer()
+    width, height = scene.render.size
+    fbo = renderer.framebuffer(width, height)
+    pixels = np.empty(width * height * 4, np.uint8)
+    items = draw_list(scene)
+    if any(not item.opaque for item in items):
+        def frame():
+            renderer.draw(scene, fbo)
+            fbo.read_into(pixels, components=4, alignment=1)
+        return frame
+    import moderngl
+
+    order = drawing_order(scene, items)
+    draws = []
+    for i in order:
+        item = items[i]
+        vao = renderer.vertex_array(item.shader, item.mesh)
+        draws.append((renderer.program(item.shader), item.uniforms, vao))
+    single = len({id(p) for p, _, _ in draws}) == len(draws)  # each program draws once: set its uniforms once
+    if single:
+        for prog, u, _ in draws:
+            set_uniforms(prog, u)
+    ctx = renderer.ctx
+
+    def frame():
+        fbo.use()
+        ctx.viewport = (0, 0, width, height)
+        fbo.clear(*scene.render.clear_color, depth=1.0)
+        renderer.set_raster_state(scene)
+        for prog, u, vao in draws:
+            if not single:
+                set_uniforms(prog, u)
+            vao.render(moderngl.TRIANGLES)
+        fbo.read_into(pixels, components=4, alignment=1)
+    return frame
+
+
 def measure(backend: str, path: str, size: tuple[int, int], seconds: float, see_through: bool = False) -> dict:
     """Render in this process for ``seconds``; returns ``{"fps": ..., "frames": ...}``."""
-    from softrender.resolve import load_scene
-
-    scene = load_scene(path).with_size(*size)
+    scene = bench_scene(path).with_size(*size)
     if see_through:
         scene = transparent(scene, backend)
     if backend == "gl":
+        frame = gl_frames(scene)
+    elif backend == "glref":
         import glref
 
-        render = glref.render
+        frame = lambda: glref.render(scene)
     else:
         from softrender.pipeline.draw import render
-    render(scene)  # warm-up: compiled kernels, GL programs and buffers
+
+        frame = lambda: render(scene)
+    frame()  # warm-up: compiled kernels, GL programs and buffers
     frames, start = 0, time.perf_counter()
     while True:
-        render(scene)
+        frame()
         frames += 1
         elapsed = time.perf_counter() - start
         if elapsed >= seconds and frames >= 3:
@@ -97,11 +197,10 @@ def bsp_build_times() -> list[tuple[str, int, int, float]]:
     from softrender.scene.shapes import make_shape
 
     meshes = [("helix", make_shape("helix", {}))]
-    bunny = Path(__file__).resolve().parent.parent.parent / "shared" / "models" / "stanford-bunny.obj"
-    if bunny.exists():
+    if BUNNY.exists():
         from softrender.scene.loaders import load_mesh_file
 
-        meshes.append(("stanford-bunny", load_mesh_file(bunny)[0]))
+        meshes.append(("stanford-bunny", load_mesh_file(BUNNY)[0]))
     build(make_shape("cube", {}), progress=False)  # loads the compiled build: not part of a build's time
     out = []
     for name, mesh in meshes:
@@ -110,8 +209,43 @@ def bsp_build_times() -> list[tuple[str, int, int, float]]:
     return out
 
 
-def run_bench(names: list[str], size: tuple[int, int], seconds: float, see_through: bool = False) -> int:
+def bench_rows(names: list[str], sizes, seconds: float, see_through: bool = False, rounds: int = 1,
+               backends=BACKENDS) -> list[dict]:
+    """Measure every (scene, size): ``rounds`` times, the back ends one after the other in each round.
+
+    Each row: ``scene``, ``size``, ``{backend}_fps`` (median over the rounds;
+    None where it failed) and ``soft/{backend}``, the median of the rounds'
+    ratios.
+    """
     paths = [scene_path(n) for n in names]
+    rows = []
+    for size in sizes:
+        for name, path in zip(names, paths):
+            fps = {b: [] for b in backends}
+            for _ in range(rounds):
+                for b in backends:
+                    try:
+                        fps[b].append(_in_subprocess(b, path, size, seconds, see_through)["fps"])
+                    except RuntimeError as e:
+                        if b == "soft":
+                            raise
+                        fps[b].append(None)
+                        print(f"  ({b} failed: {str(e).splitlines()[-1]})", file=sys.stderr)
+            row = {"scene": Path(name).stem, "size": f"{size[0]}x{size[1]}"}
+            for b in backends:
+                got = [f for f in fps[b] if f is not None]
+                row[f"{b}_fps"] = statistics.median(got) if got else None
+            for b in backends[1:]:
+                ratios = [s / g for s, g in zip(fps["soft"], fps[b]) if g]
+                row[f"soft/{b}"] = statistics.median(ratios) if ratios else None
+            rows.append(row)
+            yield row
+
+
+def run_bench(names: list[str], sizes, seconds: float, see_through: bool = False, rounds: int = 1,
+              as_json: bool = False) -> int:
+    if isinstance(sizes, tuple) and len(sizes) == 2 and isinstance(sizes[0], int):
+        sizes = [sizes]
     try:
         from glref.context import renderer_info
 
@@ -120,25 +254,38 @@ def run_bench(names: list[str], size: tuple[int, int], seconds: float, see_throu
         gl_name = f"unavailable ({e})"
     import numba
 
-    print(f"softrender bench: {size[0]}x{size[1]}, {seconds:g} s per measurement, "
-          f"software threads {numba.config.NUMBA_NUM_THREADS}, GL: {gl_name}")
+    header = {"sizes": [f"{w}x{h}" for w, h in sizes], "seconds": seconds, "rounds": rounds,
+              "software_threads": numba.config.NUMBA_NUM_THREADS, "gl": gl_name}
     if see_through:
         chosen = transparent_methods()
-        print(f"transparent: every object at alpha 0.5; software {chosen['soft']}, GL {chosen['gl']} with 8 layers")
-    print(f"{'scene':<12} {'soft fps':>10} {'gl fps':>10} {'soft/gl':>8}")
-    for name, path in zip(names, paths):
-        soft = _in_subprocess("soft", path, size, seconds, see_through)["fps"]
-        try:
-            gl = _in_subprocess("gl", path, size, seconds, see_through)["fps"]
-            ratio = f"{soft / gl:8.2f}"
-            gl_text = f"{gl:10.1f}"
-        except RuntimeError as e:
-            gl_text, ratio = f"{'-':>10}", f"{'-':>8}"
-            print(f"  (GL failed: {str(e).splitlines()[-1]})", file=sys.stderr)
-        print(f"{Path(name).stem:<12} {soft:10.1f} {gl_text} {ratio}", flush=True)
-    if see_through:
+        header["transparent"] = {"soft": chosen["soft"], "gl": chosen["gl"], "peel_layers": 8}
+    if not as_json:
+        print(f"softrender bench: {', '.join(header['sizes'])}, {seconds:g} s per measurement, {rounds} round(s), "
+              f"software threads {header['software_threads']}, GL: {gl_name}")
+        print("gl: objects made once, per frame clear + draw + read-back; glref: glref.render() per call")
+        if see_through:
+            print(f"transparent: every object at alpha 0.5; software {chosen['soft']}, GL {chosen['gl']} "
+                  "with 8 layers")
+        print(f"{'scene':<12} {'size':>9} {'soft fps':>10} {'gl fps':>10} {'soft/gl':>8} {'glref fps':>10} "
+              f"{'soft/glref':>10}")
+    show = lambda v, w, f: f"{v:{w}.{f}f}" if v is not None else f"{'-':>{w}}"
+    rows = []
+    for row in bench_rows(names, sizes, seconds, see_through, rounds):
+        rows.append(row)
+        if not as_json:
+            print(f"{row['scene']:<12} {row['size']:>9} {show(row['soft_fps'], 10, 1)} {show(row['gl_fps'], 10, 1)} "
+                  f"{show(row['soft/gl'], 8, 2)} {show(row['glref_fps'], 10, 1)} {show(row['soft/glref'], 10, 2)}",
+                  flush=True)
+    bsp = bsp_build_times() if see_through else []
+    if as_json:
+        header["rows"] = rows
+        if see_through:
+            header["bsp_build"] = [{"mesh": n, "triangles": k, "after_splits": s, "seconds": t}
+                                   for n, k, s, t in bsp]
+        print(json.dumps(header, indent=1))
+    elif see_through:
         print(f"{'BSP build':<16} {'triangles':>10} {'after splits':>13} {'seconds':>8}")
-        for name, n, split, secs in bsp_build_times():
+        for name, n, split, secs in bsp:
             print(f"{name:<16} {n:>10} {split:>13} {secs:8.2f}", flush=True)
     return 0
 

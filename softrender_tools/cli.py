@@ -4,7 +4,8 @@
 
     softrender render SCENE [-o OUT.png] [--backend soft|gl] [--size WxH]
     softrender compare SCENE [--out DIR] [--size WxH]
-    softrender bench [--scenes cube,torus,helix] [--size 800x600] [--seconds S]
+    softrender bench [--scenes cube,torus,helix,bunny] [--size 800x600,1920x1080] [--seconds S] [--rounds N] [--json]
+    softrender warmup
     softrender export SCENE OUT.(dae|gltf|glb)
     softrender view [SCENE] [--frames N] [--screenshot OUT.png]
     softrender pack --task N [--variant POINT=NAME ...] -o DIR  |  softrender pack --check DIR
@@ -62,6 +63,23 @@ def _size(text: str) -> tuple[int, int]:
     if not (0 < w <= 16384 and 0 < h <= 16384):
         raise argparse.ArgumentTypeError(f"width and height must be in [1, 16384], got {text!r}")
     return w, h
+
+
+def _sizes(text: str) -> list[tuple[int, int]]:
+    sizes = [_size(t) for t in text.split(",") if t.strip()]
+    if not sizes:
+        raise argparse.ArgumentTypeError(f"size must be WIDTHxHEIGHT[,WIDTHxHEIGHT...], got {text!r}")
+    return sizes
+
+
+def _rounds(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number of rounds, got {text!r}") from None
+    if not 1 <= v <= 100:
+        raise argparse.ArgumentTypeError(f"must be in [1, 100], got {text!r}")
+    return v
 
 
 def _seconds(text: str) -> float:
@@ -155,8 +173,25 @@ def cmd_bench(args) -> int:
     if not names:
         raise SceneError("must name at least one scene, e.g. cube,torus,helix", key="--scenes")
     for name in names:  # a bad scene is one line and exit 2 here, not a failure inside a worker process
-        load_scene(scene_path(name))
-    return run_bench(names, args.size, args.seconds, args.transparent)
+        path = scene_path(name)
+        if path.suffix == ".toml":
+            load_scene(path)
+    return run_bench(names, args.size, args.seconds, args.transparent, args.rounds, args.json)
+
+
+def cmd_warmup(args) -> int:
+    import time
+
+    from softrender_tools.warmup import warmup
+
+    start = time.perf_counter()
+    print("softrender warmup: compiling the kernels every scene, method and variant needs (once, into the cache)")
+    n = warmup(progress=print if args.verbose else None)
+    import numba
+
+    print(f"softrender warmup: {n} frames drawn in {time.perf_counter() - start:.1f} s; "
+          f"kernel cache: {numba.config.CACHE_DIR or 'beside the sources'}")
+    return 0
 
 
 def cmd_blendgrid(args) -> int:
@@ -250,13 +285,20 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=cmd_compare)
 
     b = sub.add_parser("bench", help="frames per second, software against OpenGL")
-    b.add_argument("--scenes", default="cube,torus,helix",
-                   help="comma-separated scene names in scenes/ or paths to scene files")
-    b.add_argument("--size", type=_size, default=(800, 600))
+    b.add_argument("--scenes", default="cube,torus,helix,bunny",
+                   help="comma-separated scene names in scenes/ or paths to scene files; bunny: the Stanford bunny")
+    b.add_argument("--size", type=_sizes, default=[(800, 600), (1920, 1080)],
+                   help="comma-separated WIDTHxHEIGHT, each a row per scene")
     b.add_argument("--seconds", type=_seconds, default=3.0, help="measuring time per scene and back end")
+    b.add_argument("--rounds", type=_rounds, default=1, help="measure each row N times, interleaved; medians")
+    b.add_argument("--json", action="store_true", help="print one JSON document instead of the table")
     b.add_argument("--transparent", action="store_true",
                    help="alpha 0.5 everywhere: software abuffer against GL depth peeling (8 layers); BSP build times")
     b.set_defaults(func=cmd_bench)
+
+    w = sub.add_parser("warmup", help="compile every kernel into the cache (the install step runs it)")
+    w.add_argument("-v", "--verbose", action="store_true", help="list each frame drawn")
+    w.set_defaults(func=cmd_warmup)
 
     g = sub.add_parser("blendgrid", help="a 15 x 15 grid of blend factor pairs on both paths, differences marked")
     g.add_argument("scene")

@@ -7,6 +7,7 @@ that no traceback reaches stderr.
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import subprocess
@@ -281,12 +282,25 @@ def test_bench_prints_a_table_with_the_ratio(capsys, gl_context):
     assert rc == 0, stderr
     lines = stdout.strip().splitlines()
     header = next(line for line in lines if "soft/gl" in line)
-    assert header.split() == ["scene", "soft", "fps", "gl", "fps", "soft/gl"]
+    assert header.split() == ["scene", "size", "soft", "fps", "gl", "fps", "soft/gl", "glref", "fps", "soft/glref"]
     row = next(line for line in lines if line.startswith("torus"))
-    name, soft, gl, ratio = row.split()
-    assert float(soft) > 0 and float(gl) > 0
+    name, size, soft, gl, ratio, glref, ratio_glref = row.split()
+    assert size == "64x48"
+    assert float(soft) > 0 and float(gl) > 0 and float(glref) > 0
     assert float(ratio) == pytest.approx(float(soft) / float(gl), rel=0.02, abs=0.01)
+    assert float(ratio_glref) == pytest.approx(float(soft) / float(glref), rel=0.02, abs=0.01)
     assert "64x48" in lines[0]
+
+
+@pytest.mark.gl
+def test_bench_json_has_a_row_per_scene_and_size(capsys, gl_context):
+    rc, stdout, stderr = main(capsys, "bench", "--scenes", "cube", "--size", "64x48,32x24", "--seconds", "0",
+                              "--json")
+    assert rc == 0, stderr
+    doc = json.loads(stdout)
+    assert [(r["scene"], r["size"]) for r in doc["rows"]] == [("cube", "64x48"), ("cube", "32x24")]
+    for r in doc["rows"]:
+        assert r["soft_fps"] > 0 and r["gl_fps"] > 0 and r["soft/gl"] == pytest.approx(r["soft_fps"] / r["gl_fps"])
 
 
 def test_bench_transparent_draws_each_path_with_its_own_exact_method():
