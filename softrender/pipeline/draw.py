@@ -34,7 +34,7 @@ from softrender.pipeline.drawlist import draw_list, drawing_order
 from softrender.pipeline.fragment import (barycentric_gradients, covered_pixels, group_by_draw, interpolate, interpolate_runs,
                        quad_barycentrics)
 from softrender.pipeline import fused
-from softrender.pipeline.framebuffer import Framebuffer
+from softrender.pipeline.framebuffer import Framebuffer, packed_rgba8
 from softrender.memory import keep_freed_memory
 from softrender.scene.mesh import Mesh
 from softrender.pipeline.rasterize import FragmentStream, VisibilityBuffer, rasterize_fill, resolve_visibility
@@ -178,19 +178,30 @@ def rasterize_stream(scene: Scene, b: Batch, bound: np.ndarray, cap: int) -> Fra
     return selected(scene, "fill").stream(b.screen, bound, cap)
 
 
-def opaque_pass(scene: Scene, draws: list[Draw], order, fb: Framebuffer) -> None:
-    """Draw opaque draws through the visibility buffer into ``fb`` (colour and depth)."""
-    if not order:
-        return
+def opaque_pass(scene: Scene, draws: list[Draw], order, fb: Framebuffer, clear=None) -> None:
+    """Draw opaque draws through the visibility buffer into ``fb`` (colour and depth).
+
+    With ``clear`` (an RGBA colour), ``fb`` comes uncleared and is cleared
+    here first: by the fused kernel, band by band as it draws, when it runs.
+    """
     height, width = fb.depth.shape
+    if not order:
+        if clear is not None:
+            fb.clear(clear)
+        return
     b = batch(draws, order)
-    vis = VisibilityBuffer.empty(width, height, depth=fb.depth)  # the depth test writes the framebuffer's depth
     # Draws whose shader declares a compiled fragment function are shaded by the fused kernel, band by band
     # while the band is in cache (``fused``); with the edge-function fill it rasterizes the band too.
     table = fused.draw_table(draws, order) if fused.enabled() else None
     fill = selected(scene, "fill")
+    vis = VisibilityBuffer.uncleared(width, height, depth=fb.depth)  # the depth test writes the framebuffer's depth
+    # All in one pass: each band is cleared (as asked), rasterized and shaded while it is in cache.
     if not (table is not None and scene.render.mode != "line" and fill.fill is rasterize_fill
-            and fused.run(b, vis, table, fb.color, rasterize=True)):
+            and fused.run(b, vis, table, fb.color, rasterize=True,
+                          clear=None if clear is None else packed_rgba8(clear))):
+        if clear is not None:
+            fb.clear(clear)
+        vis.tri.fill(-1)
         if scene.render.mode == "line":
             resolve_visibility(selected(scene, "line").stream(b.screen, b.edges, vis.depth,
                                                               np.iinfo(np.int64).max), vis)
@@ -218,12 +229,12 @@ def opaque_frame(scene: Scene) -> tuple[list[Draw], list[int], Framebuffer]:
     """
     width, height = scene.render.size
     draws = vertex_stage(scene)
-    fb = Framebuffer.cleared(width, height, scene.render.clear_color)
+    fb = Framebuffer.uncleared(width, height)  # the opaque pass clears it (in the fused kernel, band by band)
     order = drawing_order(scene, draws)
     n_opaque = 0  # the leading run of opaque draws goes through the visibility buffer
     while scene.render.depth_test and n_opaque < len(order) and draws[order[n_opaque]].opaque:
         n_opaque += 1
-    opaque_pass(scene, draws, order[:n_opaque], fb)
+    opaque_pass(scene, draws, order[:n_opaque], fb, clear=scene.render.clear_color)
     return draws, order[n_opaque:], fb
 
 

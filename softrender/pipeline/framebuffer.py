@@ -20,6 +20,11 @@ def to_unorm8(x) -> np.ndarray:
     return (np.clip(np.asarray(x, np.float32), 0.0, 1.0) * np.float32(255.0) + np.float32(0.5)).astype(np.uint8)
 
 
+def packed_rgba8(rgba) -> np.uint32:
+    """An RGBA colour as the uint32 of its four unorm8 bytes in memory order (R first)."""
+    return to_unorm8(rgba).view(np.uint32)[0]
+
+
 @dataclass
 class Framebuffer:
     """Attributes: ``color`` (H, W, 4) uint8; ``depth`` (H, W) uint32, 24-bit unorm; row 0 at the bottom."""
@@ -31,8 +36,18 @@ class Framebuffer:
     def cleared(cls, width: int, height: int, clear_color, depth=None) -> "Framebuffer":
         """A framebuffer cleared to ``clear_color`` and depth 1.0 (or holding ``depth``, (H, W) uint32)."""
         color = np.empty((height, width, 4), np.uint8)
-        color.view(np.uint32).fill(to_unorm8(clear_color).view(np.uint32)[0])
+        color.view(np.uint32).fill(packed_rgba8(clear_color))
         return cls(color, np.full((height, width), DEPTH_MAX, np.uint32) if depth is None else depth)
+
+    @classmethod
+    def uncleared(cls, width: int, height: int) -> "Framebuffer":
+        """A framebuffer whose contents are undefined: for a pass that clears it as it draws (``fused``)."""
+        return cls(np.empty((height, width, 4), np.uint8), np.empty((height, width), np.uint32))
+
+    def clear(self, clear_color) -> None:
+        """Colour to ``clear_color``, depth to 1.0, in place."""
+        self.color.view(np.uint32).fill(packed_rgba8(clear_color))
+        self.depth.fill(DEPTH_MAX)
 
     def write(self, pixels: np.ndarray, rgba: np.ndarray) -> None:
         """Store float RGBA (P, 4) at the flat pixel indices ``pixels``, converted with :func:`to_unorm8`."""

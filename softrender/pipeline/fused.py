@@ -48,7 +48,7 @@ import numba as nb
 import numpy as np
 
 from softrender.pipeline.fragment import source_weights
-from softrender.pipeline.rasterize import BAND_ROWS, TIE_HORIZONTAL_B_POSITIVE, TIE_LEFT_A_POSITIVE, _fill_band
+from softrender.pipeline.rasterize import BAND_ROWS, DEPTH_MAX, TIE_HORIZONTAL_B_POSITIVE, TIE_LEFT_A_POSITIVE, _fill_band
 from softrender.shading.lighting import BLINN, FRAGMENT_LIT, FRAGMENT_UNLIT, LAMBERT, light_one, light_table
 
 NOT_FUSED = -1  # a draw the kernel leaves to the array path
@@ -214,12 +214,17 @@ def _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source,
 @nb.njit(parallel=True, cache=True, nogil=True)
 def _fused_kernel(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
                   rasterize, vis_tri, vis_depth, vis_b1, vis_b2, inv_w, weights, source, tri_draw, kind, tri_base,
-                  indices, varyings, params, ambient, eye, lights, light_start, color):
+                  indices, varyings, params, ambient, eye, lights, light_start, color, clear, clear_rgba):
     height = vis_tri.shape[0]
     for band in nb.prange((height + band_rows - 1) // band_rows):
         row_lo = band * band_rows
         row_hi = min(height, row_lo + band_rows) - 1
         if rasterize:
+            for y in range(row_lo, row_hi + 1):  # the band's clear, in its cache before it is drawn
+                vis_tri[y, :] = -1
+                if clear:
+                    vis_depth[y, :] = DEPTH_MAX
+                    color[y, :] = clear_rgba
             _fill_band(X, Y, Z, area2, x0, x1, y0, y1, row_lo, row_hi, band_tris[band_start[band]:band_start[band + 1]],
                        tie_left_pos, tie_horiz_pos, vis_tri, vis_depth, vis_b1, vis_b2)
         _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source, tri_draw, kind, tri_base, indices,
@@ -233,12 +238,15 @@ _EMPTY_XY = np.zeros((0, 3), np.int64)
 _unavailable: list[str] = []  # why the kernel could not be compiled, once it could not
 
 
-def run(b, vis, table: DrawTable, color: np.ndarray, rasterize: bool) -> bool:
+def run(b, vis, table: DrawTable, color: np.ndarray, rasterize: bool, clear=None) -> bool:
     """Shade batch ``b``'s fused draws into ``color`` (H, W, 4) uint8; with ``rasterize``, fill ``vis`` first.
 
-    ``rasterize`` True: each band is rasterized (as ``rasterize.rasterize_fill``
-    does) and shaded in one pass. False: ``vis`` is already resolved (line
-    mode, another fill algorithm) and only the shading is fused.
+    ``rasterize`` True: each band's triangle ids are cleared, then the band is
+    rasterized (as ``rasterize.rasterize_fill`` does) and shaded in one pass;
+    with ``clear`` (packed RGBA8, ``framebuffer.packed_rgba8``) the band's
+    colour and depth (``vis.depth``) are cleared first too. False: ``vis`` is
+    already resolved (line mode, another fill algorithm) and only the
+    shading is fused.
 
     Returns False, having done nothing, when the kernel cannot be compiled: in
     a course handout the helpers it shares with the array path are a TODO,
@@ -254,15 +262,15 @@ def run(b, vis, table: DrawTable, color: np.ndarray, rasterize: bool) -> bool:
 
     s = b.screen
     height, width = vis.tri.shape
-    if rasterize and len(s):
+    if rasterize:
         x0, x1, y0, y1 = pixel_bounds(s, width, height)
         start, band_tris = bin_by_band(y0, y1, (x0 > x1) | (y0 > y1), BAND_ROWS, height)
     else:
-        rasterize = False
         x0 = x1 = y0 = y1 = band_tris = _EMPTY
         start = np.zeros((height + BAND_ROWS - 1) // BAND_ROWS + 1, np.int64)
     try:
-        _fused_kernel(*_arguments(b, vis, table, color, rasterize, x0, x1, y0, y1, start, band_tris))
+        _fused_kernel(*_arguments(b, vis, table, color, rasterize, x0, x1, y0, y1, start, band_tris),
+                      clear is not None, np.uint32(0 if clear is None else clear))
     except TypingError as e:
         _unavailable.append(str(e).splitlines()[0])
         return False

@@ -87,6 +87,12 @@ class VisibilityBuffer:
         return cls(np.full((height, width), -1, np.int32), depth,
                    np.empty((height, width), np.float32), np.empty((height, width), np.float32))
 
+    @classmethod
+    def uncleared(cls, width: int, height: int, depth: np.ndarray) -> "VisibilityBuffer":
+        """:meth:`empty` without the clear of ``tri``: for a kernel that clears each band as it draws it."""
+        return cls(np.empty((height, width), np.int32), depth,
+                   np.empty((height, width), np.float32), np.empty((height, width), np.float32))
+
 
 def to_depth24(z: float) -> int:
     """Float depth in [0, 1] to a 24-bit unorm (round to nearest), as OpenGL stores it."""
