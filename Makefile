@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 APT_PACKAGES := libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri xvfb xauth xdotool
 
-.PHONY: demo test bench system-deps venv clean
+.PHONY: demo test bench warmup system-deps venv clean
 
 system-deps:
 	@if ! dpkg -s $(APT_PACKAGES) >/dev/null 2>&1; then \
@@ -25,6 +25,8 @@ $(STAMP): pyproject.toml
 	fi
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e ".[all]"
+	@# compile every kernel into the user's kernel cache now, so that no command waits for a compile
+	$(PY) -m softrender_tools.cli warmup
 	@touch $(STAMP)
 
 venv: $(STAMP)
@@ -38,6 +40,10 @@ demo: system-deps $(STAMP)
 
 test: system-deps $(STAMP)
 	$(PY) -m pytest
+
+# after changing the sources: compile the kernels again (the install step does it once)
+warmup: system-deps $(STAMP)
+	$(PY) -m softrender_tools.cli warmup
 
 bench: system-deps $(STAMP)
 	$(PY) -m softrender_tools.cli bench

@@ -12,11 +12,37 @@ importing ``softrender.scene.model``, does not load the pipeline and its
 compiled kernels: the layers below the pipeline stay importable on their own.
 """
 
+import os
+import sys
 from importlib import import_module
+from pathlib import Path
 
-from softrender.errors import SceneError
-from softrender.scene.model import Camera, Light, Object, RenderState, Scene, Tolerance
-from softrender.scene.toml_io import dumps_scene, save_scene
+
+def kernel_cache_dir() -> str:
+    """Where numba keeps the compiled kernels: ``NUMBA_CACHE_DIR`` if set, else a user cache folder.
+
+    ``$XDG_CACHE_HOME/softrender/numba`` (``~/.cache/softrender/numba``): a
+    folder a non-editable install can write, unlike the package's own
+    (numba's default is a ``__pycache__`` beside each source file, and its
+    fallback when that is read-only is per user too, but not shared between
+    the install step and a user's run when the install's tree is writable).
+    numba names each source folder's entries by that folder's path, so
+    several checkouts share the folder without mixing their kernels.
+    """
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return os.environ["NUMBA_CACHE_DIR"]
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return str(base / "softrender" / "numba")
+
+
+# Before anything imports numba (it reads NUMBA_CACHE_DIR once, at import); if numba is already loaded, tell it.
+os.environ["NUMBA_CACHE_DIR"] = kernel_cache_dir()
+if "numba.core.config" in sys.modules:
+    sys.modules["numba.core.config"].CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]
+
+from softrender.errors import SceneError  # noqa: E402
+from softrender.scene.model import Camera, Light, Object, RenderState, Scene, Tolerance  # noqa: E402
+from softrender.scene.toml_io import dumps_scene, save_scene  # noqa: E402
 
 # name -> the module it comes from, imported when the name is first asked for
 _LAZY = {

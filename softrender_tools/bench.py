@@ -45,7 +45,19 @@ from softrender.errors import SceneError
 BACKENDS = ("soft", "gl", "glref")
 DEFAULT_SCENES = "cube,torus,helix,bunny"
 DEFAULT_SIZES = ((800, 600), (1920, 1080))
-BUNNY = Path(__file__).resolve().parent.parent.parent / "shared" / "models" / "stanford-bunny.obj"
+
+
+def _shared_model(name: str) -> Path:
+    """``shared/models/NAME`` beside the checkout or beside a folder above it (a worktree's checkout)."""
+    root = Path(__file__).resolve().parent.parent
+    for parent in root.parents:
+        candidate = parent / "shared" / "models" / name
+        if candidate.exists():
+            return candidate
+    return root.parent / "shared" / "models" / name
+
+
+BUNNY = _shared_model("stanford-bunny.obj")
 BUILT_IN = ("bunny",)  # scenes built in code (a mesh outside the project)
 
 

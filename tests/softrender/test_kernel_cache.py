@@ -9,6 +9,7 @@ happened to ``algorithms.lines._edge_fragments``, now not cached).
 
 from __future__ import annotations
 
+import hashlib
 import os
 import subprocess
 import sys
@@ -28,14 +29,35 @@ render(load_scene("scenes/transparency_layers.toml").with_size(64, 48))
 """
 
 
+def cache_folders() -> list[str]:
+    """The kernel cache's folders for this checkout's sources (numba names them by the source folder's path)."""
+    from softrender import kernel_cache_dir
+
+    out = []
+    for d, _, _ in os.walk(ROOT / "softrender"):
+        d = os.path.abspath(d)
+        out.append(os.path.join(kernel_cache_dir(), f"{os.path.basename(d)}_{hashlib.sha1(d.encode()).hexdigest()}"))
+    return out
+
+
 def cache_entries() -> set[str]:
-    return {os.path.join(d, f) for d, _, files in os.walk(ROOT / "softrender") for f in files if f.endswith(".nbc")}
+    return {os.path.join(d, f) for root in cache_folders() for d, _, files in os.walk(root)
+            for f in files if f.endswith(".nbc")}
 
 
-@pytest.mark.skipif("NUMBA_CACHE_DIR" in os.environ, reason="the cache is not beside the sources")
+def test_kernels_are_cached_in_a_user_cache_folder(tmp_path):
+    """Not beside the sources, which a non-editable install cannot write: under $XDG_CACHE_HOME."""
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env["XDG_CACHE_HOME"] = str(tmp_path)
+    done = subprocess.run([sys.executable, "-c", "import softrender, numba; print(numba.config.CACHE_DIR)"],
+                          cwd=ROOT, env=env, check=True, capture_output=True, text=True)
+    assert done.stdout.strip() == str(tmp_path / "softrender" / "numba")
+
+
 def test_a_second_process_adds_nothing_to_the_kernel_cache():
     run = lambda: subprocess.run([sys.executable, "-c", RENDER], cwd=ROOT, check=True, capture_output=True)
     run()  # compiles (or loads) whatever these frames need
     before = cache_entries()
+    assert before, "no kernel in the cache folder"
     run()
     assert cache_entries() - before == set()

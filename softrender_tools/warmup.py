@@ -1,0 +1,78 @@
+"""``softrender warmup``: compile every kernel a user can need into the kernel cache, once, at install.
+
+numba compiles a kernel the first time it is called with a new combination
+of argument types and keeps the machine code in its cache
+(``NUMBA_CACHE_DIR``, which ``softrender`` points at a user cache folder,
+see ``softrender/__init__.py``). A user who meets a compile waits seconds to
+minutes; so the install step (the Makefile's ``$(STAMP)`` target, run by
+``make demo`` and ``make test``) runs this command, which draws, at a small
+size:
+
+- every scene in ``scenes/``, fill and line mode, with the fused fragment
+  path and with the array path it stands for;
+- a scene with each algorithm of each variation point (fill, line, clip,
+  cull);
+- a transparent scene with each transparency method;
+- the viewer's fragment inspector on one pixel.
+
+Each of these reaches the kernels it needs with the argument types a real
+frame gives them; the size does not change those types, so a frame of any
+size then loads its kernels from the cache instead of compiling them.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import replace
+
+SIZE = (64, 48)
+
+
+def frames():
+    """``(what, scene)`` for every frame the warm-up draws (see the module docstring)."""
+    from softrender.algorithms import variants
+    from softrender.resolve import load_scene
+    from softrender.transparency.registry import methods
+    from softrender_tools.cli import SCENES_DIR
+
+    scenes = {p.stem: load_scene(p).with_size(*SIZE) for p in sorted(SCENES_DIR.glob("*.toml"))}
+    for name, scene in scenes.items():
+        yield name, scene
+        mode = "line" if scene.render.mode == "fill" else "fill"
+        yield f"{name} ({mode})", replace(scene, render=replace(scene.render, mode=mode))
+    examples = {"fill": "cube", "line": "lines", "clip": "clip_sides", "cull": "cull_back"}
+    for point, scene_name in examples.items():
+        for algorithm in variants.names(point):
+            scene = scenes[scene_name]
+            yield f"{point}={algorithm}", replace(scene, render=replace(scene.render, variants={point: algorithm}))
+    layers = scenes["transparency_layers"]
+    for method in methods():
+        yield f"transparency={method}", replace(layers, render=replace(layers.render, transparency=method))
+
+
+def warmup(progress=print) -> int:
+    """Draw every frame of :func:`frames` both ways (fused and array path); returns how many were drawn."""
+    from softrender.pipeline.draw import render
+    from softrender.pipeline.inspect import pixel_fragments
+
+    start = time.perf_counter()
+    count = 0
+    saved = os.environ.get("SOFTRENDER_FUSED")
+    try:
+        for what, scene in frames():
+            for fused in ("1", "0"):
+                os.environ["SOFTRENDER_FUSED"] = fused
+                render(scene)
+                count += 1
+            if progress:
+                progress(f"  {what}  ({time.perf_counter() - start:.0f} s)")
+        for name in ("default", "transparency_layers"):
+            scene = next(s for w, s in frames() if w == name)
+            pixel_fragments(scene, SIZE[0] // 2, SIZE[1] // 2)
+    finally:
+        if saved is None:
+            os.environ.pop("SOFTRENDER_FUSED", None)
+        else:
+            os.environ["SOFTRENDER_FUSED"] = saved
+    return count
