@@ -46,7 +46,7 @@ class FragmentStep:
 
 def pixel_fragments(scene, x: int, y: int) -> tuple[tuple, list[FragmentStep]]:
     """``(opaque colour, steps)`` at image pixel ``(x, y)`` (row 0 at the top)."""
-    from softrender_tools.blendgrid import describe
+    from softrender.scene.blend import describe
 
     width, height = scene.render.size
     if not (0 <= x < width and 0 <= y < height):
