@@ -2,9 +2,11 @@
 
 Every transparent fragment is appended to its pixel's list; a resolve sorts
 each list back to front and blends it over the opaque colour with each draw's
-blend state (``glref.oit``): the A-buffer on the GPU. The software path has no
-implementation of its own: it draws the A-buffer, whose image this method
-must equal.
+blend state (``glref.oit``): the A-buffer on the GPU, exact as long as no
+pixel has more fragments than the resolve keeps
+(``glref.oit.MAX_LIST_FRAGMENTS``, the nearest kept, with a warning). The
+software path has no implementation of its own: it draws the A-buffer, whose
+image this method must equal.
 """
 
 from __future__ import annotations
@@ -13,7 +15,8 @@ from softrender.transparency.common import opaque_first
 from softrender.transparency.registry import Method
 
 LINKED_LIST = Method(
-    "linked_list", "Per-pixel linked lists in shader storage, sorted and blended in a resolve pass (OpenGL only; "
-                   "the software path draws the A-buffer).",
+    "linked_list", "Per-pixel linked lists in shader storage, sorted and blended in a resolve pass that keeps a "
+                   "pixel's nearest fragments up to its limit, with a warning past it (OpenGL only; the software "
+                   "path draws the A-buffer).",
     order=opaque_first, software=None, gl="linked_list", stand_in="abuffer",
     order_independent=True, exact=True, blend_states="any")
