@@ -78,8 +78,8 @@ def register(point: str, algorithm) -> None:
 
 
 def _loaded() -> dict[str, dict[str, object]]:
-    from softrender import algorithms  # noqa: F401 - importing registers every algorithm
-
+    # Full: importing this module ran softrender/algorithms/__init__.py first, which imports (and so
+    # registers) every algorithm module.
     return _REGISTRY
 
 
