@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
+from softrender.scene.export import export_meshes
 from softrender.scene.geometry import object_meshes
 from softrender.transform import model_matrix
 
 
 def export_scene(scene, path) -> int:
     """Write every visible object's meshes to ``path`` (``.dae``, ``.gltf`` or ``.glb``); returns the mesh count."""
-    from softrender.scene.export import export_meshes
-
     parts = []
     for i, obj in enumerate(scene.objects):
         if not obj.visible:
