@@ -297,7 +297,7 @@ def test_bench_transparent_draws_each_path_with_its_own_exact_method():
     chosen = transparent_methods()
     assert chosen == {"soft": "abuffer", "gl": "depth_peeling"}
     assert METHODS[chosen["soft"]].software is not None and METHODS[chosen["gl"]].gl is not None
-    from softrender.scene.model import load_scene
+    from softrender.resolve import load_scene
 
     scene = transparent(load_scene(TORUS), "gl")
     assert scene.render.transparency == "depth_peeling" and scene.render.peel_layers == 8
