@@ -17,6 +17,7 @@ from softrender.pipeline.draw import opaque_frame
 from softrender.pipeline.framebuffer import to_unorm8
 from softrender.pipeline.merge import BLEND, WRITE_DEPTH, blend_into
 from softrender.pipeline.rasterize import DEPTH_MAX
+from softrender.scene.blend import describe
 from softrender.transparency.common import draw_states, transparent_fragments
 from softrender.transparency.registry import get_method
 
@@ -46,8 +47,6 @@ class FragmentStep:
 
 def pixel_fragments(scene, x: int, y: int) -> tuple[tuple, list[FragmentStep]]:
     """``(opaque colour, steps)`` at image pixel ``(x, y)`` (row 0 at the top)."""
-    from softrender.scene.blend import describe
-
     width, height = scene.render.size
     if not (0 <= x < width and 0 <= y < height):
         raise ValueError(f"pixel ({x}, {y}) is outside the {width} x {height} image")

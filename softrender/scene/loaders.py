@@ -58,7 +58,11 @@ Quirks of trimesh this module works around
 
 from __future__ import annotations
 
+import base64
+import json
 import os
+import struct
+import urllib.parse
 from functools import lru_cache
 from pathlib import Path
 
@@ -273,11 +277,6 @@ def _gltf_tangents(abspath: str) -> list[tuple[np.ndarray, np.ndarray]]:
     buffer that cannot be read) just yields no tangents: trimesh has already
     read the file, and tangents then come from the UVs.
     """
-    import base64
-    import json
-    import struct
-    import urllib.parse
-
     try:
         with open(abspath, "rb") as f:
             data = f.read()

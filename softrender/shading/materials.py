@@ -39,7 +39,6 @@ Oren-Nayar model the simplified one is measured against).
 
 from __future__ import annotations
 
-import math
 import weakref
 from pathlib import Path
 
