@@ -22,8 +22,12 @@ in this order:
    lists what it does accept. The same probe finds the keys of a ``dict`` of
    choices (``variants``: "unknown key (allowed here: ...)").
 
-Numbers may carry ``metadata={"min": .., "max": ..}``; otherwise the strict
-reader decides, when the edit is checked, what is allowed.
+Numbers take their range from the field's metadata (``metadata={"min": ..,
+"max": ..}``) or from the table the strict reader checks them against, a
+module-level dict ``<CLASS>_RANGES`` in the dataclass's module (``Camera.fov_y``
+-> ``CAMERA_RANGES["fov_y"] = (lo, hi, lo_open, hi_open)``), so a widget
+offers what the reader accepts; otherwise the reader decides, when the edit is
+checked, what is allowed.
 """
 
 from __future__ import annotations
@@ -59,7 +63,8 @@ class FieldSpec:
     choices : tuple of str or None
     keys : tuple of str, for ``dict``: the names it may hold
     length : int, the tuple length for the tuple widgets
-    min, max : float or None, from the field's metadata
+    min, max : float or None, from the field's metadata or the module's ``<CLASS>_RANGES``
+    lo_open, hi_open : bool, ``min`` / ``max`` themselves are not allowed
     doc : str, from the field's metadata
     factory : callable or None, for an ``optional`` dataclass field: builds the default value
     """
@@ -71,6 +76,8 @@ class FieldSpec:
     length: int = 0
     min: float | None = None
     max: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
     doc: str = ""
     factory: typing.Callable | None = None
 
@@ -191,6 +198,28 @@ def named_values(cls, field: dataclasses.Field) -> tuple | None:
     return None
 
 
+def named_range(cls, field: dataclasses.Field) -> tuple:
+    """``(lo, hi, lo_open, hi_open)`` of a number field (None where unbounded): the field's metadata, else the
+    ``<CLASS>_RANGES`` table of its module (the one the reader checks)."""
+    meta = field.metadata
+    if "min" in meta or "max" in meta:
+        return meta.get("min"), meta.get("max"), False, False
+    mod = sys.modules.get(cls.__module__)
+    table = getattr(mod, f"{cls.__name__.upper()}_RANGES", None) if mod is not None else None
+    if isinstance(table, dict) and field.name in table:
+        lo, hi, lo_open, hi_open = table[field.name]
+        finite = lambda x: None if x is None or abs(x) == float("inf") else x
+        return finite(lo), finite(hi), bool(lo_open), bool(hi_open)
+    return None, None, False, False
+
+
+def widget_range(spec: FieldSpec, step: float) -> tuple:
+    """The closed ``(lo, hi)`` a widget may produce (None: unbounded): an open bound moved inward by ``step``."""
+    lo = None if spec.min is None else spec.min + (step if spec.lo_open else 0.0)
+    hi = None if spec.max is None else spec.max - (step if spec.hi_open else 0.0)
+    return lo, hi
+
+
 _ONE_OF = re.compile(r"must be one of (.+?), got ")
 _ALLOWED_KEYS = re.compile(r"allowed here: ([^)]*)\)")
 _probe_cache: dict[tuple, tuple | None] = {}
@@ -257,7 +286,8 @@ def _optional_factory(cls, field):
 def field_spec(cls, field: dataclasses.Field, value, scene=None, path: str | None = None) -> FieldSpec:
     """The widget for ``field`` holding ``value`` now; with ``scene`` and ``path`` the reader may be probed."""
     meta = field.metadata
-    kw = dict(min=meta.get("min"), max=meta.get("max"), doc=meta.get("doc", ""))
+    lo, hi, lo_open, hi_open = named_range(cls, field)
+    kw = dict(min=lo, max=hi, lo_open=lo_open, hi_open=hi_open, doc=meta.get("doc", ""))
     full = f"{path}.{field.name}" if path else field.name
 
     def choices():

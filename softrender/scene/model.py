@@ -301,6 +301,8 @@ RENDER_KEYS = ("size", "clear_color", "cull", "mode", "transparency", "depth_tes
                "blend", "variants")
 BLEND_KEYS = ("src", "dst", "src_alpha", "dst_alpha", "equation", "equation_alpha", "color")
 CAMERA_KEYS = ("eye", "target", "up", "fov_y", "near", "far")
+# The camera's number ranges, (lo, hi, lo_open, hi_open): read by the reader below and by the viewer's widgets.
+CAMERA_RANGES = {"fov_y": (0.0, 180.0, True, True), "near": (0.0, math.inf, True, False)}
 LIGHT_KEYS = ("kind", "color", "intensity", "direction", "position", "attenuation")
 OBJECT_KEYS = ("name", "shape", "mesh", "part", "shape_params", "shader", "color", "alpha", "alpha_mode", "blend",
                "render_order",
@@ -360,8 +362,8 @@ def _read_camera(t: _Table) -> Camera:
         eye=t.vector("eye", d.eye, 3),
         target=t.vector("target", d.target, 3),
         up=t.vector("up", d.up, 3),
-        fov_y=t.number("fov_y", d.fov_y, 0.0, 180.0, lo_open=True, hi_open=True),
-        near=t.number("near", d.near, 0.0, lo_open=True),
+        fov_y=t.number("fov_y", d.fov_y, *CAMERA_RANGES["fov_y"]),
+        near=t.number("near", d.near, *CAMERA_RANGES["near"]),
         far=t.number("far", d.far),
     )
     if c.far <= c.near:
