@@ -3,8 +3,11 @@
 ``softrender view [SCENE] [--frames N] [--screenshot OUT.png]`` calls
 :func:`viewer.app.run`. The modules, each small:
 
-- ``app``: the GLFW window (EGL context, GL 3.3 core), the frame loop, input dispatch, screenshots
+- ``app``: the GLFW window (EGL context, GL 3.3 core), the event loop and the frame, callbacks -> controllers
+- ``view``: the view's state as data (``ViewState``)
+- ``controllers``: camera, keyboard, renderers, screenshot, inspector, grid, script (one per concern)
 - ``state``: the scene under edit, validation, file watching, messages (no GL)
+- ``bench``: ``--bench``, the viewer measuring itself
 - ``worker``: the software path on a background thread
 - ``compositor``: the layouts and the textured quads that show them
 - ``camera`` / ``motion``: orbit, pan, zoom, keyboard moves (pure maths)

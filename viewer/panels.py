@@ -10,6 +10,16 @@ range; the render-state panel is generic over ``RenderState``'s fields (see
 :mod:`viewer.fields`). The blend panel lays the blend state out by hand (the
 scene's and the selected object's override, each equation written out per
 channel); its widgets call :mod:`viewer.blending`, as the scripts do.
+
+Every panel is a function of ``(session, view)``: the scene under edit
+(:class:`viewer.state.Session`, edited through its methods) and the view
+state (:class:`viewer.view.ViewState`: the panels set the view's own choices,
+such as the layout or a checkbox, and read what the controllers put there,
+such as frame times or the inspected pixel). What needs more than that (open
+a file, press a key, start the blend grid) is recorded as an intent, a script
+action (:mod:`viewer.controllers.script`) that the application runs after the
+panels. Nothing is kept at module level: text typed and lists cached live in
+``view.panel``.
 """
 
 from __future__ import annotations
@@ -17,202 +27,188 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from imgui_bundle import imgui
+
 import softrender
 from softrender.scene.model import LIGHT_KINDS
 
 from . import blending
 from . import grid as bgrid
 from .compositor import LAYOUT_LABELS, LAYOUTS
-from .fields import probe_choices, set_path, specs
+from .fields import probe_choices, set_path, specs, widget_range
 from .inspector import fmt_rgba8, object_label
 from .keys import HELP, TARGETS
 from .state import declarations, scene_files
+from .view import SIDEBAR_W, STATUS_H  # noqa: F401  (re-exported: where the tests find the layout)
 
-SIDEBAR_W = 390   # framebuffer pixels: the side panel
-STATUS_H = 74     # framebuffer pixels: the status area under the images (3 lines)
+FLOAT_DECIMALS = 4                  # the generic float widgets show (and step by) 1e-4
+FLT_MAX, FLT_LOWEST = 3.4028234e38, -3.4028234e38   # imgui's float range: "no bound"
 LEVEL_COLORS = {"info": (0.75, 0.85, 0.75, 1.0), "warning": (1.0, 0.8, 0.3, 1.0), "error": (1.0, 0.4, 0.35, 1.0)}
-_ui = {"open_path": "", "save_path": "", "dismissed": None, "new_light": 1}
 
 
-def draw(app) -> None:
+def draw(session, view) -> None:
     """Build every panel for this frame."""
-    imgui = app.imgui
-    ratio = app._pixel_ratio()
+    ratio = view.pixel_ratio
     io = imgui.get_io()
     w, h = io.display_size.x, io.display_size.y
     status_h = STATUS_H / ratio
-    if app.show_sidebar:
+    if view.show_sidebar:
         side_w = SIDEBAR_W / ratio
         imgui.set_next_window_pos(imgui.ImVec2(0, 0))
         imgui.set_next_window_size(imgui.ImVec2(side_w, h - status_h))
         flags = imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_resize | imgui.WindowFlags_.no_collapse
         imgui.begin("softrender viewer", None, flags)
-        sidebar(app)
-        if app.sidebar_scroll is not None:
-            imgui.set_scroll_y(imgui.get_scroll_max_y() if app.sidebar_scroll < 0 else app.sidebar_scroll)
-            app.sidebar_scroll = None
+        sidebar(session, view)
+        if view.sidebar_scroll is not None:
+            imgui.set_scroll_y(imgui.get_scroll_max_y() if view.sidebar_scroll < 0 else view.sidebar_scroll)
+            view.sidebar_scroll = None
         imgui.end()
-    status_bar(app, w, h, status_h)
-    captions(app, ratio)
-    app.grid_window_rect = None
-    if app.show_grid:
-        grid_window(app, ratio)
-    if app.show_help:
-        help_window(app)
+    status_bar(session, view, w, h, status_h)
+    captions(session, view, ratio)
+    view.grid.window_rect = None
+    if view.grid.show:
+        grid_window(session, view, ratio)
+    if view.show_help:
+        help_window(session, view)
 
 
-def _text_colored(imgui, level: str, text: str) -> None:
+def _remember(view, key: str) -> None:
+    """Where the last widget was drawn (the --bench drives sliders with the mouse)."""
+    lo, hi = imgui.get_item_rect_min(), imgui.get_item_rect_max()
+    view.panel.rects[key] = (lo.x, lo.y, hi.x, hi.y)
+
+
+def _text_colored(level: str, text: str) -> None:
     imgui.push_style_color(imgui.Col_.text, imgui.color_convert_float4_to_u32(imgui.ImVec4(*LEVEL_COLORS[level])))
     imgui.text_wrapped(text)
     imgui.pop_style_color()
 
 
-def sidebar(app) -> None:
-    imgui = app.imgui
-    s = app.session
+def sidebar(session, view) -> None:
+    s = session
     err = s.last_message if s.last_message is not None and s.last_message.level == "error" else None
-    if err is not None and err is not _ui["dismissed"]:
-        _text_colored(imgui, "error", err.text)
+    if err is not None and err is not view.panel.dismissed:
+        _text_colored("error", err.text)
         if imgui.small_button("dismiss"):
-            _ui["dismissed"] = err
+            view.panel.dismissed = err
         imgui.separator()
     sections = (("Scene", scene_panel, True), ("View", view_panel, True), ("Objects", objects_panel, True),
                 ("Lights", lights_panel, False), ("Camera", camera_panel, False),
                 ("Render state", render_state_panel, True), ("Blend", blend_panel, True),
                 ("Blend grid", grid_panel, False), ("Frame times", timing_panel, True),
                 ("Comparison", comparison_panel, True), ("Pixel inspector", inspector_panel, True),
-                ("Messages", messages_panel, False), ("Keys and mouse (F1)", lambda a: keys_table(a.imgui), False))
+                ("Messages", messages_panel, False), ("Keys and mouse (F1)", lambda session, view: keys_table(), False))
     for title, panel, default_open in sections:
-        if app.expand_panels:  # every section open, every frame (the tests run every panel's code)
+        if view.expand_panels:  # every section open, every frame (the tests run every panel's code)
             imgui.set_next_item_open(True, imgui.Cond_.always)
         if imgui.collapsing_header(title, imgui.TreeNodeFlags_.default_open if default_open else 0):
-            panel(app)
+            panel(session, view)
 
 
-def messages_panel(app) -> None:
-    for m in reversed(app.session.messages[-12:]):
-        _text_colored(app.imgui, m.level, m.text)
+def messages_panel(session, view) -> None:
+    for m in reversed(session.messages[-12:]):
+        _text_colored(m.level, m.text)
 
 
 # -- scene -------------------------------------------------------------------
 
-_cache = {"files": [], "t": -1e9, "resolved": {}}
-
-
-def _scene_list():
-    """``scenes/*.toml`` (resolved), listed again every 2 seconds rather than every frame."""
+def _scene_list(ps):
+    """``scenes/*.toml`` (resolved), listed again every 2 seconds rather than every frame (``ps``: PanelState)."""
     now = time.monotonic()
-    if now - _cache["t"] > 2.0:
-        _cache["files"] = [f.resolve() for f in scene_files()]
-        _cache["t"] = now
-    return _cache["files"]
+    if now - ps.scene_files_t > 2.0:
+        ps.scene_files = [f.resolve() for f in scene_files()]
+        ps.scene_files_t = now
+    return ps.scene_files
 
 
-def _resolved(path):
+def _resolved(ps, path):
     if path is None:
         return None
-    r = _cache["resolved"].get(path)
+    r = ps.resolved.get(path)
     if r is None:
-        r = _cache["resolved"][path] = Path(path).resolve()
+        r = ps.resolved[path] = Path(path).resolve()
     return r
 
 
 
-def scene_panel(app) -> None:
-    imgui = app.imgui
-    s = app.session
+def scene_panel(session, view) -> None:
+    s = session
     imgui.text_wrapped(f"file: {s.path or '(built-in, not saved)'}")
     imgui.text_disabled("reloads by itself when the file changes")
-    files = _scene_list()
-    current = _resolved(s.path)
+    files = _scene_list(view.panel)
+    current = _resolved(view.panel, s.path)
     if files and imgui.begin_list_box("##scenes", imgui.ImVec2(-1, 110)):
         for f in files:
             chosen = current == f
             clicked, _ = imgui.selectable(f.name, chosen)
             if clicked and not chosen:
-                app.open_scene(str(f))
+                view.intend("open", str(f))
         imgui.end_list_box()
     imgui.set_next_item_width(-70)
-    enter, _ui["open_path"] = imgui.input_text_with_hint("##open", "path/to/scene.toml", _ui["open_path"],
+    enter, view.panel.open_path = imgui.input_text_with_hint("##open", "path/to/scene.toml", view.panel.open_path,
                                                          imgui.InputTextFlags_.enter_returns_true)
     imgui.same_line()
-    if (imgui.button("Open") or enter) and _ui["open_path"].strip():
-        app.open_scene(_ui["open_path"].strip())
+    if (imgui.button("Open") or enter) and view.panel.open_path.strip():
+        view.intend("open", view.panel.open_path.strip())
     if imgui.button("Save") and s.path:
         s.save()
     imgui.same_line()
     if imgui.button("Reload"):
         s.reload()
     imgui.set_next_item_width(-70)
-    enter, _ui["save_path"] = imgui.input_text_with_hint("##saveas", "save as .toml", _ui["save_path"],
+    enter, view.panel.save_path = imgui.input_text_with_hint("##saveas", "save as .toml", view.panel.save_path,
                                                          imgui.InputTextFlags_.enter_returns_true)
     imgui.same_line()
-    if (imgui.button("Save as") or enter) and _ui["save_path"].strip():
-        if s.save(_ui["save_path"].strip()):
-            app.glfw.set_window_title(app.window, app._title())
+    if (imgui.button("Save as") or enter) and view.panel.save_path.strip():
+        s.save(view.panel.save_path.strip())
 
 
 # -- view ----------------------------------------------------------------------
 
 
-def view_panel(app) -> None:
-    imgui = app.imgui
+def view_panel(session, view) -> None:
     for i, name in enumerate(LAYOUTS):
         if i % 2:
             imgui.same_line()
-        if imgui.radio_button(f"{LAYOUT_LABELS[name]} ({i + 1})", app.layout == name):
-            app.set_layout(name)
-    if app.layout == "wipe":
-        _, app.split = imgui.slider_float("wipe line", app.split, 0.0, 1.0)
-    if app.layout == "flip":
-        _, app.flip_auto = imgui.checkbox("flip automatically", app.flip_auto)
+        if imgui.radio_button(f"{LAYOUT_LABELS[name]} ({i + 1})", view.layout == name):
+            view.layout = name
+    if view.layout == "wipe":
+        _, view.split = imgui.slider_float("wipe line", view.split, 0.0, 1.0)
+    if view.layout == "flip":
+        _, view.flip_auto = imgui.checkbox("flip automatically", view.flip_auto)
         imgui.same_line()
         imgui.set_next_item_width(100)
-        _, app.flip_every = imgui.slider_int("frames", app.flip_every, 1, 240)
+        _, view.flip_every = imgui.slider_int("frames", view.flip_every, 1, 240)
         if imgui.button("flip now (Space)"):
-            app.key("SPACE")
+            view.intend("key", "SPACE")
         imgui.same_line()
-        imgui.text("showing " + ("OpenGL" if app.flip_shows_gl else "software"))
+        imgui.text("showing " + ("OpenGL" if view.flip_shows_gl else "software"))
     imgui.text("keys move:")
     for t in TARGETS:
         imgui.same_line()
-        if imgui.radio_button(t, app.target == t):
-            app.target = t
+        if imgui.radio_button(t, view.target == t):
+            view.target = t
     imgui.set_next_item_width(150)
-    _, app.move_fraction = imgui.slider_float("step (x distance)", app.move_fraction, 0.005, 0.5, "%.3f",
+    _, view.move_fraction = imgui.slider_float("step (x distance)", view.move_fraction, 0.005, 0.5, "%.3f",
                                               imgui.SliderFlags_.logarithmic)
     imgui.set_next_item_width(150)
-    _, app.angle_step = imgui.slider_float("angle step", app.angle_step, 0.5, 45.0, "%.1f deg")
+    _, view.angle_step = imgui.slider_float("angle step", view.angle_step, 0.5, 45.0, "%.1f deg")
 
 
 # -- camera --------------------------------------------------------------------
 
 
-def camera_panel(app) -> None:
-    imgui = app.imgui
-    s = app.session
-    c = s.scene.camera
-    for name in ("eye", "target", "up"):
-        changed, v = imgui.drag_float3(name, list(getattr(c, name)), 0.01)
-        if changed:
-            s.edit(lambda sc, n=name, v=v: setattr(sc.camera, n, tuple(float(x) for x in v)), f"camera.{name}")
-    changed, v = imgui.slider_float("fov_y", c.fov_y, 1.0, 179.0, "%.1f", imgui.SliderFlags_.always_clamp)
-    if changed:
-        s.edit(lambda sc: setattr(sc.camera, "fov_y", float(v)), "camera.fov_y")
-    changed, v = imgui.drag_float("near", c.near, 0.005, 1e-4, 1e4, "%.4f", imgui.SliderFlags_.always_clamp)
-    if changed:
-        s.edit(lambda sc: setattr(sc.camera, "near", float(v)), "camera.near")
-    changed, v = imgui.drag_float("far", c.far, 0.1, 1e-3, 1e6, "%.2f", imgui.SliderFlags_.always_clamp)
-    if changed:
-        s.edit(lambda sc: setattr(sc.camera, "far", float(v)), "camera.far")
+def camera_panel(session, view) -> None:
+    """The camera's fields, generically: the ranges are the scene model's (``CAMERA_RANGES``), as the reader's."""
+    dataclass_widgets(session, view, session.scene.camera, "camera")
     if imgui.button("reset camera (R)"):
-        app.key("R")
+        view.intend("key", "R")
 
 
 # -- objects -------------------------------------------------------------------
 
 
-def _pick(imgui, box: str, item: str, labels: list[str], selected: int) -> int:
+def _pick(box: str, item: str, labels: list[str], selected: int) -> int:
     """A list box of numbered ``labels`` (ImGui ids ``##box`` and ``##item<i>``); returns the index now selected."""
     if imgui.begin_list_box(f"##{box}", imgui.ImVec2(-1, min(24 * len(labels), 110) + 6)):
         for i, label in enumerate(labels):
@@ -223,15 +219,14 @@ def _pick(imgui, box: str, item: str, labels: list[str], selected: int) -> int:
     return selected
 
 
-def objects_panel(app) -> None:
-    imgui = app.imgui
-    s = app.session
+def objects_panel(session, view) -> None:
+    s = session
     objs = s.scene.objects
     if not objs:
         imgui.text_disabled("no objects in this scene")
         return
     labels = [f"{o.name or (o.shape or Path(o.mesh).name)}  [{o.shader}]" for o in objs]
-    s.selected_object = _pick(imgui, "objects", "obj", labels, s.selected_object)
+    s.selected_object = _pick("objects", "obj", labels, s.selected_object)
     i = min(s.selected_object, len(objs) - 1)
     o = objs[i]
     imgui.push_id(f"object{i}")
@@ -255,6 +250,7 @@ def objects_panel(app) -> None:
         else:
             value = float(o.params.get(p.name, p.default))
             changed, v = imgui.slider_float(p.name, value, p.min, p.max, "%.3f", imgui.SliderFlags_.always_clamp)
+            _remember(view, f"objects[{i}].params.{p.name}")
             if changed:
                 s.set_param(i, p.name, v)
             tip = f"{p.doc} (default {p.default:g}, range [{p.min:g}, {p.max:g}])"
@@ -276,22 +272,21 @@ def objects_panel(app) -> None:
         if changed:
             s.edit(lambda sc, n=name, v=v: setattr(sc.objects[i], n, tuple(float(x) for x in v)), name)
     # Whatever else an object has (fields later issues add), generically.
-    dataclass_widgets(app, o, f"objects[{i}]", skip=OBJECT_FIELDS_BY_HAND)
+    dataclass_widgets(session, view, o, f"objects[{i}]", skip=OBJECT_FIELDS_BY_HAND)
     imgui.pop_id()
 
 
 # -- lights ----------------------------------------------------------------------
 
 
-def lights_panel(app) -> None:
-    imgui = app.imgui
-    s = app.session
+def lights_panel(session, view) -> None:
+    s = session
     lights = s.scene.lights
     imgui.set_next_item_width(130)
-    _, _ui["new_light"] = imgui.combo("##newkind", _ui["new_light"], list(LIGHT_KINDS))
+    _, view.panel.new_light = imgui.combo("##newkind", view.panel.new_light, list(LIGHT_KINDS))
     imgui.same_line()
     if imgui.button("add light"):
-        s.add_light(LIGHT_KINDS[_ui["new_light"]])
+        s.add_light(LIGHT_KINDS[view.panel.new_light])
     if lights:
         imgui.same_line()
         if imgui.button("remove"):
@@ -300,7 +295,7 @@ def lights_panel(app) -> None:
     if not lights:
         imgui.text_disabled("no lights: lit shaders show black")
         return
-    s.selected_light = _pick(imgui, "lights", "light", [light.kind for light in lights], s.selected_light)
+    s.selected_light = _pick("lights", "light", [light.kind for light in lights], s.selected_light)
     i = min(s.selected_light, len(lights) - 1)
     light = lights[i]
     imgui.push_id(f"light{i}")
@@ -326,9 +321,9 @@ def lights_panel(app) -> None:
 # -- render state (generic) --------------------------------------------------
 
 
-def render_state_panel(app) -> None:
+def render_state_panel(session, view) -> None:
     """One widget per field of ``RenderState``, chosen by :func:`viewer.fields.specs`."""
-    dataclass_widgets(app, app.session.scene.render, "render")
+    dataclass_widgets(session, view, session.scene.render, "render")
 
 
 UNSET = "(unset)"
@@ -336,22 +331,21 @@ OBJECT_FIELDS_BY_HAND = ("shape", "mesh", "part", "shape_params", "name", "shade
                          "rotate", "scale", "params", "visible")
 
 
-def dataclass_widgets(app, obj, path: str, skip=()) -> None:
+def dataclass_widgets(session, view, obj, path: str, skip=()) -> None:
     """Widgets for the fields of the dataclass ``obj`` found at ``path`` in the scene; edits go through the session."""
-    imgui = app.imgui
-    s = app.session
+    s = session
     for spec in specs(obj, s.scene, path, skip):
         value = getattr(obj, spec.name)
         full = f"{path}.{spec.name}"
         label = f"{spec.name}##{full}"
         changed, new = False, value
-        if spec.widget in ("group", "dict", "groups") and app.expand_panels:
+        if spec.widget in ("group", "dict", "groups") and view.expand_panels:
             imgui.set_next_item_open(True, imgui.Cond_.always)
         if spec.widget == "group":
             if imgui.tree_node(f"{spec.name}##{full}"):
                 if spec.factory is not None and imgui.small_button(f"remove {spec.name}##{full}"):
                     s.edit(lambda sc, f=full: set_path(sc, f, None), full)
-                dataclass_widgets(app, value, full)
+                dataclass_widgets(session, view, value, full)
                 imgui.tree_pop()
             continue
         if spec.widget == "choice":
@@ -368,10 +362,10 @@ def dataclass_widgets(app, obj, path: str, skip=()) -> None:
         elif spec.widget == "groups":
             if imgui.tree_node(f"{spec.name}##{full}"):
                 for key in spec.keys:
-                    if app.expand_panels:
+                    if view.expand_panels:
                         imgui.set_next_item_open(True, imgui.Cond_.always)
                     if imgui.tree_node(f"{key}##{full}.{key}"):
-                        dataclass_widgets(app, value[key], f"{full}.{key}")
+                        dataclass_widgets(session, view, value[key], f"{full}.{key}")
                         imgui.tree_pop()
                 imgui.tree_pop()
             continue
@@ -400,9 +394,15 @@ def dataclass_widgets(app, obj, path: str, skip=()) -> None:
         elif spec.widget == "int":
             changed, new = imgui.input_int(label, value, 1, 10, imgui.InputTextFlags_.enter_returns_true)
         elif spec.widget == "float":
-            lo, hi = spec.min or 0.0, spec.max or 0.0
-            changed, new = imgui.drag_float(label, value, 0.01, lo, hi, "%.4f",
-                                            imgui.SliderFlags_.always_clamp if hi > lo else 0)
+            # Open bounds move in by the shown resolution: every value the widget makes is one the reader takes.
+            lo, hi = widget_range(spec, 10.0 ** -FLOAT_DECIMALS)
+            fmt = f"%.{FLOAT_DECIMALS}f"
+            if lo is not None and hi is not None:
+                changed, new = imgui.slider_float(label, value, lo, hi, fmt, imgui.SliderFlags_.always_clamp)
+            else:
+                changed, new = imgui.drag_float(label, value, 0.01, FLT_LOWEST if lo is None else lo,
+                                                FLT_MAX if hi is None else hi, fmt,
+                                                0 if lo is hi is None else imgui.SliderFlags_.always_clamp)
         elif spec.widget == "ints" and spec.length in (2, 3, 4):
             fn = {2: imgui.input_int2, 3: imgui.input_int3, 4: imgui.input_int4}[spec.length]
             changed, new = fn(label, list(value), imgui.InputTextFlags_.enter_returns_true)
@@ -434,12 +434,11 @@ def dataclass_widgets(app, obj, path: str, skip=()) -> None:
 _PRESET_PROMPT = "preset..."
 
 
-def blend_panel(app) -> None:
+def blend_panel(session, view) -> None:
     """The transparency method, the scene's blend state and the selected object's override, each written out."""
     from softrender.transparency.methods import METHODS
 
-    imgui = app.imgui
-    s = app.session
+    s = session
     sc = s.scene
     methods = list(METHODS)
     cur = sc.render.transparency
@@ -447,7 +446,7 @@ def blend_panel(app) -> None:
     if changed and methods[k] != cur:
         s.edit(lambda x, m=methods[k]: set_path(x, "render.transparency", m), "render.transparency")
     imgui.separator_text("scene (render.blend)")
-    blend_widgets(app, "scene", sc.render.blend)
+    blend_widgets(session, view, "scene", sc.render.blend)
     if not sc.objects:
         return
     i = min(s.selected_object, len(sc.objects) - 1)
@@ -460,15 +459,14 @@ def blend_panel(app) -> None:
         imgui.set_tooltip("objects[i].blend: this object blends with its own state (starting as a copy of the "
                           "scene's); select the object in the Objects panel or with [ ]")
     if o.blend is not None:
-        blend_widgets(app, i, o.blend)
+        blend_widgets(session, view, i, o.blend)
     else:
         imgui.text_disabled("blends with the scene's state")
 
 
-def blend_widgets(app, target, blend) -> None:
+def blend_widgets(session, view, target, blend) -> None:
     """Combos for the factors and equations, the blend colour, a preset, the equation per channel."""
-    imgui = app.imgui
-    s = app.session
+    s = session
     imgui.push_id(f"blend-{target}")
     presets = [_PRESET_PROMPT] + list(blending.PRESETS)
     changed, k = imgui.combo("##preset", 0, presets)
@@ -493,61 +491,56 @@ def blend_widgets(app, target, blend) -> None:
     imgui.pop_id()
 
 
-_grid_key = {"generation": None, "key": None}
-
-
-def _grid_scene_key(app):
+def _grid_scene_key(session, view):
     """What the grid depends on in the current scene (everything but the blend state), once per generation."""
-    s = app.session
-    if _grid_key["generation"] != s.generation:
-        _grid_key["generation"] = s.generation
-        _grid_key["key"] = bgrid.scene_key(s.scene)
-    return _grid_key["key"]
+    s = session
+    ps = view.panel
+    if ps.grid_key[0] != s.generation:
+        ps.grid_key = (s.generation, bgrid.scene_key(s.scene))
+    return ps.grid_key[1]
 
 
-def grid_panel(app) -> None:
+def grid_panel(session, view) -> None:
     """Start the blend grid (equation, cell size), its progress, and a way back to its window."""
-    imgui = app.imgui
     equations = list(bgrid.EQUATIONS)
-    _, k = imgui.combo("equation##grid", equations.index(app.grid_equation), equations)
-    app.grid_equation = equations[k]
+    _, k = imgui.combo("equation##grid", equations.index(view.grid.equation), equations)
+    view.grid.equation = equations[k]
     sizes = [f"{w} x {h}" for w, h in bgrid.CELL_SIZES]
-    cur = bgrid.CELL_SIZES.index(app.grid_cell) if app.grid_cell in bgrid.CELL_SIZES else 0
+    cur = bgrid.CELL_SIZES.index(view.grid.cell) if view.grid.cell in bgrid.CELL_SIZES else 0
     _, k = imgui.combo("cell size", cur, sizes)
-    app.grid_cell = bgrid.CELL_SIZES[k]
-    job = app.grid_job
+    view.grid.cell = bgrid.CELL_SIZES[k]
+    job = view.grid.job
     if job is not None and job.state == "running":
         imgui.progress_bar(job.fraction, imgui.ImVec2(-1, 0), f"{job.done} / {bgrid.TOTAL}  {job.seconds:.0f} s")
         if imgui.button("cancel##grid"):
-            app.cancel_grid()
+            view.intend("grid_cancel")
     elif imgui.button("compute the blend grid (225 renders on each path)"):
-        app.start_grid()
+        view.intend("grid")
     imgui.text_disabled("runs in a separate process: the viewer stays usable meanwhile")
-    if app.grid is not None:
-        _, app.show_grid = imgui.checkbox("show the grid window", app.show_grid)
-        g = app.grid
+    if view.grid.done is not None:
+        _, view.grid.show = imgui.checkbox("show the grid window", view.grid.show)
+        g = view.grid.done
         imgui.text(f"{g.equation}, {g.cell[0]} x {g.cell[1]}: {g.differing} of {bgrid.TOTAL} cells differ")
 
 
-def grid_window(app, ratio: float) -> None:
+def grid_window(session, view, ratio: float) -> None:
     """The grid image at one image pixel per framebuffer pixel; hover a cell for its pair, click to select it."""
-    imgui = app.imgui
-    s = app.session
-    job, g = app.grid_job, app.grid
+    s = session
+    job, g = view.grid.job, view.grid.done
     if job is None and g is None:
         return
     imgui.set_next_window_pos(imgui.ImVec2((SIDEBAR_W + 16) / ratio, 24 / ratio), imgui.Cond_.first_use_ever)
     opened, keep = imgui.begin("Blend grid", True, imgui.WindowFlags_.always_auto_resize)
     pos, size = imgui.get_window_pos(), imgui.get_window_size()
-    app.grid_window_rect = (pos.x * ratio, pos.y * ratio, size.x * ratio, size.y * ratio)
+    view.grid.window_rect = (pos.x * ratio, pos.y * ratio, size.x * ratio, size.y * ratio)
     if opened:
         if job is not None and job.state == "running":
             imgui.progress_bar(job.fraction, imgui.ImVec2(300, 0),
                                f"{job.done} / {bgrid.TOTAL} cells  {job.seconds:.0f} s")
             imgui.same_line()
             if imgui.small_button("cancel"):
-                app.cancel_grid()
-        tex = app.compositor.texture("grid")
+                view.intend("grid_cancel")
+        tex = view.grid.texture
         if g is not None and tex is not None:
             h, w = g.image.shape[:2]
             imgui.image(imgui.ImTextureRef(tex.glo), imgui.ImVec2(w / ratio, h / ratio))
@@ -564,7 +557,7 @@ def grid_window(app, ratio: float) -> None:
                     imgui.set_tooltip(f"src {src}, dst {dst} ({g.equation}): click to blend with it\n"
                                       + "\n".join(blending.equation_lines(preview)))
                 if imgui.is_item_clicked(0):
-                    app.click_grid(gx, gy)
+                    view.intend("grid_click", gx, gy)
             cell = bgrid.current_cell(s.scene.render.blend, g.equation)
             if cell is not None:
                 x, y, cw, ch = bgrid.cell_box(*cell, g.cell)
@@ -576,8 +569,8 @@ def grid_window(app, ratio: float) -> None:
             imgui.text_wrapped(f"rows: source factor, columns: destination factor ({g.equation}); red frame, "
                                f"magenta pixels: software and OpenGL differ by more than 1/255 ({g.differing} of "
                                f"{bgrid.TOTAL} cells)")
-            if _grid_scene_key(app) != g.key:
-                _text_colored(imgui, "warning", "the scene changed since (other than its blend state): "
+            if _grid_scene_key(session, view) != g.key:
+                _text_colored("warning", "the scene changed since (other than its blend state): "
                                                 "compute the grid again to see it")
             if cell is not None:
                 src, dst = bgrid.pair(*cell)
@@ -590,7 +583,7 @@ def grid_window(app, ratio: float) -> None:
             imgui.pop_text_wrap_pos()
     imgui.end()
     if keep is False:
-        app.show_grid = False
+        view.grid.show = False
 
 
 # -- numbers -----------------------------------------------------------------------
@@ -604,63 +597,63 @@ def _avg(q):
     return sum(q) / len(q) if q else None
 
 
-def timing_panel(app) -> None:
-    imgui = app.imgui
-    soft_avg, gl_avg, ui_avg = _avg(app.soft_times), _avg(app.gl_times), _avg(app.ui_times)
-    soft_last = app.soft_times[-1] if app.soft_times else None
+def timing_panel(session, view) -> None:
+    soft_avg, gl_avg, ui_avg = _avg(view.shown.soft_times), _avg(view.shown.gl_times), _avg(view.shown.ui_times)
+    soft_last = view.shown.soft_times[-1] if view.shown.soft_times else None
     imgui.text(f"software  {_ms(soft_last)}  (avg {_ms(soft_avg)}"
                + (f", {1 / soft_avg:.1f} fps)" if soft_avg else ")"))
-    imgui.text(f"OpenGL    {_ms(app.gl_seconds)}  (avg {_ms(gl_avg)}" + (f", {1 / gl_avg:.1f} fps)" if gl_avg else ")"))
-    shown = _avg(app.ui_intervals)
+    first = view.shown.soft_first
+    if first is not None:
+        imgui.text_disabled(f"first frame of a configuration: {first.seconds:.1f} s (includes compiling; "
+                            "not counted above)")
+    imgui.text(f"OpenGL    {_ms(view.shown.gl_seconds)}  (avg {_ms(gl_avg)}" + (f", {1 / gl_avg:.1f} fps)" if gl_avg else ")"))
+    shown = _avg(view.shown.ui_intervals)
     imgui.text(f"interface {_ms(ui_avg)} of work per frame" + (f" (up to {1 / ui_avg:.0f} fps)" if ui_avg else ""))
     if shown:
         imgui.text_disabled(f"shown at {1 / shown:.0f} fps (it waits for events when nothing moves)")
-    behind = app.session.generation - (app.shown_soft.generation if app.shown_soft else -1)
+    behind = session.generation - (view.shown.soft.generation if view.shown.soft else -1)
     imgui.text_disabled("software frame is current" if behind == 0 else
                         f"software frame {behind} edit(s) behind (rendering on the worker thread)")
 
 
-def comparison_panel(app) -> None:
-    imgui = app.imgui
-    c = app.comparison
+def comparison_panel(session, view) -> None:
+    c = view.shown.comparison
     if c is None:
-        imgui.text_disabled("waiting for both frames" if app.compare_images else "softrender.compare is missing")
+        imgui.text_disabled("waiting for both frames" if view.shown.can_compare else "softrender.compare is missing")
     else:
-        stale = app.comparison_gen != app.session.generation
-        _text_colored(imgui, "info" if c.passed else "error", c.summary() + ("  (previous frame)" if stale else ""))
+        stale = view.shown.comparison_generation != session.generation
+        _text_colored("info" if c.passed else "error", c.summary() + ("  (previous frame)" if stale else ""))
         imgui.text(f"max diff {c.max_diff}/255, within {100 * c.within_fraction:.3f}%, outliers "
                    f"{100 * c.outlier_fraction:.4f}%, coverage mismatch {100 * c.coverage_fraction:.4f}%")
-    _, app.auto_compare = imgui.checkbox("compare every frame", app.auto_compare)
+    _, view.auto_compare = imgui.checkbox("compare every frame", view.auto_compare)
 
 
-def inspector_panel(app) -> None:
-    imgui = app.imgui
-    if app.pixel is None:
+def inspector_panel(session, view) -> None:
+    if view.inspector.pixel is None:
         imgui.text_disabled("move the cursor over an image")
     else:
-        for line in app.pixel.lines():
+        for line in view.inspector.pixel.lines():
             imgui.text(line)
     imgui.separator_text("fragments at the pixel")
-    fragments_section(app)
+    fragments_section(session, view)
 
 
-def fragments_section(app) -> None:
+def fragments_section(session, view) -> None:
     """The transparent fragments at the inspected pixel, in blending order, each blend step, the selected
     fragment's blend equation (``softrender.pipeline.inspect.pixel_fragments``, computed on the worker thread)."""
-    imgui = app.imgui
-    s = app.session
-    _, app.inspect_pinned = imgui.checkbox("pin this pixel", app.inspect_pinned)
+    s = session
+    _, view.inspector.pinned = imgui.checkbox("pin this pixel", view.inspector.pinned)
     if imgui.is_item_hovered():
         imgui.set_tooltip("keep listing this pixel while the cursor moves elsewhere (the list still follows "
                           "scene edits)")
-    if app.fragments_error:
-        _text_colored(imgui, "error", app.fragments_error)
-    f = app.fragments
+    if view.inspector.fragments_error:
+        _text_colored("error", view.inspector.fragments_error)
+    f = view.inspector.fragments
     if f is None:
         imgui.text_disabled("rest the cursor on a pixel: its transparent fragments (the A-buffer list there) "
                             "and what blending each one did")
         return
-    stale = f.generation != s.generation or (f.col, f.row) != app.inspect_at
+    stale = f.generation != s.generation or (f.col, f.row) != view.inspector.inspect_at
     imgui.text(f"pixel ({f.col}, {f.row}), {s.scene.render.transparency}: {len(f.steps)} fragment(s), "
                f"{1000 * f.seconds:.0f} ms" + ("  (updating)" if stale else ""))
     imgui.text(f"opaque pass   {fmt_rgba8(f.opaque)}")
@@ -669,14 +662,14 @@ def fragments_section(app) -> None:
         if f.steps[k].dropped:
             imgui.push_style_color(imgui.Col_.text, imgui.color_convert_float4_to_u32(
                 imgui.ImVec4(*LEVEL_COLORS["warning"])))
-        clicked, _ = imgui.selectable(f"{head}##frag{k}", k == app.selected_fragment)
+        clicked, _ = imgui.selectable(f"{head}##frag{k}", k == view.inspector.selected_fragment)
         if f.steps[k].dropped:
             imgui.pop_style_color()
         if clicked:
-            app.selected_fragment = k
+            view.inspector.selected_fragment = k
         imgui.text(shaded)
         imgui.text(step)
-    soft = app.shown_soft
+    soft = view.shown.soft
     note = ""
     if soft is not None and soft.image is not None and soft.generation == f.generation:
         shown = tuple(int(v) for v in soft.image[f.row, f.col])
@@ -685,7 +678,7 @@ def fragments_section(app) -> None:
             "one blend step at a time)"
     imgui.text_wrapped(f"result        {fmt_rgba8(f.final)}{note}")
     if f.steps:
-        k = min(app.selected_fragment, len(f.steps) - 1)
+        k = min(view.inspector.selected_fragment, len(f.steps) - 1)
         imgui.text(f"fragment {k} blends with:")
         for line in f.steps[k].equation:
             imgui.text("  " + line)
@@ -694,7 +687,7 @@ def fragments_section(app) -> None:
         imgui.pop_style_color()
 
 
-def keys_table(imgui) -> None:
+def keys_table() -> None:
     if imgui.begin_table("keys", 2):
         for keys, what in HELP:
             imgui.table_next_row()
@@ -705,65 +698,97 @@ def keys_table(imgui) -> None:
         imgui.end_table()
 
 
-def help_window(app) -> None:
-    imgui = app.imgui
+def help_window(session, view) -> None:
     imgui.set_next_window_size(imgui.ImVec2(620, 0), imgui.Cond_.appearing)
     opened, keep = imgui.begin("Keys and mouse", True)
     if opened:
-        keys_table(imgui)
+        keys_table()
     imgui.end()
     if keep is False:
-        app.show_help = False
+        view.show_help = False
 
 
 # -- overlays ----------------------------------------------------------------------
 
 
-def captions(app, ratio: float) -> None:
+def captions(session, view, ratio: float) -> None:
     """Captions above the images, and the error figures on the difference view."""
-    imgui = app.imgui
     dl = imgui.get_background_draw_list()
     white = imgui.color_convert_float4_to_u32(imgui.ImVec4(0.9, 0.9, 0.9, 1.0))
-    for p in app.placements:
+    shown = view.shown
+    for p in view.placements:
         text = p.label
         if p.scale != 1:
             text += f"  ({p.scale:g}x)" if p.scale == int(p.scale) else f"  ({100 * p.scale:.0f}%)"
-        if p.source == "diff" and app.comparison is not None:
-            text += "  " + app.comparison.summary()
+        if p.source == "diff" and shown.comparison is not None:
+            text += "  " + shown.comparison.summary()
         dl.add_text(imgui.ImVec2(p.rect.x / ratio, (p.rect.y - 20) / ratio), white, text)
+        if p.source in ("soft", "wipe"):
+            pane_notes(dl, p, shown, ratio)
 
 
-def status_bar(app, w: float, h: float, status_h: float) -> None:
+def pane_notes(dl, p, shown, ratio: float) -> None:
+    """On the software pane: a reduced frame (while dragging), a frame still coming after a second."""
+    notes = []
+    soft = shown.soft
+    if soft is not None and soft.scale != 1.0:
+        notes.append(f"reduced to {100 * soft.scale:.0f}% while dragging: full size when the drag stops")
+    if shown.soft_busy is not None:
+        seconds, first = shown.soft_busy
+        notes.append(f"compiling kernels... {seconds:.0f} s (first frame of this configuration)" if first
+                     else f"rendering... {seconds:.0f} s")
+    elif soft is None:
+        notes.append("software frame pending")
+    y = p.rect.y + 6
+    for text in notes:
+        size = imgui.calc_text_size(text)
+        x0, y0 = p.rect.x / ratio + 6, y / ratio
+        dl.add_rect_filled(imgui.ImVec2(x0 - 4, y0 - 2), imgui.ImVec2(x0 + size.x + 4, y0 + size.y + 2),
+                           imgui.color_convert_float4_to_u32(imgui.ImVec4(0.0, 0.0, 0.0, 0.7)))
+        dl.add_text(imgui.ImVec2(x0, y0), imgui.color_convert_float4_to_u32(imgui.ImVec4(1.0, 0.85, 0.3, 1.0)), text)
+        y += (size.y + 6) * ratio
+
+
+def soft_time_text(shown) -> str:
+    """The software figure for the status line: a frame time, never a compile wait."""
+    soft = shown.soft
+    if soft is not None and soft.first:
+        return f"software first frame {soft.seconds:.1f} s (includes compiling)"
+    if shown.soft_busy is not None:
+        seconds, first = shown.soft_busy
+        return f"software {'compiling' if first else 'rendering'}... {seconds:.0f} s"
+    return f"software {_ms(shown.soft_times[-1] if shown.soft_times else None)}"
+
+
+def status_bar(session, view, w: float, h: float, status_h: float) -> None:
     """Three lines under the images: state and the latest message; frame times and the comparison; the pixel."""
-    imgui = app.imgui
     imgui.set_next_window_pos(imgui.ImVec2(0, h - status_h))
     imgui.set_next_window_size(imgui.ImVec2(w, status_h))
     flags = (imgui.WindowFlags_.no_decoration | imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_saved_settings
              | imgui.WindowFlags_.no_focus_on_appearing | imgui.WindowFlags_.no_nav)
     imgui.begin("##status", None, flags)
-    s = app.session
+    s = session
     sel = ""
-    if app.target == "object" and s.scene.objects:
+    if view.target == "object" and s.scene.objects:
         o = s.scene.objects[min(s.selected_object, len(s.scene.objects) - 1)]
         sel = f" {s.selected_object}: {o.name or o.shape or o.mesh}"
-    elif app.target == "light" and s.scene.lights:
+    elif view.target == "light" and s.scene.lights:
         sel = f" {s.selected_light}: {s.scene.lights[min(s.selected_light, len(s.scene.lights) - 1)].kind}"
-    imgui.text(f"{LAYOUT_LABELS[app.layout]} | keys move: {app.target}{sel} | F1 help |")
+    imgui.text(f"{LAYOUT_LABELS[view.layout]} | keys move: {view.target}{sel} | F1 help |")
     m = s.last_message
     if m is not None:
         imgui.same_line()
         imgui.push_style_color(imgui.Col_.text, imgui.color_convert_float4_to_u32(imgui.ImVec4(*LEVEL_COLORS[m.level])))
         imgui.text(m.text)
         imgui.pop_style_color()
-    soft_last = app.soft_times[-1] if app.soft_times else None
-    ui_avg = _avg(app.ui_times)
-    line = f"software {_ms(soft_last)} | OpenGL {_ms(app.gl_seconds)} | interface {_ms(ui_avg)}/frame" + \
+    ui_avg = _avg(view.shown.ui_times)
+    line = f"{soft_time_text(view.shown)} | OpenGL {_ms(view.shown.gl_seconds)} | interface {_ms(ui_avg)}/frame" + \
         (f" (up to {1 / ui_avg:.0f} fps)" if ui_avg else "")
-    c = app.comparison
+    c = view.shown.comparison
     if c is not None:
         line += " | " + c.summary()
     imgui.text(line)
-    p = app.pixel
+    p = view.inspector.pixel
     if p is None:
         imgui.text_disabled("pixel inspector: move the cursor over an image")
     else:

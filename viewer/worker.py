@@ -2,10 +2,20 @@
 
 The UI thread :meth:`~SoftWorker.submit` s a snapshot of the scene (a deep
 copy, tagged with the session's generation) whenever the scene changes; the
-worker always renders the *latest* snapshot, dropping any it had not started,
-and publishes a finished :class:`SoftFrame` in one assignment. The UI shows the
-last published frame: never a half-drawn one, and it never blocks on the
-worker (only the scripted ``--frames`` mode waits, through :meth:`wait_for`).
+worker always renders the *latest* snapshot, dropping any it had not started
+(:attr:`~SoftWorker.dropped` counts them), and publishes a finished
+:class:`SoftFrame` in one assignment, then calls ``on_done`` (the viewer
+passes ``glfw.post_empty_event``, so an interface waiting for events wakes up
+to show it). The UI shows the last published frame: never a half-drawn one,
+and it never blocks on the worker (only the scripted ``--frames`` mode waits,
+through :meth:`wait_for`).
+
+Compile waits are labelled, not hidden: numba compiles a kernel the first
+time it meets a new combination of shaders, transparency method, render mode
+and variants, so the first frame of each such *configuration*
+(:func:`configuration`) is published with ``first=True``: its time includes
+compiling, and the viewer shows it as such, never as a frame time.
+:meth:`~SoftWorker.in_flight` says what is being rendered and for how long.
 
 Only this thread runs the software pipeline: numba's default threading layer
 must not be entered from two threads at once. Other software work the viewer
@@ -38,6 +48,8 @@ class SoftFrame:
     depth : (H, W) float64 in [0, 1], row 0 at the top (None when it failed)
     seconds : float, time spent in ``draw_frame``
     error : str or None, why the render failed
+    scale : float, the render's size over the scene's (below 1: a reduced frame while dragging)
+    first : bool, the first frame of its :func:`configuration` in this process (its time includes compiling)
     """
 
     generation: int
@@ -46,6 +58,8 @@ class SoftFrame:
     depth: np.ndarray | None
     seconds: float
     error: str | None = None
+    scale: float = 1.0
+    first: bool = False
 
 
 @dataclass(frozen=True)
@@ -66,6 +80,21 @@ class JobResult:
     error: str | None = None
 
 
+def configuration(scene) -> tuple:
+    """What selects the compiled kernels a frame of ``scene`` runs: a new value may mean compiling.
+
+    The render mode, the transparency method, culling and the depth state, the
+    algorithm variants, and per visible object its shader, whether it is
+    transparent (alpha below 1 or its own blend state) and whether it is
+    textured. Camera, colours, sizes and parameter values select nothing.
+    """
+    r = scene.render
+    objects = sorted({(o.shader, o.alpha < 1.0 or o.blend is not None, bool(o.textures))
+                      for o in scene.objects if o.visible})
+    return (r.mode, r.transparency, r.cull, r.depth_test, r.depth_write, tuple(sorted(r.variants.items())),
+            tuple(objects))
+
+
 def _draw(scene):
     from softrender import draw_frame
 
@@ -79,16 +108,23 @@ class SoftWorker:
     Parameters
     ----------
     draw : callable, ``scene -> (image, depth)``; the software pipeline by default (tests pass a stub)
-    nice : int, how much to lower the thread's scheduling priority (0: not at all)
+    nice : int, how much to lower the thread's scheduling priority (0: not at all; the viewer's interface
+        waits for events when nothing changes, so the worker need not yield to it)
+    on_done : callable or None, called (on the worker's thread) after each published frame or job result
     """
 
-    def __init__(self, draw=_draw, nice: int = 10):
+    def __init__(self, draw=_draw, nice: int = 0, on_done=None):
         self._draw = draw
         self._nice = nice
+        self._on_done = on_done
         self._cond = threading.Condition()
-        self._pending: tuple[int, object] | None = None
+        self._pending: tuple[int, object, float] | None = None
         self._latest: SoftFrame | None = None
         self._busy_with: int | None = None
+        self._started = 0.0             # monotonic time the frame in flight started
+        self._first = False             # the frame in flight is the first of its configuration
+        self._configurations: set = set()
+        self.dropped = 0                # snapshots replaced before they started (stale requests)
         self._jobs: dict[str, tuple[object, object]] = {}   # key -> (token, fn), not started yet
         self._job_running: str | None = None
         self._results: dict[str, JobResult] = {}
@@ -96,12 +132,31 @@ class SoftWorker:
         self._thread = threading.Thread(target=self._loop, name="softrender-worker", daemon=True)
         self._thread.start()
 
-    def submit(self, generation: int, scene, copy_scene: bool = True) -> None:
-        """Queue ``scene`` for rendering, replacing any snapshot still waiting."""
+    def submit(self, generation: int, scene, copy_scene: bool = True, scale: float = 1.0) -> None:
+        """Queue ``scene`` for rendering, replacing (dropping) any snapshot still waiting.
+
+        ``scale``: ``scene`` is the current scene at this fraction of its size (a reduced frame); the
+        published frame carries it.
+        """
         snap = copy.deepcopy(scene) if copy_scene else scene
         with self._cond:
-            self._pending = (generation, snap)
+            if self._pending is not None:
+                self.dropped += 1
+            self._pending = (generation, snap, scale)
             self._cond.notify_all()
+
+    def in_flight(self) -> tuple[int, float, bool] | None:
+        """``(generation, seconds so far, first of its configuration)`` of the frame being rendered, or None."""
+        with self._cond:
+            if self._busy_with is None:
+                return None
+            return self._busy_with, time.monotonic() - self._started, self._first
+
+    @property
+    def frame_pending(self) -> bool:
+        """A frame is being rendered or waits to be (jobs aside)."""
+        with self._cond:
+            return self._pending is not None or self._busy_with is not None
 
     def submit_job(self, key: str, token, fn) -> None:
         """Run ``fn()`` on the worker thread after any pending frame, replacing a job of the same ``key``
@@ -170,25 +225,39 @@ class SoftWorker:
                     job = (key, *self._jobs.pop(key))
                     self._job_running = key
                 else:
-                    generation, scene = self._pending
+                    generation, scene, scale = self._pending
                     self._pending = None
                     self._busy_with = generation
+                    key = configuration(scene)
+                    self._first = key not in self._configurations
+                    self._started = time.monotonic()
             if job is not None:
                 self._run_job(*job)
+                self._done()
                 continue
             t0 = time.perf_counter()
             try:
                 image, depth = self._draw(scene)
-                frame = SoftFrame(generation, scene, image, depth, time.perf_counter() - t0)
+                frame = SoftFrame(generation, scene, image, depth, time.perf_counter() - t0, None, scale,
+                                  self._first)
             except Exception as e:  # a bad scene must not kill the thread: report it
                 msg = f"software render failed: {e}"
                 if not str(e):
                     msg += " " + traceback.format_exc(limit=2)
-                frame = SoftFrame(generation, scene, None, None, time.perf_counter() - t0, msg)
+                frame = SoftFrame(generation, scene, None, None, time.perf_counter() - t0, msg, scale, self._first)
             with self._cond:
+                self._configurations.add(key)
                 self._latest = frame
                 self._busy_with = None
                 self._cond.notify_all()
+            self._done()
+
+    def _done(self) -> None:
+        if self._on_done is not None:
+            try:
+                self._on_done()
+            except Exception:  # the window may be gone at shutdown
+                pass
 
     def _run_job(self, key, token, fn) -> None:
         t0 = time.perf_counter()

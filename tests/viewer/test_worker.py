@@ -89,3 +89,60 @@ def test_real_pipeline_matches_render():
         wk.close()
     assert np.array_equal(f.image, softrender.render(scene))
     assert np.array_equal(f.depth, softrender.draw_frame(scene).depth_image())
+
+
+def test_stale_requests_are_dropped_and_counted():
+    # While one frame renders, five more edits arrive: only the newest is rendered next, four are dropped,
+    # and each publication calls on_done (the viewer wakes its event loop with it).
+    gate = threading.Event()
+    seen, done = [], []
+
+    def draw(scene):
+        seen.append(scene.render.size[0])
+        gate.wait(5)
+        return np.zeros((1, 1, 4), np.uint8), np.zeros((1, 1))
+
+    wk = SoftWorker(draw, on_done=lambda: done.append(wk.latest.generation if wk.latest else None))
+    try:
+        wk.submit(1, Scene().with_size(1, 1))
+        deadline = time.monotonic() + 5
+        while wk.in_flight() is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        g, seconds, first = wk.in_flight()
+        assert g == 1 and seconds >= 0 and first  # the first frame of its configuration
+        for k in range(2, 7):
+            wk.submit(k, Scene().with_size(k, 1))
+        assert wk.dropped == 4 and wk.frame_pending
+        gate.set()
+        assert wk.wait_for(6, 5.0)
+        deadline = time.monotonic() + 5
+        while len(done) < 2 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert seen == [1, 6] and done == [1, 6]
+        assert not wk.latest.first  # same configuration (only the size differs): no compile expected
+    finally:
+        gate.set()
+        wk.close()
+
+
+def test_first_frame_of_each_configuration_is_labelled():
+    import softrender
+    from viewer.worker import configuration
+
+    def draw(scene):
+        return np.zeros((1, 1, 4), np.uint8), np.zeros((1, 1))
+
+    a = Scene(objects=[softrender.Object(shape="torus", shader="lambert_phong")])
+    b = Scene(objects=[softrender.Object(shape="torus", shader="lambert_phong", alpha=0.5)])
+    moved = Scene(objects=[softrender.Object(shape="torus", shader="lambert_phong", translate=(1.0, 0.0, 0.0))])
+    assert configuration(a) == configuration(moved) != configuration(b)
+    wk = SoftWorker(draw)
+    try:
+        firsts = []
+        for g, scene in enumerate((a, moved, b, a), start=1):
+            wk.submit(g, scene)
+            assert wk.wait_for(g, 5.0)
+            firsts.append(wk.latest.first)
+        assert firsts == [True, False, True, False]
+    finally:
+        wk.close()

@@ -1,0 +1,229 @@
+"""The two renderers: the scene to the software worker and to glref, finished frames in, their comparison.
+
+The GL path draws on the interface thread into its own framebuffer; the
+software path renders on the worker's thread (:class:`viewer.worker.SoftWorker`)
+and the interface only takes in finished frames. While the scene keeps
+changing (a drag) the GL path redraws at most every ``GL_THROTTLE`` times its
+own duration: on llvmpipe a GL frame can cost more than the whole interface.
+
+Keeping up with a drag: the software half is never more than one edit behind.
+The worker renders the newest snapshot and drops the ones it had not started;
+the application applies a drag's motion as a camera edit only when the worker
+can take it (:meth:`Renderers.can_take_edit`), so the edit in flight is the
+only one the software half lags. When a full-size software frame takes longer
+than ``DRAG_BUDGET``, drag frames are rendered at a reduced size (area in
+proportion to the time over budget, at least ``MIN_SCALE`` of each side),
+shown stretched over the pane and marked on it; once the drag stops, the same
+scene is rendered at full size (progressive refinement).
+
+Compile waits: a frame that is the first of its kernel configuration
+(``SoftFrame.first``) is kept out of the frame times; while a frame takes
+over ``BUSY_AFTER`` seconds, ``view.shown.soft_busy`` says so for the pane
+("compiling kernels... N s" or "rendering... N s").
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from softrender.pipeline.framebuffer import to_unorm8
+
+GL_THROTTLE = 3.0   # interactive: after a GL redraw taking t, the next waits t * GL_THROTTLE
+DRAG_BUDGET = 1.0 / 20.0   # seconds a software frame may take while dragging before drag frames shrink
+MIN_SCALE = 0.25           # the smallest reduced frame, per side
+BUSY_AFTER = 1.0           # seconds after which the pane says that the software frame is still coming
+PACE_LIMIT = 0.5           # a drag waits for the worker at most this long per edit (then applies anyway)
+
+
+def compare_functions():
+    """``(compare_images, diff_image)`` from softrender.compare, or a plain heat map when it is not there."""
+    try:
+        from softrender.compare import compare_images, diff_image
+        return compare_images, diff_image
+    except ImportError:
+        def diff_image(soft, gl, clear):
+            d = np.abs(soft.astype(np.int16) - gl.astype(np.int16)).max(axis=2)
+            out = np.zeros(soft.shape[:2] + (4,), np.uint8)
+            out[..., 0] = np.clip(d * 8, 0, 255)
+            out[..., 1] = np.where(d > 0, 255 - np.clip(d * 8, 0, 255), 40)
+            out[..., 3] = 255
+            return out
+        return None, diff_image
+
+
+class Renderers:
+    """Both paths for one session; what they show goes to ``view.shown``.
+
+    Parameters
+    ----------
+    ctx : moderngl.Context, the window's
+    session, view : Session, ViewState
+    worker : SoftWorker
+    compositor : Compositor, holds the uploaded textures ("soft", "diff")
+    interactive : bool, throttle GL redraws while the scene keeps changing
+    """
+
+    def __init__(self, ctx, session, view, worker, compositor, interactive: bool):
+        import glref
+
+        self.ctx, self.session, self.view = ctx, session, view
+        self.worker, self.compositor, self.interactive = worker, compositor, interactive
+        self.gl = glref.GLRenderer(ctx)
+        self.gl_fbo = None
+        self.submitted = -1             # the generation last handed to the worker
+        self.submitted_scale = 1.0      # and at what fraction of its size
+        self.full_seconds = None        # the last full-size software frame's time (not a first frame)
+        self.reported = None            # the last failed SoftFrame whose error was reported
+        self._gl_next = 0.0             # earliest time for the next GL redraw (interactive throttle)
+        self.compare_images, self.diff_image = compare_functions()
+        view.shown.can_compare = self.compare_images is not None
+
+    # -- state -----------------------------------------------------------------
+
+    def current(self) -> bool:
+        """Both paths show the current scene, the software one at full size."""
+        soft, gen = self.view.shown.soft, self.session.generation
+        return soft is not None and soft.generation == gen and soft.scale == 1.0 \
+            and self.view.shown.gl_generation == gen and self.submitted == gen
+
+    def can_take_edit(self) -> bool:
+        """The worker can take another edit without the software half falling more than one edit behind:
+        nothing waits and nothing renders, or what renders is a first frame (compiling: nothing to keep up
+        with) or has taken over ``PACE_LIMIT``."""
+        if not self.worker.frame_pending:
+            return True
+        busy = self.worker.in_flight()
+        return busy is not None and (busy[2] or busy[1] > PACE_LIMIT)
+
+    def drag_scale(self) -> float:
+        """The fraction of each side to render drag frames at: 1 while full-size frames fit ``DRAG_BUDGET``."""
+        t = self.full_seconds
+        if t is None or t <= DRAG_BUDGET:
+            return 1.0
+        k = max(MIN_SCALE, (DRAG_BUDGET / t) ** 0.5)  # cost ~ pixels ~ side squared
+        return max(MIN_SCALE, int(k * 8) / 8)  # eighths: a few sizes, not a new one per frame
+
+    def needs_refine(self, dragging: bool) -> bool:
+        """The drag stopped and the software half shows (or renders) a reduced frame of the current scene."""
+        return not dragging and self.submitted == self.session.generation and self.submitted_scale != 1.0
+
+    def busy_status(self) -> tuple[float, bool] | None:
+        """``(seconds, first)`` of a software frame in flight for over ``BUSY_AFTER`` seconds, else None."""
+        busy = self.worker.in_flight()
+        if busy is None or busy[1] < BUSY_AFTER:
+            return None
+        return busy[1], busy[2]
+
+    def new_frame(self) -> bool:
+        """The worker has a frame that is not on screen yet (or a failure not reported yet)."""
+        f = self.worker.latest
+        return f is not None and f is not self.view.shown.soft and f is not self.reported
+
+    def textures(self) -> dict:
+        """What the compositor draws: name -> (texture, rows top-down)."""
+        shown, c = self.view.shown, self.compositor
+        out = {}
+        if c.texture("soft") is not None:
+            out["soft"] = (c.texture("soft"), True)
+        if self.gl_fbo is not None and shown.gl_error is None:
+            out["gl"] = (self.gl_fbo.color_attachments[0], False)
+        if c.texture("diff") is not None and shown.comparison_generation == shown.gl_generation:
+            out["diff"] = (c.texture("diff"), True)
+        return out
+
+    # -- the frame ---------------------------------------------------------------
+
+    def drain_gl_errors(self) -> None:
+        for _ in range(16):
+            if self.ctx.error == "GL_NO_ERROR":
+                return
+
+    def _framebuffer(self, size):
+        if self.gl_fbo is None or self.gl_fbo.size != tuple(size):
+            if self.gl_fbo is not None:
+                for a in (*self.gl_fbo.color_attachments, self.gl_fbo.depth_attachment):
+                    a.release()
+                self.gl_fbo.release()
+            self.gl_fbo = self.ctx.framebuffer(color_attachments=[self.ctx.texture(tuple(size), 4)],
+                                               depth_attachment=self.ctx.depth_renderbuffer(tuple(size)))
+        return self.gl_fbo
+
+    def update(self, urgent: bool = False, dragging: bool = False) -> None:
+        """Hand a changed scene to both paths, and take in a finished software frame.
+
+        ``urgent``: redraw GL now even within the throttle (a screenshot waits for it).
+        ``dragging``: a drag lasts; software frames may be reduced (:meth:`drag_scale`).
+        """
+        s, shown = self.session, self.view.shown
+        gen = s.generation
+        if self.submitted != gen or self.needs_refine(dragging):
+            scale = self.drag_scale() if dragging and not urgent else 1.0
+            scene = s.scene
+            if scale != 1.0:
+                w, h = scene.render.size
+                scene = scene.with_size(max(int(w * scale), 1), max(int(h * scale), 1))
+            self.worker.submit(gen, scene, scale=scale)
+            self.submitted, self.submitted_scale = gen, scale
+        now = time.perf_counter()
+        if shown.gl_generation != gen and (not self.interactive or now >= self._gl_next or urgent):
+            self.drain_gl_errors()
+            scene = s.scene
+            t0 = time.perf_counter()
+            try:
+                self.gl.draw(scene, self._framebuffer(scene.render.size))
+                self.ctx.finish()
+                shown.gl_seconds = time.perf_counter() - t0
+                shown.gl_times.append(shown.gl_seconds)
+                self._gl_next = time.perf_counter() + GL_THROTTLE * shown.gl_seconds
+                shown.gl_error = None
+            except Exception as e:  # never crash on a scene the GL path cannot draw: say so, keep going
+                shown.gl_error = f"OpenGL render failed: {e}"
+                s.report("error", shown.gl_error)
+                self.drain_gl_errors()
+            shown.gl_generation = gen
+        if self.new_frame():
+            frame = self.worker.latest
+            if frame.error:
+                self.reported = frame
+                s.report("error", frame.error)
+            else:
+                self.compositor.upload("soft", frame.image)
+                shown.soft = frame
+                if frame.first:
+                    shown.soft_first = frame  # includes compiling: not a frame time
+                else:
+                    shown.soft_times.append(frame.seconds)
+                    if frame.scale == 1.0:
+                        self.full_seconds = frame.seconds
+        shown.soft_busy = self.busy_status()
+        self._update_comparison()
+
+    def gl_image(self) -> np.ndarray | None:
+        """The GL framebuffer as ``(H, W, 4) uint8``, row 0 at the top."""
+        if self.gl_fbo is None:
+            return None
+        w, h = self.gl_fbo.size
+        return np.frombuffer(self.gl_fbo.read(components=4, alignment=1), np.uint8).reshape(h, w, 4)[::-1].copy()
+
+    def _update_comparison(self) -> None:
+        """Compare and build the heat map once per generation that both paths have finished."""
+        shown, v = self.view.shown, self.view
+        soft = shown.soft
+        if soft is None or soft.generation != shown.gl_generation or shown.comparison_generation == \
+                shown.gl_generation or shown.gl_error:
+            return
+        if not (v.auto_compare or v.layout == "difference"):
+            return
+        gl = self.gl_image()
+        if gl is None or gl.shape != soft.image.shape:
+            return
+        shown.comparison_generation = shown.gl_generation
+        if self.compare_images is not None:
+            try:
+                shown.comparison = self.compare_images(soft.image, gl, soft.scene)
+            except Exception as e:
+                shown.comparison = None
+                self.session.report("error", f"compare failed: {e}")
+        self.compositor.upload("diff", self.diff_image(soft.image, gl, to_unorm8(soft.scene.render.clear_color)))

@@ -1,0 +1,240 @@
+"""Scripted actions: tests, ``--frames`` runs and the panels' intents drive the viewer through one table.
+
+An action is a list, its name first, e.g. ``["drag", "left", 40, 10]`` (from
+the centre of the first image), ``["key", "W", "shift"]``, ``["shader", 0,
+"blinn_phong"]``, ``["param", 0, "shininess", 64]``, ``["set", "render.cull",
+"back"]``, ``["layout", "wipe"]``, ``["screenshot", "out/a.png"]``. For
+blending: ``["blend", "scene", "dst", "one"]``, ``["blend_override", 2,
+true]``, ``["blend", 2, "src", "one"]``, ``["blend_preset", "scene",
+"additive"]``, ``["wait_fragments"]`` (until the inspector's fragment list is
+that of the pixel under the cursor in the current scene), ``["fragment", 1]``
+(select one), ``["grid", "add", 16, 12]``, ``["wait_grid"]``, ``["grid_click",
+x, y]`` (grid-image pixels) and ``["dump", "out/state.json"]`` (what the
+inspector, the blend panel and the grid show, as JSON). :data:`HANDLERS` maps
+each name to a function ``(app, *args)``; :data:`ACTIONS` lists them.
+
+The :class:`ScriptRunner` runs one action per frame, unless a screenshot or a
+wait is pending; the panels' intents (:meth:`viewer.view.ViewState.intend`)
+run through :func:`run_action` at once.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections import deque
+from pathlib import Path
+
+from softrender.image_io import save_png
+
+from .. import blending
+from .. import grid as bgrid
+from ..fields import set_path
+from ..state import scene_for_file
+from . import keyboard
+
+WAIT_TIMEOUT = 90.0      # scripted waits (fragments, grid) give up after this long
+
+
+def _drag(app, button, dx, dy, steps=4):
+    r = app.view.placements[0].rect
+    x0, y0 = r.x + r.w / 2, r.y + r.h / 2
+    _drag_from(app, button, x0, y0, x0 + float(dx), y0 + float(dy), steps)
+
+
+def _drag_from(app, button, x0, y0, x1, y1, steps=4):
+    x0, y0, x1, y1, steps = float(x0), float(y0), float(x1), float(y1), int(steps)
+    cc = app.camera
+    cc.cursor_moved(x0, y0)
+    cc.mouse_button(button, True, x0, y0)
+    for k in range(1, steps + 1):
+        cc.cursor_moved(x0 + (x1 - x0) * k / steps, y0 + (y1 - y0) * k / steps)
+    cc.mouse_button(button, False, x1, y1)
+
+
+def _select(app, what, index):
+    if what == "light":
+        app.session.selected_light = int(index)
+    else:
+        app.session.selected_object = int(index)
+
+
+def _flip(app, *args):
+    v = app.view
+    v.flip_auto = False
+    v.flip_shows_gl = bool(args[0]) if args else not v.flip_shows_gl
+
+
+def _wait_fragments(app):
+    if app.view.inspector.pixel is None:
+        app.session.report("error", "script: wait_fragments: the cursor is over no image pixel")
+    else:
+        app.script.wait_until(app.inspector.current, "the pixel inspector's fragments")
+
+
+def _grid(app, *args):
+    app.grid.start(args[0] if args else None, (int(args[1]), int(args[2])) if len(args) > 2 else None)
+
+
+def _set_view(attr, convert, default=None):
+    def handler(app, *args):
+        setattr(app.view, attr, convert(args[0]) if args else default)
+    return handler
+
+
+def _set_inspector(attr, convert, default=None):
+    def handler(app, *args):
+        setattr(app.view.inspector, attr, convert(args[0]) if args else default)
+    return handler
+
+
+HANDLERS = {
+    "drag": _drag,
+    "drag_from": _drag_from,
+    "mouse": lambda app, x, y: app.camera.cursor_moved(float(x), float(y)),
+    "scroll": lambda app, steps: app.camera.scrolled(float(steps)),
+    "key": lambda app, name, *mods: keyboard.press(app, name, shift="shift" in mods, ctrl="ctrl" in mods),
+    "layout": lambda app, name: app.set_layout(name),
+    "shader": lambda app, i, name: app.session.set_shader(int(i), name),
+    "param": lambda app, i, name, value: app.session.set_param(int(i), name, value),
+    "set": lambda app, path, value: app.session.edit(lambda sc: set_path(sc, path, value), f"set {path}"),
+    "select": _select,
+    "target": lambda app, target: setattr(app.view, "target", target),
+    "open": lambda app, path: app.session.open(path),
+    "save": lambda app, *path: app.session.save(path[0] if path else None),
+    "reload": lambda app: app.session.reload(),
+    "split": _set_view("split", float),
+    "flip": _flip,
+    "add_light": lambda app, kind: app.session.add_light(kind),
+    "remove_light": lambda app, i: app.session.remove_light(int(i)),
+    "expand_panels": _set_view("expand_panels", bool, True),
+    "wait": lambda app, n: setattr(app.script, "frames_to_wait", int(n)),
+    "screenshot": lambda app, path: app.shots.request(path),
+    "blend": lambda app, target, name, value: blending.set_blend(app.session, target, name, value),
+    "blend_override": lambda app, i, *on: blending.set_override(app.session, int(i), bool(on[0]) if on else True),
+    "blend_preset": lambda app, target, name: blending.apply_preset(app.session, target, name),
+    "fragment": _set_inspector("selected_fragment", int),
+    "pin": _set_inspector("pinned", bool, True),
+    "wait_fragments": _wait_fragments,
+    "grid": _grid,
+    "grid_cancel": lambda app: app.grid.cancel(),
+    "wait_grid": lambda app: app.script.wait_until(lambda: not app.grid.running, "the blend grid"),
+    "grid_click": lambda app, x, y: app.grid.click(float(x), float(y)),
+    "dump": lambda app, path: dump(app, path),
+    "scroll_sidebar": _set_view("sidebar_scroll", float),  # pixels; -1: to the bottom
+}
+ACTIONS = tuple(HANDLERS)
+
+
+def run_action(app, action) -> None:
+    """Run one action now."""
+    name, args = action[0], list(action[1:])
+    handler = HANDLERS.get(name)
+    if handler is None:
+        app.session.report("error", f"unknown script action {name!r}; valid: {', '.join(ACTIONS)}")
+        return
+    handler(app, *args)
+
+
+class ScriptRunner:
+    """The queue of scripted actions and the waits between them."""
+
+    def __init__(self, app):
+        self.app = app
+        self.queue: deque = deque()
+        self.frames_to_wait = 0
+        self.until = None               # (predicate, deadline, what): a scripted wait for a condition
+
+    def extend(self, actions) -> None:
+        self.queue.extend(actions)
+
+    @property
+    def busy(self) -> bool:
+        """Actions or waits remain."""
+        return bool(self.queue) or self.frames_to_wait > 0 or self.until is not None
+
+    def wait_until(self, predicate, what: str) -> None:
+        self.until = (predicate, time.monotonic() + WAIT_TIMEOUT, what)
+
+    def step(self) -> None:
+        """Run the next action, unless a screenshot or a wait is still pending."""
+        app = self.app
+        if app.shots.pending:
+            return
+        if self.frames_to_wait > 0:
+            self.frames_to_wait -= 1
+            return
+        if self.until is not None:
+            predicate, deadline, what = self.until
+            if predicate():
+                self.until = None
+            elif time.monotonic() > deadline:
+                self.until = None
+                app.session.report("error", f"script: gave up waiting for {what} after {WAIT_TIMEOUT:.0f} s")
+            else:
+                return
+        if not self.queue or not app.view.placements:  # mouse actions need the images' places
+            return
+        run_action(app, list(self.queue.popleft()))
+
+
+# -- what the inspector, the blend panel and the grid show, for scripts ------------------
+
+
+def state_dump(app) -> dict:
+    """The blend-related state the panels show, as plain values."""
+    s, v = app.session, app.view
+    sc = s.scene
+    st = v.inspector
+    f = st.fragments
+    out = {"generation": s.generation, "inspect_at": list(st.inspect_at) if st.inspect_at else None,
+           "fragments": None, "fragments_error": st.fragments_error, "selected_fragment": None,
+           "selected_equation": None, "soft_pixel": None,
+           "blend": {"scene": blending.equation_lines(sc.render.blend), "object_index": None,
+                     "object_override": None, "object": None},
+           "grid": None}
+    if f is not None:
+        out["fragments"] = {"col": f.col, "row": f.row, "generation": f.generation, "opaque": list(f.opaque),
+                            "final": list(f.final), "steps": f.rows()}
+        if f.steps:
+            k = min(st.selected_fragment, len(f.steps) - 1)
+            out["selected_fragment"] = k
+            out["selected_equation"] = list(f.steps[k].equation)
+        soft = v.shown.soft
+        if soft is not None and soft.image is not None and soft.generation == f.generation:
+            out["soft_pixel"] = [int(x) for x in soft.image[f.row, f.col]]
+    if sc.objects:
+        i = min(s.selected_object, len(sc.objects) - 1)
+        o = sc.objects[i]
+        out["blend"].update(object_index=i, object_override=o.blend is not None,
+                            object=blending.equation_lines(blending.effective_blend(sc, i)))
+    job = v.grid.job
+    if job is not None:
+        g = v.grid.done
+        cell = bgrid.current_cell(sc.render.blend, g.equation) if g is not None else None
+        out["grid"] = {"state": job.state, "done": job.done, "total": bgrid.TOTAL, "error": job.error,
+                       "equation": job.equation, "cell": list(job.cell),
+                       "shape": list(g.image.shape) if g is not None else None,
+                       "differing": g.differing if g is not None else None,
+                       "selected": list(bgrid.pair(*cell)) if cell is not None else None,
+                       "selected_equation": blending.equation_lines(sc.render.blend) if cell is not None
+                       else None}
+    return out
+
+
+def dump(app, path: str) -> None:
+    """Write :func:`state_dump` to ``path`` (JSON), the scene to ``PATH-scene.toml`` and the grid image
+    (if any) to ``PATH-grid.png``."""
+    from softrender import save_scene
+
+    p = Path(path)
+    stem = p.with_suffix("")
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text(json.dumps(state_dump(app), indent=1))
+        scene_path = Path(f"{stem}-scene.toml")
+        save_scene(scene_for_file(app.session.scene, scene_path), scene_path)
+        if app.view.grid.done is not None:
+            save_png(f"{stem}-grid.png", app.view.grid.done.image)
+    except (OSError, TypeError, ValueError) as e:
+        app.session.report("error", f"dump {path} failed: {e}")

@@ -1,0 +1,136 @@
+"""The view's state as data: what the window shows and how, apart from the scene (no GL, no window, no imgui).
+
+The scene under edit is the :class:`viewer.state.Session`'s. Everything else
+the interface holds is here, in plain dataclasses grouped by concern:
+:class:`ViewState` (layout, keyboard target, steps, panels shown) holds one
+:class:`Shown` (the frames on screen and their times), one
+:class:`InspectorState`, one :class:`GridState` and one :class:`PanelState`
+(text typed in the panels, lists they cache). The controllers
+(:mod:`viewer.controllers`) change these; the panels (:mod:`viewer.panels`)
+read them, change the view's own choices (a layout, a checkbox) and record
+*intents*, the script actions (:mod:`viewer.controllers.script`) that the
+application runs after the panels, e.g. ``["open", PATH]`` or ``["key", "R"]``.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+SIDEBAR_W = 390   # framebuffer pixels: the side panel
+STATUS_H = 74     # framebuffer pixels: the status area under the images (3 lines)
+
+
+def _times(n: int = 30):
+    return field(default_factory=lambda: deque(maxlen=n))
+
+
+@dataclass
+class Shown:
+    """The two renders on screen, their comparison, and the frame times.
+
+    Attributes
+    ----------
+    soft : SoftFrame or None, the software frame on screen
+    soft_times : seconds of the last software frames (first frames of a kernel configuration excluded)
+    soft_first : SoftFrame or None, the last first frame of a kernel configuration (its time includes compiling)
+    soft_busy : (seconds, first) or None, the frame the worker is rendering, when it has taken over a second
+    gl_generation : int, the session generation the GL framebuffer shows
+    gl_seconds, gl_times : the last and recent GL frame times
+    gl_error : str or None, why the last GL render failed
+    comparison : Comparison or None; comparison_generation its generation
+    can_compare : bool, softrender.compare is there
+    ui_times : seconds of work per interface frame; ui_intervals: seconds between frames
+    """
+
+    soft: object = None
+    soft_times: deque = _times()
+    soft_first: object = None
+    soft_busy: tuple | None = None
+    gl_generation: int = -1
+    gl_seconds: float | None = None
+    gl_times: deque = _times()
+    gl_error: str | None = None
+    comparison: object = None
+    comparison_generation: int = -1
+    can_compare: bool = True
+    ui_times: deque = _times(120)
+    ui_intervals: deque = _times(120)
+
+
+@dataclass
+class InspectorState:
+    """The pixel under the cursor, both ways, and the fragment list of the inspected pixel."""
+
+    pixel: object = None                # PixelProbe under the cursor
+    fragments: object = None            # FragmentList shown
+    fragments_error: str | None = None
+    selected_fragment: int = 0
+    pinned: bool = False                # keep the inspected pixel while the cursor moves
+    inspect_at: tuple | None = None     # (col, row) whose fragments are listed
+
+
+@dataclass
+class GridState:
+    """The blend grid: the job running (or the last one), the last finished one, what the next one computes."""
+
+    job: object = None                  # GridJob running (or the last one)
+    done: object = None                 # the last finished GridJob with an image
+    equation: str = "add"
+    cell: tuple = (32, 24)
+    show: bool = False                  # the grid window
+    window_rect: tuple | None = None    # where it was last frame (framebuffer pixels), None when hidden
+    texture: object = None              # the GL texture of ``done.image`` (for the grid window)
+
+
+@dataclass
+class PanelState:
+    """What the panels keep between frames: typed text, the dismissed error, lists listed now and then."""
+
+    open_path: str = ""
+    save_path: str = ""
+    dismissed: object = None            # the error message whose banner was dismissed
+    new_light: int = 1                  # the kind the "add light" button adds
+    scene_files: list = field(default_factory=list)
+    scene_files_t: float = -1e9
+    resolved: dict = field(default_factory=dict)
+    grid_key: tuple = (None, None)      # (generation, bgrid.scene_key of that scene)
+    rects: dict = field(default_factory=dict)   # slider path -> (x0, y0, x1, y1) last drawn (imgui coordinates)
+
+
+@dataclass
+class ViewState:
+    """How the window shows the session, and what it shows now."""
+
+    layout: str = "side_by_side"
+    split: float = 0.5                  # the wipe line, as a fraction of the image's width
+    flip_shows_gl: bool = False
+    flip_auto: bool = True
+    flip_every: int = 30                # frames
+    target: str = "camera"              # what the keys move
+    move_fraction: float = 0.05         # keyboard translation step, as a fraction of the camera's distance
+    angle_step: float = 5.0             # keyboard rotation step, degrees
+    show_help: bool = False
+    show_sidebar: bool = True
+    expand_panels: bool = False         # open every panel section (scripts and tests)
+    sidebar_scroll: float | None = None  # scroll the side panel to this (scripts: screenshots of its lower panels)
+    auto_compare: bool = True
+    quit: bool = False
+    # what is on screen
+    placements: list = field(default_factory=list)
+    cursor: tuple = (-1.0, -1.0)        # framebuffer pixels
+    pixel_ratio: float = 1.0            # framebuffer pixels per screen coordinate
+    frame_index: int = 0
+    title: str = ""
+    shown: Shown = field(default_factory=Shown)
+    inspector: InspectorState = field(default_factory=InspectorState)
+    grid: GridState = field(default_factory=GridState)
+    panel: PanelState = field(default_factory=PanelState)
+    intents: list = field(default_factory=list)   # script actions recorded by the panels, run after them
+
+    def intend(self, *action) -> None:
+        """Record a script action for the application to run once the panels are done."""
+        self.intents.append(list(action))
+
+    def placement_at(self, x: float, y: float):
+        return next((p for p in self.placements if p.rect.contains(x, y)), None)
