@@ -6,7 +6,7 @@
     softrender compare SCENE [--out DIR] [--size WxH]
     softrender bench [--scenes cube,torus,helix] [--size 800x600] [--seconds S]
     softrender export SCENE OUT.(dae|gltf|glb)
-    softrender view [SCENE] [--frames N] [--screenshot OUT.png]
+    softrender view [SCENE] [--frames N] [--screenshot OUT.png] [--bench SECONDS]
     softrender pack --task N [--variant POINT=NAME ...] -o DIR  |  softrender pack --check DIR
 
 ``render``, ``compare`` and ``view`` take ``--shader-module FILE.py`` (repeatable):
@@ -184,7 +184,7 @@ def cmd_view(args) -> int:
     except ImportError as e:
         print(f"softrender: error: the viewer needs its extras (pip install -e '.[viewer]'): {e}", file=sys.stderr)
         return 2
-    return run(args.scene, frames=args.frames, screenshot=args.screenshot, size=args.size)
+    return run(args.scene, frames=args.frames, screenshot=args.screenshot, size=args.size, bench=args.bench)
 
 
 def _shader_module_option(parser) -> None:
@@ -259,6 +259,10 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--frames", type=int, help="render this many frames, then exit")
     v.add_argument("--screenshot", help="with --frames: write the window to this PNG before exiting")
     v.add_argument("--size", type=_size, help="WIDTHxHEIGHT of the renders, overrides the scene's size")
+    v.add_argument("--bench", type=_seconds, metavar="SECONDS",
+                   help="measure the viewer: a scripted orbit drag of SECONDS and a slider change in the real "
+                        "window, then one JSON line (software_fps, max_edits_behind, slider_latency_ms, "
+                        "interface_fps, idle_cpu, first_frame_s)")
     _shader_module_option(v)
     v.set_defaults(func=cmd_view)
     return p
