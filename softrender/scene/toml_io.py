@@ -29,9 +29,9 @@ from typing import Any
 from softrender.errors import SceneError
 from softrender.image_io import atomic_write_bytes
 from softrender.scene.blend import EQUATIONS, FACTORS, BlendState
-from softrender.scene.model import (BLEND_KEYS, CAMERA_KEYS, CULL_MODES, LIGHT_KINDS, OBJECT_KEYS, RENDER_KEYS,
-                                    RENDER_MODES, TOLERANCE_KEYS, TOP_KEYS, Camera, Light, Object, RenderState, Scene,
-                                    Tolerance)
+from softrender.scene.model import (BLEND_KEYS, CAMERA_KEYS, CAMERA_RANGES, CULL_MODES, LIGHT_KINDS, OBJECT_KEYS,
+                                    RENDER_KEYS, RENDER_MODES, TOLERANCE_KEYS, TOP_KEYS, Camera, Light, Object,
+                                    RenderState, Scene, Tolerance)
 
 # ---------------------------------------------------------------------------
 # Strict reading
@@ -207,8 +207,8 @@ def _read_camera(t: Table) -> Camera:
         eye=t.vector("eye", d.eye, 3),
         target=t.vector("target", d.target, 3),
         up=t.vector("up", d.up, 3),
-        fov_y=t.number("fov_y", d.fov_y, 0.0, 180.0, lo_open=True, hi_open=True),
-        near=t.number("near", d.near, 0.0, lo_open=True),
+        fov_y=t.number("fov_y", d.fov_y, *CAMERA_RANGES["fov_y"]),
+        near=t.number("near", d.near, *CAMERA_RANGES["near"]),
         far=t.number("far", d.far),
     )
     if c.far <= c.near:
