@@ -187,3 +187,13 @@ def test_the_scene_model_imports_without_the_renderer():
                          env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == [], out.stdout
+
+
+def test_the_package_keeps_its_api():
+    """``softrender``'s names load on first use (so that the scene model imports alone): every one resolves."""
+    import softrender
+
+    for name in softrender.__all__:
+        assert getattr(softrender, name) is not None, name
+    assert set(softrender.__all__) <= set(dir(softrender))
+    from softrender import load_scene, render  # noqa: F401 - the from-import form works too

@@ -15,7 +15,8 @@ then, four values are kept as the file gave them:
 - ``Object.alpha_mode`` (the shader says which modes it has).
 
 ``softrender.load_scene`` (``softrender.resolve.load_scene``) is :func:`read_scene_file` then
-``resolve_scene``: use it, not these, to get a scene ready to render.
+``resolve_scene``: use it, not these, to get a scene ready to render. Each step stops at its first
+problem, so in a file with several, those this step finds are reported before the registries' ones.
 """
 
 from __future__ import annotations
