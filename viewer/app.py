@@ -151,7 +151,8 @@ class App:
         imgui.backends.opengl3_init("#version 330")
         self._key_names = {getattr(glfw, f"KEY_{n}"): n for n in KEY_NAMES}
         glfw.set_window_refresh_callback(self.window, lambda *a: self.touch())
-        glfw.set_framebuffer_size_callback(self.window, lambda *a: self.touch())
+        glfw.set_framebuffer_size_callback(self.window, self._on_resize)
+        glfw.set_window_size_callback(self.window, self._on_resize)
 
         self.compositor = Compositor(self.ctx)
         self.worker = SoftWorker(on_done=glfw.post_empty_event)  # wakes the loop when a frame is done
@@ -204,8 +205,13 @@ class App:
 
     # -- geometry ------------------------------------------------------------
 
+    def _on_resize(self, *args) -> None:
+        self._fb_size = None  # asked again at the next frame
+        self.touch()
+
     def _query_sizes(self) -> None:
-        """Ask the window system once per frame (each query is a round trip to the X server)."""
+        """Ask the window system for the sizes (each query is a round trip to the X server): at the first
+        frame and after a resize, which GLFW reports through callbacks."""
         fw, fh = self.glfw.get_framebuffer_size(self.window)
         ww, _ = self.glfw.get_window_size(self.window)
         self._fb_size = (max(int(fw), 1), max(int(fh), 1))
@@ -307,7 +313,8 @@ class App:
         if self._last_frame_t is not None:
             v.shown.ui_intervals.append(t_start - self._last_frame_t)
         self._last_frame_t = t_start
-        self._query_sizes()
+        if self._fb_size is None:
+            self._query_sizes()
 
         s.poll_file()
         self.script.step()

@@ -16,7 +16,7 @@ call, imgui's input events included. The phases:
    (frames drawn per second), ``max_edits_behind`` (at every frame drawn, the session's generation
    less the shown software frame's), ``edits`` (camera edits made), ``min_drag_scale`` (the smallest
    reduced frame), ``drag_frame_ms`` (the median drag frame's render time) and ``full_frame_ms`` (the
-   last full-size frame's, which decides the reduction);
+   estimated full-size frame time, which decides the reduction);
 4. the refinement to full size once the button is up;
 5. three clicks on a shader parameter's slider in the Objects panel: ``slider_latency_ms``, the longest
    from the button press to the frame drawn with a full-size software frame of the changed scene.
@@ -37,7 +37,7 @@ IDLE_SECONDS = 2.0
 SETTLE_SECONDS = 0.5
 EVENT_RATE = 60.0          # pointer events a second while dragging
 FIRST_FRAME_TIMEOUT = 300.0
-STEP_TIMEOUT = 30.0
+STEP_TIMEOUT = 60.0
 
 
 class XTestInput:

@@ -34,7 +34,6 @@ GL_THROTTLE = 3.0   # interactive: after a GL redraw taking t, the next waits t 
 DRAG_BUDGET = 1.0 / 20.0   # seconds a software frame may take while dragging before drag frames shrink
 MIN_SCALE = 0.25           # the smallest reduced frame, per side
 BUSY_AFTER = 1.0           # seconds after which the pane says that the software frame is still coming
-PACE_LIMIT = 0.5           # a drag waits for the worker at most this long per edit (then applies anyway)
 
 
 def compare_functions():
@@ -74,7 +73,7 @@ class Renderers:
         self.gl_fbo = None
         self.submitted = -1             # the generation last handed to the worker
         self.submitted_scale = 1.0      # and at what fraction of its size
-        self.full_seconds = None        # the last full-size software frame's time (not a first frame)
+        self.full_seconds = None        # what a full-size software frame takes, from the last frame's time
         self.reported = None            # the last failed SoftFrame whose error was reported
         self._gl_next = 0.0             # earliest time for the next GL redraw (interactive throttle)
         self.compare_images, self.diff_image = compare_functions()
@@ -90,12 +89,12 @@ class Renderers:
 
     def can_take_edit(self) -> bool:
         """The worker can take another edit without the software half falling more than one edit behind:
-        nothing waits and nothing renders, or what renders is a first frame (compiling: nothing to keep up
-        with) or has taken over ``PACE_LIMIT``."""
+        nothing waits and nothing renders, or what renders is the first frame of its configuration
+        (compiling, for seconds: the GL half keeps following the drag meanwhile)."""
         if not self.worker.frame_pending:
             return True
         busy = self.worker.in_flight()
-        return busy is not None and (busy[2] or busy[1] > PACE_LIMIT)
+        return busy is not None and busy[2]
 
     def drag_scale(self) -> float:
         """The fraction of each side to render drag frames at: 1 while full-size frames fit ``DRAG_BUDGET``."""
@@ -158,14 +157,7 @@ class Renderers:
         """
         s, shown = self.session, self.view.shown
         gen = s.generation
-        if self.submitted != gen or self.needs_refine(dragging):
-            scale = self.drag_scale() if dragging and not urgent else 1.0
-            scene = s.scene
-            if scale != 1.0:
-                w, h = scene.render.size
-                scene = scene.with_size(max(int(w * scale), 1), max(int(h * scale), 1))
-            self.worker.submit(gen, scene, scale=scale)
-            self.submitted, self.submitted_scale = gen, scale
+        self.submit(urgent, dragging)
         now = time.perf_counter()
         if shown.gl_generation != gen and (not self.interactive or now >= self._gl_next or urgent):
             self.drain_gl_errors()
@@ -193,12 +185,28 @@ class Renderers:
                 shown.soft = frame
                 if frame.first:
                     shown.soft_first = frame  # includes compiling: not a frame time
+                    if self.full_seconds is None:
+                        self.full_seconds = frame.seconds  # an overestimate until a frame without compiling
                 else:
                     shown.soft_times.append(frame.seconds)
-                    if frame.scale == 1.0:
-                        self.full_seconds = frame.seconds
+                    # cost ~ pixels: a reduced frame's time over its area fraction estimates a full one
+                    # (an overestimate where a frame's fixed cost dominates: smaller frames, never slower)
+                    self.full_seconds = frame.seconds / frame.scale ** 2
         shown.soft_busy = self.busy_status()
         self._update_comparison()
+
+    def submit(self, urgent: bool = False, dragging: bool = False) -> None:
+        """Hand the scene to the software worker if it changed (or needs refining); see :meth:`update`."""
+        s = self.session
+        gen = s.generation
+        if self.submitted != gen or self.needs_refine(dragging):
+            scale = self.drag_scale() if dragging and not urgent else 1.0
+            scene = s.scene
+            if scale != 1.0:
+                w, h = scene.render.size
+                scene = scene.with_size(max(int(w * scale), 1), max(int(h * scale), 1))
+            self.worker.submit(gen, scene, scale=scale)
+            self.submitted, self.submitted_scale = gen, scale
 
     def gl_image(self) -> np.ndarray | None:
         """The GL framebuffer as ``(H, W, 4) uint8``, row 0 at the top."""
