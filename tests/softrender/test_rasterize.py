@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
+import numba
 import numpy as np
 import pytest
 
+import softrender
 from softrender.pipeline.rasterize import VisibilityBuffer, rasterize_fill, rasterize_reference
 from softrender.pipeline.viewport import FIXED_ONE, ScreenTriangles, signed_area2
 
@@ -98,12 +101,24 @@ sys.stdout.buffer.write(img.tobytes())
 """
 
 
+def render_with_threads(n: int, path) -> bytes:
+    """The frame's bytes rendered with ``n`` threads: in this process where numba has that many (quick: the kernels
+    are already loaded), else in a fresh one started with two."""
+    if n <= numba.config.NUMBA_NUM_THREADS:
+        before = numba.get_num_threads()
+        try:
+            numba.set_num_threads(n)
+            return softrender.render(softrender.load_scene(path)).tobytes()
+        finally:
+            numba.set_num_threads(before)
+    return subprocess.run([sys.executable, "-c", SCRIPT, str(n), str(path)], capture_output=True, check=True,
+                          env={**os.environ, "NUMBA_NUM_THREADS": "2"}).stdout
+
+
 @pytest.mark.parametrize("scene", ["overlap", "shared_edges_flat", "lines", "transparency_helix",
                                    "transparency_intersecting"])
 def test_same_image_whatever_the_number_of_threads(scene):
     from support import SCENES
 
-    out = [subprocess.run([sys.executable, "-c", SCRIPT, str(n), str(SCENES / f"{scene}.toml")],
-                          capture_output=True, check=True,
-                          env={**__import__("os").environ, "NUMBA_NUM_THREADS": "2"}).stdout for n in (1, 2)]
+    out = [render_with_threads(n, SCENES / f"{scene}.toml") for n in (1, 2)]
     assert len(out[0]) > 0 and out[0] == out[1]
