@@ -30,6 +30,14 @@ def cli(*args, cwd=ROOT):
     return subprocess.run([sys.executable, "-m", "softrender_tools.cli", *args], capture_output=True, text=True, cwd=cwd)
 
 
+def cli_here(capsys, *args) -> tuple[int, str]:
+    """``softrender_tools.cli.main(args)`` in this process (no interpreter start): (exit status, stderr)."""
+    from softrender_tools.cli import main
+
+    rc = main(list(args))
+    return rc, capsys.readouterr().err
+
+
 def env_for(folder: Path) -> dict:
     return {**os.environ, "PYTHONPATH": str(folder), "NUMBA_CACHE_DIR": str(folder / ".numba-cache")}
 
@@ -89,22 +97,23 @@ def test_the_handout_imports_and_fails_only_its_task_s_tests(handout):
     (["--task", "1", "--variant", "shading=x"], "the form is POINT=NAME"),
     (["--task", "1"], "needs --task N and -o DIR"),
 ])
-def test_bad_selections_are_exit_2_and_write_nothing(args, message, tmp_path):
+def test_bad_selections_are_exit_2_and_write_nothing(args, message, tmp_path, capsys):
+    """In this process; test_an_existing_folder_is_refused sees a real process's exit status."""
     out = tmp_path / "h"
-    r = cli("pack", *args, *([] if args == ["--task", "1"] else ["-o", str(out)]))
-    assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr, r.stderr
+    rc, err = cli_here(capsys, "pack", *args, *([] if args == ["--task", "1"] else ["-o", str(out)]))
+    assert rc == 2 and message in err and "Traceback" not in err, err
     assert not out.exists()
     assert not list(tmp_path.glob(".handout-*"))
     if "no_such_line" in args[-1]:
         for n in variants.names("line"):
-            assert n in r.stderr
+            assert n in err
 
 
 def test_an_existing_folder_is_refused(tmp_path):
     (tmp_path / "h").mkdir()
     (tmp_path / "h" / "x").write_text("mine")
     r = cli("pack", "--task", "2", "-o", str(tmp_path / "h"))
-    assert r.returncode == 2 and "must not exist" in r.stderr
+    assert r.returncode == 2 and "must not exist" in r.stderr and "Traceback" not in r.stderr
     assert [p.name for p in (tmp_path / "h").iterdir()] == ["x"]
 
 
