@@ -8,6 +8,22 @@ import os
 import pytest
 
 from support import MODELS, OUTPUT, ROOT, SCENES, assert_matches_gl, dump_images  # noqa: F401
+from support import start_kernel_warmer, stop_kernel_warmer
+
+
+def pytest_sessionstart(session):
+    start_kernel_warmer()  # only on an empty kernel cache (a clean clone); see support.py
+
+
+def pytest_sessionfinish(session):
+    stop_kernel_warmer()
+
+
+def pytest_collection_modifyitems(config, items):
+    """The viewer under Xvfb is a fresh Python (imports, kernels, a window) per test: labelled slow (they still run)."""
+    for item in items:
+        if "viewer_runner" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.slow)
 
 
 def _gl_problem() -> str | None:

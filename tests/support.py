@@ -39,3 +39,62 @@ def assert_matches_gl(scene, name: str, soft=None):
         folder = dump_images(name, soft, ref, scene)
         pytest.fail(f"{name}: {result.summary()}; images in {folder}", pytrace=False)
     return result
+
+
+# -- the compiled-kernel cache, warmed beside the suite ------------------------------------------------------------
+#
+# numba compiles each kernel on first use, single-threaded, and caches it beside the sources (``cache=True``), so a
+# clean clone spends minutes of the run compiling, on one core. When the cache is empty, the session starts one
+# more Python that renders every scene in ``scenes/`` at 64 x 48 (kernel signatures depend on types, not sizes)
+# in the reverse of the suite's order: it compiles on the second core what the suite reaches late, and the suite
+# then loads those kernels from the cache instead of compiling them. It only writes the cache the suite writes
+# anyway, so no image changes; ``SOFTRENDER_TEST_WARMUP=0`` switches it off.
+
+WARM = """
+import sys
+from softrender import load_scene, render
+for path in sys.argv[1:]:
+    render(load_scene(path).with_size(64, 48))
+"""
+
+_warmer = None
+
+
+def kernel_cache_is_empty() -> bool:
+    """No numba index file where this checkout's kernels are cached (a clean clone)."""
+    import os
+
+    where = Path(os.environ["NUMBA_CACHE_DIR"]) if os.environ.get("NUMBA_CACHE_DIR") else ROOT / "softrender"
+    return not any(where.rglob("*.nbi"))
+
+
+def start_kernel_warmer() -> None:
+    """Start the warming process (once, in the main process, and only on an empty cache)."""
+    import os
+    import subprocess
+    import sys
+
+    global _warmer
+    if _warmer is not None or os.environ.get("SOFTRENDER_TEST_WARMUP") == "0" or not kernel_cache_is_empty():
+        return
+    scenes = sorted(SCENES.glob("*.toml"), reverse=True)  # the suite meets the scenes' kernels roughly in order
+    _warmer = subprocess.Popen([sys.executable, "-c", WARM, *map(str, scenes)], cwd=ROOT,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def wait_for_kernel_warmer() -> None:
+    """Let the warming process finish: for tests that watch the cache."""
+    global _warmer
+    if _warmer is not None:
+        _warmer.wait()
+        _warmer = None
+
+
+def stop_kernel_warmer() -> None:
+    """End the warming process at the end of the session (a short run does not wait for it; numba writes each cache
+    file whole, by renaming a finished temporary file, so stopping it leaves no broken entry)."""
+    global _warmer
+    if _warmer is not None:
+        _warmer.terminate()
+        _warmer.wait()
+        _warmer = None

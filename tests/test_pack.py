@@ -74,6 +74,7 @@ def test_the_algorithms_not_chosen_are_gone_without_a_trace(handout):
     assert f'line = "{LINE}"' in info and "task = 1" in info
 
 
+@pytest.mark.slow  # the handout compiles its own kernels (its own sources, its own cache)
 def test_the_handout_imports_and_fails_only_its_task_s_tests(handout):
     r = subprocess.run([sys.executable, "-c", "import softrender; from softrender.algorithms import variants; "
                         "print(softrender.__file__, variants.names('line'))"],
@@ -144,6 +145,7 @@ def test_every_marker_of_the_project_belongs_to_a_task_and_every_task_has_code_a
         assert any(b.algorithm == (point, name) for b in course.blocks), f"{point}={name} has no marked code"
 
 
+@pytest.mark.slow  # two gradings, each a pytest and a render in the handout
 def test_check_grades_the_handout_before_and_after_it_is_written(handout):
     """Run last on the module's handout (in place, so that its compiled kernels are reused)."""
     info = (handout / pack.HANDOUT_FILE).read_text()

@@ -26,6 +26,7 @@ def test_switched_off_by_the_variable(monkeypatch):
 
 
 @glibc
+@pytest.mark.slow  # two fresh processes: the setting takes effect at import
 def test_a_frame_reuses_the_previous_frames_memory():
     """After the first frames, rendering the transparent cube again takes (almost) no new pages from the kernel;
     with the setting off it takes thousands a frame."""
