@@ -30,12 +30,15 @@ reference, and the tests hold the two together.
 
 from __future__ import annotations
 
+import importlib.util
 from dataclasses import dataclass
+from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
 
-from softrender.shading.lighting import BLINN, LAMBERT, LIGHT_DIRECTIONAL, LIGHT_POINT, light_points, light_table, with_alpha
+from softrender.errors import SceneError
+from softrender.shading.lighting import BLINN, FRAGMENT_LIT, FRAGMENT_UNLIT, LAMBERT, LIGHT_DIRECTIONAL, LIGHT_POINT, light_points, light_table, with_alpha
 from softrender.transform import look_at, model_matrix, normal_matrix, perspective
 
 MAX_LIGHTS = 16  # the GLSL twins size their light arrays with this
@@ -110,6 +113,9 @@ class Shader:
     texture_slots: ClassVar[tuple[str, ...]] = ()  # texture slots, set under [objects.textures]
     needs_uvs: ClassVar[bool] = False            # its meshes need UVs (when it has a texture bound)
     quad: ClassVar[bool] = False                 # fragment() also gets v["quad"] (see pipeline.shade)
+    # The compiled fragment function that computes what fragment() does, for the fused path (pipeline.fused):
+    # lighting.FRAGMENT_UNLIT or FRAGMENT_LIT; None: fragment() on arrays only.
+    fused: ClassVar[int | None] = None
 
     def extra_uniforms(self, scene, obj) -> dict:
         """Uniforms beyond the common ones and the declared params and choices (textures, ...); by GLSL name."""
@@ -184,8 +190,6 @@ def light_uniforms(scene) -> dict:
         colors.append(c)
     n = len(types)
     if n > MAX_LIGHTS:
-        from softrender.errors import SceneError
-
         raise SceneError(f"at most {MAX_LIGHTS} directional and point lights are supported, got {n}",
                          scene.path, "lights")
     pad = lambda rows: np.array(list(rows) + [(0.0, 0.0, 0.0)] * (MAX_LIGHTS - n), np.float32).reshape(MAX_LIGHTS, 3)
@@ -319,6 +323,7 @@ class ColorShader(Shader):
     name = "color"
     doc = "Unlit: the base colour times the vertex colour."
     varyings = (("color", 3),)
+    fused = FRAGMENT_UNLIT
 
     def vertex(self, u, mesh):
         _, _, color, clip = _vertex_common(u, mesh)
@@ -352,6 +357,7 @@ class _Gouraud(Shader):
 
     varyings = (("color", 3),)
     model: ClassVar[int] = LAMBERT
+    fused = FRAGMENT_UNLIT
 
     def vertex(self, u, mesh):
         world, n, color, clip = _vertex_common(u, mesh)
@@ -366,6 +372,7 @@ class _Phong(Shader):
 
     varyings = (("world", 3), ("normal", 3), ("color", 3))
     model: ClassVar[int] = LAMBERT
+    fused = FRAGMENT_LIT  # light() is light_points, which runs lighting.light_one per fragment
 
     def vertex(self, u, mesh):
         world, n, color, clip = _vertex_common(u, mesh)
@@ -465,11 +472,6 @@ def load_shader_module(path) -> tuple[str, ...]:
         When the file is missing, not a ``.py`` file, fails to import, or
         registers no shader (key ``--shader-module``).
     """
-    import importlib.util
-    from pathlib import Path
-
-    from softrender.errors import SceneError
-
     shown = str(path)
     p = Path(path).expanduser()
     if p.suffix != ".py":
@@ -498,5 +500,3 @@ def load_shader_module(path) -> tuple[str, ...]:
 
 for _cls in (ColorShader, LambertGouraud, BlinnGouraud, LambertPhong, BlinnPhong):
     register_shader(_cls)
-
-from softrender.shading import materials  # noqa: E402,F401 - registers the texture and reflectance shaders
