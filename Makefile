@@ -6,7 +6,8 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
-APT_PACKAGES := libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri xvfb xauth xdotool
+# chromium and chromium-driver: headless Chromium, in which the test of the course's grade report opens it
+APT_PACKAGES := libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri xvfb xauth xdotool chromium chromium-driver
 
 .PHONY: demo test bench system-deps venv clean
 

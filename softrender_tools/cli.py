@@ -8,6 +8,7 @@
     softrender export SCENE OUT.(dae|gltf|glb)
     softrender view [SCENE] [--frames N] [--screenshot OUT.png]
     softrender pack --task N [--variant POINT=NAME ...] -o DIR  |  softrender pack --check DIR
+    softrender course init|build|grade COURSE_DIR ...   (the staff's; see softrender_tools/course/)
 
 ``render``, ``compare`` and ``view`` take ``--shader-module FILE.py`` (repeatable):
 a Python file that registers shaders (``examples/cel_shading.py``), imported
@@ -161,23 +162,6 @@ def cmd_export(args) -> int:
     return 0
 
 
-def cmd_pack(args) -> int:
-    from softrender_tools.pack import PackError, build_handout, check_handout
-
-    if args.check:
-        if args.task is not None or args.variant or args.output:
-            raise PackError("--check DIR grades a handout; it takes no --task, --variant or -o")
-        scenes = [s.strip() for s in args.scenes.split(",") if s.strip()] if args.scenes else None
-        return check_handout(args.check, scenes)
-    if args.task is None or not args.output:
-        raise PackError("building a handout needs --task N and -o DIR (or --check DIR to grade one)")
-    info = build_handout(args.task, args.variant, args.output)
-    print(f"wrote {args.output}: task {info['task']} ({info['title']}), "
-          + ", ".join(f"{p}={n}" for p, n in info["variants"].items())
-          + f"; to write: {', '.join(info['todo']) or 'nothing'}")
-    return 0
-
-
 def cmd_view(args) -> int:
     try:
         from viewer.app import run
@@ -198,6 +182,15 @@ def load_shader_modules(args) -> None:
 
     for path in getattr(args, "shader_module", None) or ():
         load_shader_module(path)
+
+
+def _staff_commands(sub) -> None:
+    """``pack`` and ``course`` (softrender_tools/course/commands.py); a course handout has no staff tools."""
+    try:
+        from softrender_tools.course.commands import add_parsers
+    except ImportError:
+        return
+    add_parsers(sub)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -245,14 +238,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("out", help="OUT.dae, OUT.gltf or OUT.glb")
     e.set_defaults(func=cmd_export)
 
-    k = sub.add_parser("pack", help="build a course handout (--task N -o DIR) or grade one (--check DIR)")
-    k.add_argument("--task", type=int, help="the task number (tasks.toml)")
-    k.add_argument("--variant", action="append", metavar="POINT=NAME",
-                   help="the algorithm the handout keeps for a variation point (repeatable; default: the default)")
-    k.add_argument("-o", "--output", help="the handout's folder (must not exist yet)")
-    k.add_argument("--check", metavar="DIR", help="grade the handout in DIR: its task tests and its images")
-    k.add_argument("--scenes", help="with --check: comma-separated scene names to compare (default: all)")
-    k.set_defaults(func=cmd_pack)
+    _staff_commands(sub)
 
     v = sub.add_parser("view", help="open the interactive side-by-side viewer")
     v.add_argument("scene", nargs="?")

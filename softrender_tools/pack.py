@@ -27,13 +27,27 @@ point (``--variant``, else the point's default):
    the tests about it alone (files in ``tasks.toml``, and test functions
    decorated ``@algorithm(point, name)``), and its rows in the Markdown
    docs. A last pass checks that its name is nowhere (as ``"name"``,
-   ``'name'``, `` `name` ``, ``point=name`` or ``point_name``).
-4. Earlier tasks keep their reference code, and so do later ones: a
-   handout is a working renderer with one stage missing, so that every test
-   not about that stage still passes. (With one algorithm per point, what a
-   later task's handout will ask for is only ever the chosen one, and staff
-   pick the variants per student.) ``tasks.toml`` and the pack's own test
-   stay out; ``handout.toml`` records the task, the algorithms and the tests.
+   ``'name'``, `` `name` ``, ``point=name`` or ``point_name``, and as the
+   words that name it in prose, its ``aliases`` in ``tasks.toml``).
+4. Earlier tasks' reference code stays readable (the course hands it out
+   after each task), without its markers. Later tasks' reference code is
+   shipped as bytecode only, so that the renderer works and none of it is
+   readable (:func:`_hide_later`): a module holding such code becomes
+   ``NAME.pyc`` (``compile()`` of the handout's source, this Python's
+   version) beside a ``NAME.py`` shim that keeps the docstring and runs it
+   through ``softrender/_compiled.py``, which points the code's file name at
+   the shim so that numba can still cache its kernels (numba's cache needs an
+   existing file to key on; a bare sourceless ``.pyc`` makes ``cache=True``
+   fail). In a file the student edits, the top-level functions holding a
+   later task's code are imported from a compiled ``_NAME_compiled``
+   companion instead.
+5. The course tools and their tests, ``tasks.toml`` and this file stay out
+   (:data:`STAFF_ONLY`). The handout gets its own ``README.md`` (the task,
+   the stubs, what is compiled, what the GLSL twins are), ``handout.toml``
+   (task, student, algorithms, tests, the files to edit), ``submit.py`` and
+   a ``make submit`` target, and ``handout.sha256``, the checksums of the
+   files the student is not to edit. Every file's time is derived from its
+   content (:func:`stamp_files`).
 
 Every check (task number, variant names, paired markers, the destination)
 runs before anything is written; a failed build leaves nothing behind.
@@ -63,7 +77,17 @@ TASKS_FILE = REPO_ROOT / "tasks.toml"
 HANDOUT_FILE = "handout.toml"
 ALGORITHMS_INIT = "softrender/algorithms/__init__.py"
 SKIP_PARTS = {".venv", ".git", "__pycache__", ".hypothesis", ".pytest_cache", "test-output", "out"}
-STAFF_ONLY = ("tasks.toml", "tests/test_pack.py")
+# The staff's side of the course: never in a handout (the course tools, their tests, the tasks' map).
+STAFF_ONLY = ("tasks.toml", "softrender_tools/pack.py", "softrender_tools/course/", "tests/test_pack.py",
+              "tests/test_course")
+SUMS_FILE = "handout.sha256"
+SUBMIT_SCRIPT = "submit.py"
+HANDOUT_MTIME = 946684800  # 2000-01-01: every file of a handout gets it, so that equal handouts are equal files
+
+
+def staff_only(rel: str) -> bool:
+    """Whether the project file ``rel`` (posix, relative) is the staff's alone."""
+    return rel.startswith(STAFF_ONLY)
 BEGIN, END = "### BEGIN SOLUTION", "### END SOLUTION"
 _TAG = re.compile(r"^###\s+BEGIN SOLUTION(?:\s+\((?:task\s+(?P<task>\d+)|(?P<point>\w+)=(?P<name>\w+))\))?\s*$")
 
@@ -130,7 +154,8 @@ def load_course(root: Path = REPO_ROOT) -> Course:
     algorithms = {}
     for key, spec in data.get("algorithms", {}).items():
         point, _, name = key.partition(".")
-        algorithms[(point, name)] = {"module": spec["module"], "tests": list(spec.get("tests", []))}
+        algorithms[(point, name)] = {"module": spec["module"], "tests": list(spec.get("tests", [])),
+                                     "aliases": list(spec.get("aliases", []))}
     registered = {(p, n) for p in variants.POINTS for n in variants.names(p)}
     if set(algorithms) != registered:
         missing, extra = registered - set(algorithms), set(algorithms) - registered
@@ -169,7 +194,7 @@ def find_blocks(root: Path, course: Course) -> list[Block]:
             tasks_of.setdefault(f, []).append(t.number)
     blocks = []
     for rel in project_files(root):
-        if not rel.endswith(".py") or rel == "softrender_tools/pack.py":
+        if not rel.endswith(".py") or staff_only(rel):
             continue
         lines = (root / rel).read_text().split("\n")
         open_at = None
@@ -256,9 +281,14 @@ def left_out(course: Course, chosen: dict[str, str]) -> list[tuple]:
     return sorted(k for k in course.algorithms if chosen[k[0]] != k[1])
 
 
-def build_handout(task: int, choices, out, root: Path = REPO_ROOT) -> dict:
-    """Write the handout of ``task`` to the new folder ``out``; returns its ``handout.toml`` content."""
-    course = load_course(root)
+def build_handout(task: int, choices, out, root: Path = REPO_ROOT, student: str = "", course=None,
+                  files=None) -> dict:
+    """Write the handout of ``task`` to the new folder ``out``; returns its ``handout.toml`` content.
+
+    ``student`` (an id) names the submission that ``make submit`` writes; ``course`` and ``files``
+    (:func:`load_course`, :func:`project_files`) save reading the project again for a class's handouts.
+    """
+    course = course or load_course(root)
     chosen = selection(course, task, choices)
     out = Path(out).resolve()
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
@@ -267,22 +297,28 @@ def build_handout(task: int, choices, out, root: Path = REPO_ROOT) -> dict:
         raise PackError(f"{out}: the handout cannot go inside the project it is made from")
     gone = left_out(course, chosen)
     t = course.tasks[task]
-    staging = Path(tempfile.mkdtemp(prefix=".handout-", dir=out.parent if out.parent.is_dir() else None))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=".handout-", dir=out.parent))
     try:
-        files = [f for f in project_files(root) if f not in STAFF_ONLY]
+        files = [f for f in (files or project_files(root)) if not staff_only(f)]
         for f in files:
             (staging / f).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(root / f, staging / f)
-        stubs = _stub_blocks(staging, course, task, chosen, gone)
+        stubs, later = _stub_blocks(staging, course, task, chosen, gone)
         _remove_algorithms(staging, course, gone)
         _clean_docs(staging, course, chosen, gone)
+        edit = sorted({x.split(":")[0] for x in stubs})
+        compiled = _hide_later(staging, later, set(edit), task)
         tests = [x for x in t.tests if (staging / x.split("::")[0]).exists()]
         tests += [x for p in t.points for x in course.algorithms[(p, chosen[p])]["tests"]]
-        info = {"task": task, "title": t.title, "variants": chosen, "tests": tests, "todo": stubs}
-        (staging / HANDOUT_FILE).write_text(_handout_toml(info))
-        problems = find_mentions(staging, gone, skip=course.unrelated_mentions)
+        info = {"task": task, "title": t.title, "student": student, "variants": chosen, "tests": tests,
+                "todo": stubs, "edit": edit, "compiled": compiled}
+        _student_files(staging, course, info)
+        problems = find_mentions(staging, gone, skip=course.unrelated_mentions,
+                                 aliases={k: course.algorithms[k].get("aliases", []) for k in gone})
         if problems:
             raise PackError("left-out algorithms are still named in the handout: " + "; ".join(problems[:8]))
+        stamp_files(staging)
         if out.exists():
             out.rmdir()
         staging.rename(out)
@@ -292,13 +328,119 @@ def build_handout(task: int, choices, out, root: Path = REPO_ROOT) -> dict:
     return info
 
 
-def _stub_blocks(staging: Path, course: Course, task: int, chosen, gone) -> list[str]:
-    """Replace the blocks the student writes, and those of left-out algorithms; returns 'file:function' stubs."""
+def stamp_files(folder: Path) -> None:
+    """Give every file a modification time that is a function of its content.
+
+    numba stamps a cached kernel with its file's time and size: equal files then share a cache wherever
+    they are built (a class's handouts, graded one after the other in one folder), and a changed file
+    does not reuse a stale one.
+    """
+    import hashlib
+
+    for f in folder.rglob("*"):
+        if f.is_file():
+            t = HANDOUT_MTIME + int(hashlib.sha256(f.read_bytes()).hexdigest()[:6], 16)
+            os.utime(f, (t, t))
+
+
+def file_sums(folder: Path, skip=()) -> dict[str, str]:
+    """sha256 of every file under ``folder`` (posix relative paths), caches and ``skip`` aside."""
+    import hashlib
+
+    sums = {}
+    for f in sorted(folder.rglob("*")):
+        rel = f.relative_to(folder).as_posix()
+        if f.is_file() and not (set(f.relative_to(folder).parts) & SKIP_PARTS) and rel not in skip \
+                and not rel.startswith(".numba-cache/") and not rel.startswith("submission-"):
+            sums[rel] = hashlib.sha256(f.read_bytes()).hexdigest()
+    return sums
+
+
+def _student_files(staging: Path, course: Course, info: dict) -> None:
+    """The handout's own files: README.md, handout.toml, submit.py, the Makefile's submit target, checksums."""
+    (staging / "README.md").write_text(_handout_readme(course, info))
+    (staging / HANDOUT_FILE).write_text(_handout_toml(info))
+    (staging / SUBMIT_SCRIPT).write_text(SUBMIT_PY)
+    make = staging / "Makefile"
+    make.write_text(make.read_text().replace(".PHONY: demo test", ".PHONY: submit task-tests demo test", 1)
+                    + MAKE_SUBMIT.format(tests=" ".join(info["tests"])))
+    given = file_sums(staging, skip=set(info["edit"]) | {SUMS_FILE})
+    (staging / SUMS_FILE).write_text("".join(f"{h}  {rel}\n" for rel, h in given.items()))
+
+
+MAKE_SUBMIT = """
+# The course: this task's tests, and the submission for the staff (submission-ID-taskN.zip, here).
+COURSE_PY := $(if $(wildcard $(PY)),$(PY),$(PYTHON))
+
+task-tests:
+\t$(COURSE_PY) -m pytest -q {tests}
+
+submit:
+\t$(COURSE_PY) submit.py
+"""
+
+# The student's side of a submission (written into every handout as submit.py; the standard library only).
+SUBMIT_PY = '''"""Make this handout's submission: ``make submit`` (or ``python3 submit.py``).
+
+Writes ``submission-<student>-task<N>.zip`` here, holding the files this task asks you to edit (listed
+in handout.toml under ``edit``), handout.toml itself and ``given.sha256``: the checksums of every other
+file as it is now, so that the staff see whether a file you were not to edit was changed (the staff grade
+with their own copy of those files).
+"""
+
+import hashlib
+import sys
+import tomllib
+import zipfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+SKIP = {".venv", ".git", "__pycache__", ".hypothesis", ".pytest_cache", "test-output", "out", ".numba-cache"}
+
+
+def main() -> int:
+    info = tomllib.loads((HERE / "handout.toml").read_text())
+    edit = info["grading"]["edit"]
+    missing = [f for f in edit if not (HERE / f).is_file()]
+    if missing:
+        print(f"submit: error: missing {', '.join(missing)} (the files this task asks you to edit)",
+              file=sys.stderr)
+        return 2
+    student = info.get("student") or "student"
+    name = f"submission-{student}-task{info['task']}.zip"
+    sums = []
+    for f in sorted(HERE.rglob("*")):
+        rel = f.relative_to(HERE).as_posix()
+        if (f.is_file() and not set(f.relative_to(HERE).parts) & SKIP and rel not in edit
+                and rel != "handout.sha256" and not rel.startswith("submission-")):
+            sums.append(f"{hashlib.sha256(f.read_bytes()).hexdigest()}  {rel}\\n")
+    tmp = HERE / (name + ".part")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        z.write(HERE / "handout.toml", "handout.toml")
+        z.writestr("given.sha256", "".join(sums))
+        for f in edit:
+            z.write(HERE / f, "files/" + f)
+    tmp.replace(HERE / name)
+    print(f"wrote {name}: {', '.join(edit)}; hand it in")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+'''
+
+
+def _stub_blocks(staging: Path, course: Course, task: int, chosen, gone) -> tuple[list[str], dict]:
+    """Stub the student's blocks and those of left-out algorithms; unmark the reference code that stays.
+
+    Returns the stubs ('file:function') and the blocks of later tasks by file (their code must not stay
+    readable: :func:`_hide_later`). The markers stay only around a TODO, to show where the code goes.
+    """
     t = course.tasks[task]
     by_file: dict[str, list[Block]] = {}
     for b in course.blocks:
         by_file.setdefault(b.path, []).append(b)
-    todo = []
+    todo, later = [], {}
     for rel, blocks in by_file.items():
         if not (staging / rel).exists():
             continue
@@ -308,16 +450,117 @@ def _stub_blocks(staging: Path, course: Course, task: int, chosen, gone) -> list
                                       and chosen[b.algorithm[0]] == b.algorithm[1])
             if mine:
                 what = f" ({b.algorithm[0]}={b.algorithm[1]})" if b.algorithm else ""
-                message = f"TODO task {task}: {b.function}{what}"
+                lines[b.begin:b.end + 1] = [b.indent + BEGIN,
+                                            f'{b.indent}raise NotImplementedError("TODO task {task}: {b.function}{what}")',
+                                            b.indent + END]
                 todo.append(f"{rel}:{b.function}")
             elif b.algorithm in gone:
-                message = "not part of this handout"
+                lines[b.begin:b.end + 1] = [f'{b.indent}raise NotImplementedError("not part of this handout")']
             else:
-                continue
-            lines[b.begin:b.end + 1] = [b.indent + BEGIN, f'{b.indent}raise NotImplementedError("{message}")',
-                                        b.indent + END]
+                owner = b.task if b.task is not None else task_of_point(course, b.algorithm[0])
+                if owner > task:
+                    later.setdefault(rel, []).append(b)
+                del lines[b.end], lines[b.begin]  # given (or compiled below): the code without its markers
         (staging / rel).write_text("\n".join(lines))
-    return sorted(todo)
+    return sorted(todo), later
+
+
+# Run by the shim that stands for a module shipped compiled (written into the handout as softrender/_compiled.py).
+COMPILED_HELPER = '''"""The modules this course handout ships compiled: the reference code of later tasks.
+
+A module whose code a later task asks for is shipped as ``NAME.pyc`` (Python {version} bytecode, made with
+``compile()`` from the reference source) beside a short ``NAME.py`` that keeps the module's docstring and runs
+the bytecode through :func:`run`. The code object's file name is set to that ``NAME.py``, which exists, so
+numba can cache the module's kernels (its cache needs the file it is keyed by; the index is keyed by each
+function's bytecode). ``inspect.getsource`` has nothing to show for these functions: that is the point.
+"""
+
+import _imp
+import importlib.util
+import marshal
+from pathlib import Path
+
+PYTHON = "{version}"
+
+
+def run(namespace: dict) -> None:
+    """Execute ``NAME.pyc`` in the namespace of the module ``NAME.py`` that stands for it."""
+    path = Path(namespace["__file__"]).with_suffix(".pyc")
+    data = path.read_bytes()
+    if data[:4] != importlib.util.MAGIC_NUMBER:
+        raise ImportError(f"{{path}}: compiled for another Python; this handout runs on Python {{PYTHON}}",
+                          path=str(path))
+    code = marshal.loads(data[16:])
+    _imp._fix_co_filename(code, namespace["__file__"])  # numba locates (and caches) kernels by this file
+    exec(code, namespace)
+'''
+
+
+def _hide_later(staging: Path, later: dict, edited: set, task: int) -> list[str]:
+    """Ship the modules holding later tasks' reference code as bytecode only; returns the modules compiled.
+
+    A module the student does not edit is compiled whole (``NAME.pyc``) and its source replaced by a shim
+    (docstring and two lines) that runs it. In a module the student edits, each top-level function holding
+    a later task's block is replaced by an import of it from a compiled companion, ``_NAME_compiled``: the
+    module itself as handed out (this task's code stubbed), compiled.
+    """
+    compiled = []
+    for rel, blocks in sorted(later.items()):
+        path = staging / rel
+        if not rel.endswith(".py") or not rel.startswith("softrender/"):
+            raise PackError(f"{rel}: reference code of a later task outside the softrender package")
+        source = path.read_text()
+        if rel in edited:
+            tree = ast.parse(source)
+            names = {b.function for b in blocks}
+            spans = {}
+            for node in tree.body:
+                if isinstance(node, (ast.FunctionDef, ast.ClassDef)) and node.name in names:
+                    start = min([d.lineno for d in node.decorator_list] + [node.lineno]) - 1
+                    spans[node.name] = (start, node.end_lineno)
+            if set(spans) != names:
+                raise PackError(f"{rel}: a later task's block outside a top-level function "
+                                f"({', '.join(sorted(names - set(spans)))})")
+            companion = f"_{Path(rel).stem}_compiled"
+            module = ".".join(Path(rel).with_name(companion).with_suffix("").parts)
+            _compile_to(path.with_name(companion + ".pyc"), source, rel)
+            path.with_name(companion + ".py").write_text(_shim(
+                f'"""{Path(rel).stem}: {", ".join(sorted(names))} (reference code of a later task), compiled."""',
+                path.with_name(companion + ".pyc")))
+            lines = source.split("\n")
+            for name, (a, b) in sorted(spans.items(), key=lambda kv: -kv[1][0]):
+                lines[a:b] = [f"from {module} import {name}  # noqa: E402  (a later task's reference: compiled)"]
+            path.write_text("\n".join(lines))
+            compiled.append(companion)
+        else:
+            _compile_to(path.with_suffix(".pyc"), source, rel)
+            tree = ast.parse(source)
+            doc = ast.get_source_segment(source, tree.body[0]) if ast.get_docstring(tree) is not None else '""""""'
+            path.write_text(_shim(doc[:-3].rstrip() + "\n\n(A later task's reference code: this module ships "
+                                  f"compiled, {path.stem}.pyc; see README.md.)\n" + doc[-3:], path.with_suffix(".pyc")))
+            compiled.append(rel)
+    if compiled:
+        version = f"{sys.version_info.major}.{sys.version_info.minor}"
+        (staging / "softrender" / "_compiled.py").write_text(COMPILED_HELPER.format(version=version))
+    return compiled
+
+
+def _shim(docstring: str, pyc: Path) -> str:
+    """The source that stands for a compiled module; it names its bytecode's checksum, so that a module
+    compiled differently is a different file to numba's cache too."""
+    import hashlib
+
+    digest = hashlib.sha256(pyc.read_bytes()).hexdigest()
+    return f"{docstring}\n\nfrom softrender._compiled import run\n\nrun(globals())  # {pyc.name} sha256 {digest}\n"
+
+
+def _compile_to(pyc: Path, source: str, rel: str) -> None:
+    """``source`` as a .pyc: the magic number, no flags, a zero timestamp and size, the marshalled code."""
+    import importlib.util
+    import marshal
+
+    code = compile(source, rel, "exec", dont_inherit=True)
+    pyc.write_bytes(importlib.util.MAGIC_NUMBER + bytes(12) + marshal.dumps(code))
 
 
 def _remove_algorithms(staging: Path, course: Course, gone) -> None:
@@ -378,20 +621,31 @@ def _clean_docs(staging: Path, course: Course, chosen, gone) -> None:
         md.write_text("\n".join(out))
 
 
-def mention_patterns(point: str, name: str) -> list[re.Pattern]:
+def mention_patterns(point: str, name: str, aliases=()) -> list[re.Pattern]:
+    """How a name shows: quoted, ``point=name``, ``point_name``, and its aliases (words, any case) in prose."""
     n, p = re.escape(name), re.escape(point)
-    return [re.compile(x) for x in (rf"[\"'`]{n}[\"'`]", rf"\b{p}\s*=\s*{n}\b", rf"\b{p}_{n}\b")]
+    pats = [re.compile(x) for x in (rf"[\"'`]{n}[\"'`]", rf"\b{p}\s*=\s*{n}\b", rf"\b{p}_{n}\b")]
+    return pats + [re.compile(rf"\b{re.escape(a)}\b", re.IGNORECASE) for a in aliases]
 
 
-def find_mentions(root: Path, gone, skip=()) -> list[str]:
-    """Where the names of left-out algorithms still appear: 'file:line: name' (files in ``skip`` aside)."""
+def find_mentions(root: Path, gone, skip=(), aliases=None) -> list[str]:
+    """Where the names of left-out algorithms still appear: 'file:line: name' (files in ``skip`` aside).
+
+    ``aliases`` maps (point, name) to the words that name the algorithm in prose (tasks.toml).
+    """
     found = []
-    pats = [(p, n, mention_patterns(p, n)) for p, n in gone]
+    pats = [(p, n, mention_patterns(p, n, (aliases or {}).get((p, n), ()))) for p, n in gone]
+    # Every pattern holds the name or an alias: a file without any of them (in any case) is passed over.
+    words = {w.lower() for p, n in gone for w in [n, *(aliases or {}).get((p, n), ())]}
     for f in sorted(root.rglob("*")):
         if not f.is_file() or set(f.relative_to(root).parts) & SKIP_PARTS or f.suffix not in (
-                ".py", ".md", ".toml", ".txt", ".cfg", ".glsl") or str(f.relative_to(root)) in skip:
+                ".py", ".md", ".toml", ".txt", ".cfg", ".glsl", ".sha256") or str(f.relative_to(root)) in skip:
             continue
-        for i, line in enumerate(f.read_text(errors="replace").split("\n")):
+        text = f.read_text(errors="replace")
+        low = text.lower()
+        if not any(w in low for w in words):
+            continue
+        for i, line in enumerate(text.split("\n")):
             for p, n, regs in pats:
                 if any(r.search(line) for r in regs):
                     found.append(f"{f.relative_to(root)}:{i + 1}: {p}={n}")
@@ -400,12 +654,61 @@ def find_mentions(root: Path, gone, skip=()) -> list[str]:
 
 def _handout_toml(info: dict) -> str:
     q = lambda s: '"' + str(s).replace("\\", "\\\\").replace('"', '\\"') + '"'
-    lines = ["# A course handout made by `softrender pack`; `softrender pack --check` grades it.",
-             f"task = {info['task']}", f"title = {q(info['title'])}", "", "[variants]"]
+    arr = lambda xs: "[" + ", ".join(q(x) for x in xs) + "]"
+    lines = ["# This handout: its task, its algorithms, its tests and the files you edit (read by submit.py).",
+             f"task = {info['task']}", f"title = {q(info['title'])}", f"student = {q(info.get('student', ''))}",
+             "", "[variants]"]
     lines += [f"{p} = {q(n)}" for p, n in info["variants"].items()]
-    lines += ["", "[grading]", "tests = [" + ", ".join(q(x) for x in info["tests"]) + "]",
-              "todo = [" + ", ".join(q(x) for x in info["todo"]) + "]", ""]
+    lines += ["", "[grading]", f"tests = {arr(info['tests'])}", f"todo = {arr(info['todo'])}",
+              f"edit = {arr(info.get('edit', []))}", f"compiled = {arr(info.get('compiled', []))}", ""]
     return "\n".join(lines)
+
+
+def _handout_readme(course: Course, info: dict) -> str:
+    """The handout's README: the task, what to write, how to test and submit, what is compiled and why."""
+    task = info["task"]
+    t = course.tasks[task]
+    who = f" for {info['student']}" if info.get("student") else ""
+    algos = ", ".join(f"`{p}` = `{n}`" for p, n in info["variants"].items())
+    earlier = ", ".join(f"{n} ({course.tasks[n].title.lower()})" for n in sorted(course.tasks) if n < task)
+    later = [n for n in sorted(course.tasks) if n > task]
+    version = f"{sys.version_info.major}.{sys.version_info.minor}"
+    out = [f"# softrender, task {task}: {t.title}{who}", "",
+           "softrender is a software rasterization pipeline (`softrender/`, numba kernels) beside OpenGL (`glref/`,",
+           "moderngl on headless EGL): both render the same TOML scene (`scenes/`) into an (H, W, 4) uint8 image, and",
+           "the tests compare the two. This folder is your copy for this task.", "",
+           "## Your task", "", t.notes.strip(), "",
+           f"Your algorithms (one per variation point, yours for the whole course): {algos}.", "",
+           "Write the code in place of each `raise NotImplementedError(\"TODO task " + str(task) + ": ...\")`, "
+           "between the `### BEGIN SOLUTION` and `### END SOLUTION` lines:", ""]
+    out += [f"- `{x.replace(':', '`: `')}`" for x in info["todo"]]
+    out += ["", "## Testing and submitting", "", "```sh",
+            "make venv          # once: the Python packages into .venv (make system-deps for the system's)",
+            "make task-tests    # this task's tests: " + ", ".join(f"`{x}`" for x in info["tests"][:2])
+            + (" ..." if len(info["tests"]) > 2 else ""),
+            "make submit        # writes submission-<id>-task<N>.zip here: hand it in",
+            "```", "",
+            "`make submit` puts in the zip the files you edit (" + ", ".join(f"`{f}`" for f in info["edit"])
+            + "), `handout.toml` and the checksums of every other file: edit nothing else (the staff grade with",
+            "their own copy of the other files and see which ones changed). Grading runs this task's tests and "
+            "renders the scenes with your code against OpenGL.", "",
+            "## What is in this folder", "",
+            f"- The reference code of the earlier tasks{': ' + earlier if earlier else ''}: readable, "
+            "to build on." if earlier else "- No earlier task's code is asked of you yet.",
+            ]
+    if later:
+        out += [f"- The later tasks' reference code ({', '.join(map(str, later))}) ships as Python {version} "
+                "bytecode only, so that the renderer works in full: each module that holds it is a `NAME.pyc` beside "
+                "a short `NAME.py` that keeps its docstring and runs it (`softrender/_compiled.py`); in a file you "
+                "edit, such a function is imported from a compiled `_NAME_compiled` companion. "
+                "Run this folder with Python " + version + "."]
+        out += ["  " + ", ".join(f"`{c}`" for c in info["compiled"])] if info["compiled"] else []
+    out += ["- `shaders_glsl/` and `glref/`: the GLSL twins of the software shaders and the OpenGL renderer: the "
+            "oracle your images are compared with (OpenGL computes them its own way; they are not the Python "
+            "code you write).",
+            "- `tests/`: the project's tests; `tests/conftest.py` and `tests/support.py` are their helpers.",
+            "- `scenes/README.md`: the scene format.", ""]
+    return "\n".join(out)
 
 
 # ---------------------------------------------------------------------------

@@ -42,13 +42,21 @@ def handout(tmp_path_factory):
     return out
 
 
-def test_the_task_s_code_is_a_stub_and_the_rest_is_kept(handout):
+def test_the_task_s_code_is_a_stub_and_later_tasks_ship_compiled(handout):
     module = handout / "softrender" / "algorithms" / f"line_{LINE}.py"
     text = module.read_text()
     assert re.search(rf'raise NotImplementedError\("TODO task 1: {LINE}_pixels', text)
     assert text.count(pack.BEGIN) == text.count(pack.END) == 1
-    assert (handout / "softrender" / "transform.py").read_text() == (ROOT / "softrender" / "transform.py").read_text()
     assert (handout / "softrender" / "algorithms" / "lines.py").exists()  # the driver is given
+    # transform.py is task 2's: bytecode beside a shim that keeps the docstring, no reference source
+    shim = (handout / "softrender" / "transform.py").read_text()
+    assert (handout / "softrender" / "transform.pyc").exists() and "run(globals())" in shim
+    assert "def " not in shim and pack.BEGIN not in shim
+    marked = [f.relative_to(handout) for f in handout.rglob("*.py") if pack.BEGIN in f.read_text()]
+    assert marked == [Path("softrender/algorithms") / f"line_{LINE}.py"]  # markers only around the TODO
+    for staff in ("tasks.toml", "softrender_tools/pack.py", "softrender_tools/course", "tests/test_pack.py"):
+        assert not (handout / staff).exists(), staff
+    assert not list((handout / "tests").glob("test_course*"))
 
 
 def test_the_algorithms_not_chosen_are_gone_without_a_trace(handout):
@@ -58,10 +66,10 @@ def test_the_algorithms_not_chosen_are_gone_without_a_trace(handout):
     for point, name in gone:
         assert not (handout / "softrender" / "algorithms" / f"{point}_{name}.py").exists()
         assert f"{point}_{name}" not in init
-    assert pack.find_mentions(handout, gone, skip=["tests/viewer/test_fields.py"]) == []
+    course = pack.load_course(ROOT)
+    assert pack.find_mentions(handout, gone, aliases={k: course.algorithms[k]["aliases"] for k in gone}) == []
     readme = (handout / "scenes" / "README.md").read_text()
     assert f'| `line` | `"{LINE}"` |' in readme  # the defaults table names what the handout has
-    assert not (handout / "tasks.toml").exists() and not (handout / "tests" / "test_pack.py").exists()
     info = (handout / pack.HANDOUT_FILE).read_text()
     assert f'line = "{LINE}"' in info and "task = 1" in info
 
@@ -88,6 +96,7 @@ def test_the_handout_imports_and_fails_only_its_task_s_tests(handout):
     (["--task", "1", "--variant", "line=no_such_line"], "unknown line algorithm"),
     (["--task", "1", "--variant", "shading=x"], "the form is POINT=NAME"),
     (["--task", "1"], "needs --task N and -o DIR"),
+    (["--task", "1", "--variant", "line"], "the form is POINT=NAME"),
 ])
 def test_bad_selections_are_exit_2_and_write_nothing(args, message, tmp_path):
     out = tmp_path / "h"

@@ -29,7 +29,7 @@ def test_a_new_field_appears_without_viewer_code():
     class RenderState:
         blend_equation: str = "add"
         transparency: str = "none"
-        line_algorithm: str = field(default="bresenham", metadata={"choices": ("bresenham", "dda")})
+        line_style: str = field(default="solid", metadata={"choices": ("solid", "dashed")})
         blend_func: tuple = ("one", "zero")
         layers: int = 4
         sorted_: bool = False
@@ -45,7 +45,7 @@ def test_a_new_field_appears_without_viewer_code():
         del sys.modules[mod.__name__]
     assert by["blend_equation"].choices == ("add", "subtract", "max")
     assert by["transparency"].choices == ("none", "depth_peeling")
-    assert by["line_algorithm"].choices == ("bresenham", "dda")
+    assert by["line_style"].choices == ("solid", "dashed")
     assert by["blend_func"].widget == "choices" and by["blend_func"].choices == ("one", "zero", "src_alpha")
     assert by["layers"].widget == "int" and by["sorted_"].widget == "bool" and by["gamma"].widget == "float"
     assert by["note"].widget == "text"
