@@ -535,7 +535,9 @@ def _hide_later(staging: Path, later: dict, edited: set, task: int) -> list[str]
         else:
             _compile_to(path.with_suffix(".pyc"), source, rel)
             tree = ast.parse(source)
-            doc = ast.get_source_segment(source, tree.body[0]) if ast.get_docstring(tree) is not None else '""""""'
+            first = tree.body[0] if tree.body else None  # the docstring's own lines (a docstring starts a line)
+            doc = ("\n".join(source.split("\n")[first.lineno - 1:first.end_lineno]).strip()
+                   if ast.get_docstring(tree) is not None else '""""""')
             path.write_text(_shim(doc[:-3].rstrip() + "\n\n(A later task's reference code: this module ships "
                                   f"compiled, {path.stem}.pyc; see README.md.)\n" + doc[-3:], path.with_suffix(".pyc")))
             compiled.append(rel)

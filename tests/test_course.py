@@ -10,11 +10,13 @@ installed (``make system-deps``), else that test is skipped with the reason.
 from __future__ import annotations
 
 import csv
+import hashlib
 import os
 import re
 import shutil
 import subprocess
 import sys
+import tempfile
 import tomllib
 import zipfile
 from collections import Counter
@@ -29,8 +31,9 @@ from softrender_tools.course import roster, similarity
 ROOT = Path(__file__).resolve().parent.parent
 QUICK_TEST = "tests/softrender/test_variants.py::test_each_line_algorithm_draws_only_flagged_edges"
 LIMIT = 90  # seconds per submission: the quick pass with warm kernels on a busy machine; what the loop costs
-# A fixed place for grading's run folder and numba cache, so that a second run of this file reuses kernels.
-WORK = ROOT / "test-output" / "course-grading"
+# A fixed place (outside the project: handouts cannot go inside it) for grading's run folders and numba
+# cache, so that a second run of this file reuses the compiled kernels; one per checkout.
+WORK = Path(tempfile.gettempdir()) / f"softrender-course-tests-{hashlib.sha256(str(ROOT).encode()).hexdigest()[:8]}"
 IDS = [f"s{i:02d}" for i in range(1, 13)]
 
 
@@ -50,6 +53,12 @@ def klass(tmp_path_factory):
     folder = base / "class"
     r = cli("course", "init", str(folder), "--roster", str(write_roster(base / "roster.csv", IDS)), "--salt", "t")
     assert r.returncode == 0, r.stderr
+    # The three students graded below share their other algorithms (an override each), so that grading
+    # compiles one set of kernels; their line algorithms stay as assigned.
+    same = "".join(f'[overrides.{s}]\nfill = "{variants.default("fill")}"\nclip = "{variants.default("clip")}"\n'
+                   f'cull = "{variants.default("cull")}"\n' for s in IDS[:3])
+    with (folder / roster.COURSE_FILE).open("a") as f:
+        f.write(same)
     r = cli("course", "build", str(folder), "--task", "1")
     assert r.returncode == 0, r.stderr
     return folder
@@ -345,3 +354,40 @@ def test_fingerprints_see_through_renaming_and_not_across_algorithms():
     assert [(p[1], p[2]) for p in pairs] == [("x", "y")]
     assert similarity.similar_pairs({"x": a, "y": b}, {"x": "g", "y": "h"}, 0.6) == []  # other algorithms
     assert similarity.similarity(set(), a) == 0.0
+
+
+# ---------------------------------------------------------------------------
+# Limits
+
+
+def test_a_child_past_its_time_is_killed_with_its_whole_group(tmp_path):
+    from softrender_tools.course.grade import run_limited
+
+    pidfile = tmp_path / "grandchild"
+    code = ("import subprocess, sys, time\n"
+            "p = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(600)'])\n"
+            f"open({str(pidfile)!r}, 'w').write(str(p.pid))\n"
+            "while True:\n    pass\n")
+    status, _, _, seconds = run_limited([sys.executable, "-c", code], tmp_path, dict(os.environ), 3, None)
+    assert status == "timeout" and 3 <= seconds < 20
+    pid = int(pidfile.read_text())
+    for _ in range(50):  # the grandchild went with the group (a zombie until init reaps it at most)
+        try:
+            state = Path(f"/proc/{pid}/stat").read_text().split()[2]
+        except FileNotFoundError:
+            break
+        if state == "Z":
+            break
+        import time
+
+        time.sleep(0.1)
+    else:
+        raise AssertionError(f"process {pid} still runs")
+
+
+def test_a_child_over_its_memory_limit_stops_with_an_error(tmp_path):
+    from softrender_tools.course.grade import run_limited
+
+    status, code, output, _ = run_limited([sys.executable, "-c", "x = bytearray(3 << 30)"], tmp_path,
+                                          dict(os.environ), 60, 512)
+    assert status == "ok" and code != 0 and "MemoryError" in output

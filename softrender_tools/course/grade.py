@@ -20,20 +20,23 @@ The verdict is ``timeout`` (killed at the limit), ``error`` (the submission
 could not be graded: a bad zip, a crash, the memory limit), ``pass`` (every
 test passed and every image is within tolerance) or ``fail``.
 
-One run folder for all submissions, graded one after the other, with one
-numba cache: the handouts' files carry content-derived times
-(:func:`softrender_tools.pack.stamp_files`), so compiled kernels of the files
-all students share are reused; the student's files, and every module that
-names one of them, get a fresh time so that nothing compiled against another
-student's code is reused. The first submission is preceded by a run of its
-handout with the reference code in place of its stubs, without limits, so that
-compiling the shared kernels is not charged to a student's time limit. A child is isolated by process and limits,
-not sandboxed: the staff run students' code.
+Submissions are graded one after the other, in one run folder per set of
+algorithms (the given files of two handouts with the same algorithms are the
+same), with one numba cache: the handouts' files carry content-derived times
+(:func:`softrender_tools.pack.stamp_files`), so compiled kernels of the given
+files are reused from one submission, and one grading, to the next; the
+student's files, and every module that names one of them, get a fresh time so
+that nothing compiled against another student's code is reused. The first
+submission of each set of algorithms is preceded by a run of its handout with
+the reference code in place of its stubs, without limits, so that compiling
+the shared kernels is not charged to a student's time limit. A child is
+isolated by process and limits, not sandboxed: the staff run students' code.
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import os
@@ -237,6 +240,7 @@ def grade_task(folder, task: int, submissions, seconds=None, memory_mb=None, tes
     if not (256 <= memory_mb <= 262144):
         raise CourseError(f"must be in [256, 262144], got {memory_mb}", key="--memory-mb")
     zips = sorted(p for p in submissions.iterdir() if p.suffix == ".zip")
+    zips.sort(key=lambda z: _group_of(z, handouts))  # one run folder per set of algorithms, each warmed once
     if not zips:
         raise CourseError("no submission-ID-taskN.zip files", submissions)
     scene_names = _task_scenes(root, task, scenes)
@@ -249,12 +253,9 @@ def grade_task(folder, task: int, submissions, seconds=None, memory_mb=None, tes
         shutil.rmtree(report / sub, ignore_errors=True)
     report.mkdir(parents=True, exist_ok=True)
     work = Path(os.environ.get("SOFTRENDER_COURSE_WORK") or folder / "staff" / "grading")
-    run = work / f"run-task-{task}"
-    env = {**os.environ, "PYTHONPATH": str(run), "NUMBA_CACHE_DIR": str(work / "numba-cache"),
-           "PYTHONDONTWRITEBYTECODE": "1"}
     references = _References()
     grades, prints, groups = [], {}, {}
-    warmed = False
+    warmed = set()
     for zpath in zips:
         m = ZIP_NAME.fullmatch(zpath.name)
         sid = m.group("id") if m else zpath.stem
@@ -283,12 +284,16 @@ def grade_task(folder, task: int, submissions, seconds=None, memory_mb=None, tes
             given = _read_sums((staff / pack.SUMS_FILE).read_text())
             sent = _read_sums((mine / "given.sha256").read_text()) if (mine / "given.sha256").exists() else {}
             g.touched = sorted(f for f in given if sent.get(f) != given[f])
-            # The run folder: the staff's handout, the student's files in it.
-            if not warmed:  # the reference code in place of the stubs, so that every kernel of the scenes compiles
+            # The run folder of the student's algorithms: the staff's handout, the student's files in it.
+            key = hashlib.sha256(g.variants.encode()).hexdigest()[:12]
+            run = work / f"run-task-{task}" / key
+            env = {**os.environ, "PYTHONPATH": str(run), "NUMBA_CACHE_DIR": str(work / "numba-cache"),
+                   "PYTHONDONTWRITEBYTECODE": "1"}
+            if key not in warmed:  # the reference code in place of the stubs: every kernel of the scenes compiles
                 _prepare(run, staff, root, edit)
-                log(f"compiling the shared kernels (the handout of {sid} with the reference code, no limits)...")
+                log(f"compiling the kernels of {g.variants} (the reference code in {sid}'s handout, no limits)...")
                 _child(run, env, work, info, tests, scene_names, None, None)
-                warmed = True
+                warmed.add(key)
             _prepare(run, staff, mine / "files", edit)
             status, code, output, g.seconds = _child(run, env, work, info, tests, scene_names, seconds, memory_mb)
             _score(g, status, code, output, run, work / "out", info, scene_names, references, report, seconds,
@@ -315,6 +320,14 @@ def grade_task(folder, task: int, submissions, seconds=None, memory_mb=None, tes
     counts = {v: sum(g.verdict == v for g in grades) for v in VERDICTS}
     return (f"wrote {report}/grades.csv and index.html: {len(grades)} submission(s), "
             + ", ".join(f"{n} {v}" for v, n in counts.items()) + f"; {len(pairs)} similar pair(s)")
+
+
+def _group_of(zpath: Path, handouts: Path) -> str:
+    m = ZIP_NAME.fullmatch(zpath.name)
+    try:
+        return str(tomllib.loads((handouts / m.group("id") / pack.HANDOUT_FILE).read_text())["variants"])
+    except (AttributeError, OSError, tomllib.TOMLDecodeError, KeyError):
+        return ""
 
 
 def _prepare(run: Path, staff: Path, files: Path | None, edit: list[str]) -> None:
@@ -355,20 +368,17 @@ def _score(g: Grade, status, code, output, run, out, info, scene_names, referenc
         g.tests_passed, g.tests_failed, msgs = _junit(out / "junit.xml")
         g.messages += msgs
     for n in scene_names:
-        err = out / f"{n}.err"
-        if err.exists():
-            g.scenes.append((n, False, err.read_text()[:300], {}))
-            g.messages.append(f"{n}: {err.read_text()[:300]}")
-            continue
-        if not (out / f"{n}.npy").exists():
-            g.scenes.append((n, False, "no image", {}))
-            continue
         scene, gl = references.get(run / "scenes" / f"{n}.toml", dict(info["variants"]))
-        soft = np.load(out / f"{n}.npy")
-        pics = report / "img" / g.student
-        pics.mkdir(parents=True, exist_ok=True)
+        (report / "img" / g.student).mkdir(parents=True, exist_ok=True)
         names = {k: f"img/{g.student}/{n}-{k}.png" for k in ("student", "reference", "difference")}
         save_png(report / names["reference"], gl)
+        err = out / f"{n}.err"
+        if err.exists() or not (out / f"{n}.npy").exists():
+            why = err.read_text()[:300] if err.exists() else "no image"
+            g.scenes.append((n, False, why, {"reference": names["reference"]}))
+            g.messages.append(f"{n}: {why}")
+            continue
+        soft = np.load(out / f"{n}.npy")
         if soft.shape != gl.shape or soft.dtype != np.uint8:
             g.scenes.append((n, False, f"image of shape {soft.shape} {soft.dtype}, expected {gl.shape} uint8",
                              {"reference": names["reference"]}))
