@@ -4,9 +4,10 @@
 
     softrender render SCENE [-o OUT.png] [--backend soft|gl] [--size WxH]
     softrender compare SCENE [--out DIR] [--size WxH]
-    softrender bench [--scenes cube,torus,helix] [--size 800x600] [--seconds S]
+    softrender bench [--scenes cube,torus,helix,bunny] [--size 800x600,1920x1080] [--seconds S] [--rounds N] [--json]
+    softrender warmup
     softrender export SCENE OUT.(dae|gltf|glb)
-    softrender view [SCENE] [--frames N] [--screenshot OUT.png]
+    softrender view [SCENE] [--frames N] [--screenshot OUT.png] [--bench SECONDS]
     softrender pack --task N [--variant POINT=NAME ...] -o DIR  |  softrender pack --check DIR
     softrender course init|build|grade COURSE_DIR ...   (the staff's; see softrender_tools/course/)
 
@@ -23,12 +24,36 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from importlib import resources
 from pathlib import Path
 
 from softrender.errors import SceneError
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-SCENES_DIR = REPO_ROOT / "scenes"
+# The built-in scenes: the package data of ``scenes`` (a clone's folder or the installed one; a
+# wheel installs package data as plain files, so a texture path relative to a scene resolves).
+SCENES_DIR = Path(resources.files("scenes")).resolve()
+
+
+def scene_file(text: str) -> str:
+    """The scene file that a SCENE argument names.
+
+    A file that exists is itself. Otherwise a built-in scene stands in for a
+    bare name (``torus``) or for ``scenes/NAME.toml``, the path in a clone, so
+    that ``softrender compare scenes/default.toml`` works from any folder once
+    the package is installed. Anything else comes back as given and fails to
+    load with the usual message.
+    """
+    p = Path(text)
+    if p.exists():
+        return text
+    if len(p.parts) == 1 and not p.suffix:
+        name = f"{text}.toml"
+    elif p.parent == Path("scenes") and p.suffix == ".toml":
+        name = p.name
+    else:
+        return text
+    builtin = SCENES_DIR / name
+    return str(builtin) if builtin.is_file() else text
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -39,6 +64,23 @@ def _size(text: str) -> tuple[int, int]:
     if not (0 < w <= 16384 and 0 < h <= 16384):
         raise argparse.ArgumentTypeError(f"width and height must be in [1, 16384], got {text!r}")
     return w, h
+
+
+def _sizes(text: str) -> list[tuple[int, int]]:
+    sizes = [_size(t) for t in text.split(",") if t.strip()]
+    if not sizes:
+        raise argparse.ArgumentTypeError(f"size must be WIDTHxHEIGHT[,WIDTHxHEIGHT...], got {text!r}")
+    return sizes
+
+
+def _rounds(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number of rounds, got {text!r}") from None
+    if not 1 <= v <= 100:
+        raise argparse.ArgumentTypeError(f"must be in [1, 100], got {text!r}")
+    return v
 
 
 def _seconds(text: str) -> float:
@@ -59,9 +101,9 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _load(args):
-    from softrender.scene.model import load_scene
+    from softrender.resolve import load_scene
 
-    scene = load_scene(args.scene)
+    scene = load_scene(scene_file(args.scene))
     if getattr(args, "size", None):
         scene = scene.with_size(*args.size)
     for choice in getattr(args, "variant", None) or ():
@@ -126,14 +168,31 @@ def cmd_compare(args) -> int:
 
 def cmd_bench(args) -> int:
     from softrender_tools.bench import run_bench, scene_path
-    from softrender.scene.model import load_scene
+    from softrender.resolve import load_scene
 
     names = [s.strip() for s in args.scenes.split(",") if s.strip()]
     if not names:
         raise SceneError("must name at least one scene, e.g. cube,torus,helix", key="--scenes")
     for name in names:  # a bad scene is one line and exit 2 here, not a failure inside a worker process
-        load_scene(scene_path(name))
-    return run_bench(names, args.size, args.seconds, args.transparent)
+        path = scene_path(name)
+        if path.suffix == ".toml":
+            load_scene(path)
+    return run_bench(names, args.size, args.seconds, args.transparent, args.rounds, args.json)
+
+
+def cmd_warmup(args) -> int:
+    import time
+
+    from softrender_tools.warmup import warmup
+
+    start = time.perf_counter()
+    print("softrender warmup: compiling the kernels every scene, method and variant needs (once, into the cache)")
+    n = warmup(progress=print if args.verbose else None)
+    import numba
+
+    print(f"softrender warmup: {n} frames drawn in {time.perf_counter() - start:.1f} s; "
+          f"kernel cache: {numba.config.CACHE_DIR or 'beside the sources'}")
+    return 0
 
 
 def cmd_blendgrid(args) -> int:
@@ -168,7 +227,8 @@ def cmd_view(args) -> int:
     except ImportError as e:
         print(f"softrender: error: the viewer needs its extras (pip install -e '.[viewer]'): {e}", file=sys.stderr)
         return 2
-    return run(args.scene, frames=args.frames, screenshot=args.screenshot, size=args.size)
+    scene = scene_file(args.scene) if args.scene else None
+    return run(scene, frames=args.frames, screenshot=args.screenshot, size=args.size, bench=args.bench)
 
 
 def _shader_module_option(parser) -> None:
@@ -218,13 +278,20 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=cmd_compare)
 
     b = sub.add_parser("bench", help="frames per second, software against OpenGL")
-    b.add_argument("--scenes", default="cube,torus,helix",
-                   help="comma-separated scene names in scenes/ or paths to scene files")
-    b.add_argument("--size", type=_size, default=(800, 600))
+    b.add_argument("--scenes", default="cube,torus,helix,bunny",
+                   help="comma-separated scene names in scenes/ or paths to scene files; bunny: the Stanford bunny")
+    b.add_argument("--size", type=_sizes, default=[(800, 600), (1920, 1080)],
+                   help="comma-separated WIDTHxHEIGHT, each a row per scene")
     b.add_argument("--seconds", type=_seconds, default=3.0, help="measuring time per scene and back end")
+    b.add_argument("--rounds", type=_rounds, default=1, help="measure each row N times, interleaved; medians")
+    b.add_argument("--json", action="store_true", help="print one JSON document instead of the table")
     b.add_argument("--transparent", action="store_true",
                    help="alpha 0.5 everywhere: software abuffer against GL depth peeling (8 layers); BSP build times")
     b.set_defaults(func=cmd_bench)
+
+    w = sub.add_parser("warmup", help="compile every kernel into the cache (the install step runs it)")
+    w.add_argument("-v", "--verbose", action="store_true", help="list each frame drawn")
+    w.set_defaults(func=cmd_warmup)
 
     g = sub.add_parser("blendgrid", help="a 15 x 15 grid of blend factor pairs on both paths, differences marked")
     g.add_argument("scene")
@@ -245,6 +312,10 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--frames", type=int, help="render this many frames, then exit")
     v.add_argument("--screenshot", help="with --frames: write the window to this PNG before exiting")
     v.add_argument("--size", type=_size, help="WIDTHxHEIGHT of the renders, overrides the scene's size")
+    v.add_argument("--bench", type=_seconds, metavar="SECONDS",
+                   help="measure the viewer: a scripted orbit drag of SECONDS and a slider change in the real "
+                        "window, then one JSON line (software_fps, max_edits_behind, slider_latency_ms, "
+                        "interface_fps, idle_cpu, first_frame_s)")
     _shader_module_option(v)
     v.set_defaults(func=cmd_view)
     return p
