@@ -531,7 +531,7 @@ def _hide_later(staging: Path, later: dict, edited: set, task: int) -> list[str]
             for name, (a, b) in sorted(spans.items(), key=lambda kv: -kv[1][0]):
                 lines[a:b] = [f"from {module} import {name}  # noqa: E402  (a later task's reference: compiled)"]
             path.write_text("\n".join(lines))
-            compiled.append(companion)
+            compiled.append(Path(rel).with_name(companion + ".py").as_posix())
         else:
             _compile_to(path.with_suffix(".pyc"), source, rel)
             tree = ast.parse(source)

@@ -307,6 +307,7 @@ def grade_task(folder, task: int, submissions, seconds=None, memory_mb=None, tes
             g.messages.insert(0, str(e))
         log(f"  {g.student}: {g.verdict} ({g.tests_passed} passed, {g.tests_failed} failed, "
             f"{g.images_ok}/{g.images} images, {g.seconds:.1f} s)")
+    grades.sort(key=lambda g: g.student)  # graded in groups of algorithms, reported by student
     pairs = similarity.similar_pairs(prints, groups, cfg["grading"]["similarity"])
     buf = io.StringIO()
     w = csv.DictWriter(buf, COLUMNS, lineterminator="\n")

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import pytest
 
+from softrender.algorithms import variants
 from softrender.errors import SceneError
 from softrender.resolve import loads_scene, resolve_scene
 from softrender.scene.model import TextureSpec
@@ -43,8 +44,10 @@ def test_reading_checks_the_file_alone():
 
 @pytest.mark.parametrize("fix, message, ending", [
     ({}, "render.transparency: must be one of 'none', 'ordered'", ", got 'no_such_method'"),
-    ({"transparency": "ordered"}, "render.variants.line: must be one of 'bresenham'", ", got 'no_such_line'"),
-    ({"transparency": "ordered", "line": "dda"}, "objects[0].shape: unknown shape 'no_such_shape' (valid shapes:",
+    # line names from the registry: a course handout keeps one line algorithm, whichever it is
+    ({"transparency": "ordered"}, f"render.variants.line: must be one of '{variants.names('line')[0]}'",
+     ", got 'no_such_line'"),
+    ({"transparency": "ordered", "line": variants.default("line")}, "objects[0].shape: unknown shape 'no_such_shape' (valid shapes:",
      ")"),
 ])
 def test_resolving_names_the_key_the_registries_reject(fix, message, ending):
