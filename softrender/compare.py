@@ -82,6 +82,8 @@ class Comparison:
     def summary(self) -> str:
         t = self.tolerance
         verdict = "PASS" if self.passed else "FAIL"
+        if self.covered == 0 and self.max_diff == 0:
+            return f"{verdict} {self.kind}: nothing is covered in either image (both are the clear colour)"
         if self.kind == "line":
             return (f"{verdict} line: {100 * self.coverage_fraction:.4f}% of pixels farther than 1 px from the other "
                     f"image's line (allowed {100 * t.coverage_fraction:.4f}%); max diff {self.max_diff}/255")
@@ -144,6 +146,10 @@ def compare_images(soft: np.ndarray, gl: np.ndarray, scene: Scene) -> Comparison
         within = float(((diff <= tol.color) & both).sum() / max(int(both.sum()), 1))
         outl = float(((diff > tol.outlier) & both).sum() / max(int(both.sum()), 1))
         passed = cov_frac <= tol.coverage_fraction and within >= tol.within and outl <= tol.outlier_fraction
+    if n_cov == 0 and not diff.any():
+        # nothing covered on either side and the images agree exactly (an empty scene, everything behind the
+        # camera or clipped): the two paths agree, even though there is no covered pixel to count
+        passed, within = True, 1.0
     return Comparison(kind, tol, int(diff.max()) if diff.size else 0, n_cov, within, outl, float(cov_frac),
                       bool(passed))
 
