@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 APT_PACKAGES := libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri xvfb xauth xdotool
 
-.PHONY: demo test bench system-deps venv clean
+.PHONY: demo test fuzz bench system-deps venv clean
 
 system-deps:
 	@if ! dpkg -s $(APT_PACKAGES) >/dev/null 2>&1; then \
@@ -38,6 +38,12 @@ demo: system-deps $(STAMP)
 
 test: system-deps $(STAMP)
 	$(PY) -m pytest
+
+# The fuzz suite's long profile (make test runs its short one): FUZZ_EXAMPLES generated inputs per test;
+# failing examples are kept in .hypothesis-fuzz/ and replayed first on the next run.
+FUZZ_EXAMPLES ?= 2000
+fuzz: system-deps $(STAMP)
+	SOFTRENDER_FUZZ=long SOFTRENDER_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q tests/test_fuzz.py
 
 bench: system-deps $(STAMP)
 	$(PY) -m softrender_tools.cli bench

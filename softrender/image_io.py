@@ -1,30 +1,78 @@
-"""Writing files atomically: nothing half written is ever left behind."""
+"""Writing files atomically: nothing half written is ever left behind.
+
+A file is written to a temporary file in its destination folder and renamed
+into place, so a reader sees the old file or the whole new one. The temporary
+files being written are kept in a registry: :func:`remove_pending` deletes
+them, which the command line's SIGINT and SIGTERM handlers call before they
+exit. The new file gets the mode a plain ``open`` would give it (``0o666``
+less the umask: 0644 under the usual umask 022), not ``mkstemp``'s 0600.
+"""
 
 from __future__ import annotations
 
 import io
 import os
+import signal
 import tempfile
+import threading
 from pathlib import Path
 
 import numpy as np
 
+_PENDING: set[str] = set()  # temporary files being written, removed on a signal
+_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)  # reading the umask means setting it: put it straight back
+    os.umask(mask)
+    return mask
+
+
+def remove_pending() -> None:
+    """Delete every temporary file still being written (a signal handler's cleanup; safe to call any time)."""
+    for tmp in list(_PENDING):
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        _PENDING.discard(tmp)
+
+
+def _block_signals(block: bool) -> None:
+    """Hold SIGINT and SIGTERM back (or let them in) so that a temporary file is registered as it is made."""
+    if threading.current_thread() is threading.main_thread():
+        signal.pthread_sigmask(signal.SIG_BLOCK if block else signal.SIG_UNBLOCK, _SIGNALS)
+
 
 def atomic_write_bytes(path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename."""
+    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename.
+
+    An ``OSError`` names ``path`` (never the temporary file), which is removed on every way out.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    _block_signals(True)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        _PENDING.add(tmp)
+    finally:
+        _block_signals(False)
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as e:
         try:
             os.unlink(tmp)
         except FileNotFoundError:
             pass
+        if isinstance(e, OSError):  # name the user's path, not the temporary file
+            raise OSError(e.errno, e.strerror, str(path)) from None
         raise
+    finally:
+        _PENDING.discard(tmp)
 
 
 def png_bytes(image: np.ndarray) -> bytes:

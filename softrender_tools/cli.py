@@ -19,13 +19,52 @@ line on stderr and exit status 2, with nothing written.
 
 from __future__ import annotations
 
-import argparse
-import math
+import os
+import signal
 import sys
-from importlib import resources
-from pathlib import Path
+import threading
 
-from softrender.errors import SceneError
+
+def _exit_on_signal(signum, frame):  # noqa: ARG001 - a signal handler's signature
+    """SIGINT or SIGTERM: delete the temporary files being written, say so in one line, exit 128 + the signal.
+
+    It exits at once (``os._exit``) rather than raising ``KeyboardInterrupt``: an exception can be swallowed
+    (trimesh catches ``BaseException`` while importing its optional parts) and would print a traceback during
+    the imports; the only state to undo is the registry of ``softrender.image_io``'s temporary files.
+    """
+    try:
+        # the module may be half imported (the signal came during its import): then nothing is pending
+        remove_pending = getattr(sys.modules.get("softrender.image_io"), "remove_pending", None)
+        if remove_pending is not None:
+            remove_pending()
+        what = "interrupted" if signum == signal.SIGINT else "terminated"
+        os.write(2, f"softrender: {what} ({signal.Signals(signum).name}); nothing written\n".encode())
+    finally:
+        os._exit(128 + signum)
+
+
+def _install_signal_handlers() -> dict:
+    """Install :func:`_exit_on_signal` for SIGINT and SIGTERM; the handlers it replaced (to restore)."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    return {s: signal.signal(s, _exit_on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+
+
+def _restore_signal_handlers(saved: dict) -> None:
+    for s, handler in saved.items():
+        signal.signal(s, handler)
+
+
+# From the first line on: a signal during the imports below ends the run in one line too.
+_SAVED_HANDLERS = _install_signal_handlers()
+
+import argparse  # noqa: E402
+import math  # noqa: E402
+import stat  # noqa: E402
+from importlib import resources  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from softrender.errors import SceneError  # noqa: E402
 
 # The built-in scenes: the package data of ``scenes`` (a clone's folder or the installed one; a
 # wheel installs package data as plain files, so a texture path relative to a scene resolves).
@@ -82,14 +121,59 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _load(args):
+    from softrender import budget
     from softrender.resolve import load_scene
 
     scene = load_scene(scene_file(args.scene))
     if getattr(args, "size", None):
         scene = scene.with_size(*args.size)
+        w, h = args.size
+        budget.check(budget.frame_bytes(w, h), f"a {w} x {h} frame", key="--size")
+    budget.check_frame(scene)  # both back ends: GL's frame is as large
     for choice in getattr(args, "variant", None) or ():
         scene = with_variant(scene, choice)
     return scene
+
+
+def check_output(path: str, option: str, scene: str | None = None) -> Path:
+    """The file to write for the output ``path`` (given as ``option``): a regular file or a new one.
+
+    A directory, a device, a FIFO or a socket (or a symlink to one), the scene
+    file itself, or an empty path is a :class:`SceneError`: writing by rename
+    would replace a special file with a regular one. A symlink to a regular
+    file is written through (the link stays). Checked before anything is
+    rendered or written.
+    """
+    from softrender.scene.files import special_kind
+
+    if not str(path).strip():
+        raise SceneError("must name a file, got an empty path", key=option)
+    if "\0" in str(path):
+        raise SceneError("is not a valid path (it holds a NUL character)", key=option)
+    target = Path(os.path.realpath(path))  # a symlink: the file it points to
+    try:
+        info = os.stat(target)
+    except FileNotFoundError:
+        info = None
+    except OSError as e:
+        raise SceneError(f"cannot be written ({e.strerror or e})", str(path), option) from None
+    if info is not None:
+        kind = special_kind(info.st_mode)
+        if kind is not None:
+            raise SceneError(f"is {kind}, not a file that can be written", str(path), option)
+        if scene is not None:
+            try:
+                same = os.path.samefile(target, scene)
+            except OSError:
+                same = False
+            if same:
+                raise SceneError("is the scene file itself; choose another output file", str(path), option)
+    parent = target.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise SceneError(f"cannot be written ({parent} is not a folder)", str(path), option)
+    return target
 
 
 def with_variant(scene, choice: str):
@@ -110,6 +194,8 @@ def with_variant(scene, choice: str):
 def cmd_render(args) -> int:
     from softrender.image_io import save_png
 
+    if args.output is not None:
+        target = check_output(args.output, "-o", scene_file(args.scene))
     scene = _load(args)
     if args.backend == "gl":
         import glref
@@ -119,8 +205,8 @@ def cmd_render(args) -> int:
         from softrender.pipeline.draw import render
 
         image = render(scene)
-    out = args.output or f"{Path(args.scene).stem}-{args.backend}.png"
-    save_png(out, image)
+    out = args.output if args.output is not None else f"{Path(args.scene).stem}-{args.backend}.png"
+    save_png(target if args.output is not None else check_output(out, "-o", scene_file(args.scene)), image)
     print(f"wrote {out} ({image.shape[1]}x{image.shape[0]}, {args.backend})")
     return 0
 
@@ -133,16 +219,24 @@ def cmd_compare(args) -> int:
     from softrender.image_io import save_png
     from softrender.pipeline.draw import render
 
+    out = Path(args.out)
+    if not str(args.out).strip():
+        raise SceneError("must name a folder, got an empty path", key="--out")
+    if out.exists() and not out.is_dir():
+        raise SceneError("is not a folder", str(out), "--out")
+    names = ["soft.png", "gl.png", "diff.png"] + (["side_by_side.png"] if args.side_by_side else [])
+    # every destination checked before anything is written: a bad one leaves none of the others
+    targets = {name: check_output(str(out / name), "--out", scene_file(args.scene)) for name in names}
     scene = _load(args)
     soft = render(scene)
     gl = glref.render(scene)
     result = compare_images(soft, gl, scene)
-    out = Path(args.out)
-    save_png(out / "soft.png", soft)
-    save_png(out / "gl.png", gl)
-    save_png(out / "diff.png", diff_image(soft, gl, to_unorm8(scene.render.clear_color)))
+    images = {"soft.png": soft, "gl.png": gl,
+              "diff.png": diff_image(soft, gl, to_unorm8(scene.render.clear_color))}
     if args.side_by_side:
-        save_png(out / "side_by_side.png", side_by_side(soft, gl))
+        images["side_by_side.png"] = side_by_side(soft, gl)
+    for name in names:
+        save_png(targets[name], images[name])
     print(f"{Path(args.scene).name}: {result.summary()}  [{out}/]")
     return 0 if result.passed else 1
 
@@ -163,9 +257,18 @@ def cmd_blendgrid(args) -> int:
     from softrender_tools.blendgrid import blend_grid
     from softrender.image_io import save_png
 
+    from softrender import budget
+    from softrender.transparency.blendgrid import BORDER, HEADER, LABEL
+
+    target = check_output(args.output, "-o", scene_file(args.scene))
+    w, h = args.cell
+    gw, gh = LABEL + 15 * (w + 2 * BORDER), HEADER + 15 * (h + 2 * BORDER)
+    # the grid, its PNG (at most about the image again) and one cell's frame on each path
+    budget.check(2 * gw * gh * 4 + 2 * budget.frame_bytes(w, h), f"a {gw} x {gh} grid of {w} x {h} cells",
+                 key="--cell")
     scene = _load(args)
     grid, differing = blend_grid(scene, args.equation, args.cell)
-    save_png(args.output, grid)
+    save_png(target, grid)
     print(f"wrote {args.output}: 15 x 15 factor pairs, equation {args.equation}; "
           f"{differing} cell(s) where software and GL differ by more than 1/255")
     return 0
@@ -179,6 +282,7 @@ def cmd_export(args) -> int:
     if ext not in EXPORT_EXTENSIONS:  # before loading anything
         raise SceneError(f"unknown extension {ext or '(none)'!r} (allowed: {', '.join(EXPORT_EXTENSIONS)})",
                          args.out)
+    check_output(args.out, "OUT", scene_file(args.scene))
     scene = _load(args)
     n = export_scene(scene, args.out)
     print(f"wrote {args.out} ({n} mesh{'es' if n != 1 else ''})")
@@ -227,6 +331,8 @@ def load_shader_modules(args) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="softrender", description="A software rasterizer beside OpenGL.")
+    p.add_argument("--memory-budget", type=_memory_budget, metavar="BYTES",
+                   help="the most memory a frame may take, e.g. 2G (default: $SOFTRENDER_MEMORY_BUDGET or 4G)")
     sub = p.add_subparsers(dest="command", required=True)
 
     r = sub.add_parser("render", help="render a scene to PNG")
@@ -289,11 +395,42 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+def _memory_budget(text: str) -> str:
+    from softrender.budget import parse_budget
+
     try:
-        load_shader_modules(args)
-        return args.func(args)
+        parse_budget(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+    return text
+
+
+def main(argv=None) -> int:
+    saved = _install_signal_handlers()
+    try:
+        return _main(argv)
+    finally:
+        _restore_signal_handlers(saved)
+
+
+def _main(argv=None) -> int:
+    import warnings
+
+    args = build_parser().parse_args(argv)
+    budget_before = os.environ.get("SOFTRENDER_MEMORY_BUDGET")
+    try:
+        if args.memory_budget is not None:
+            os.environ["SOFTRENDER_MEMORY_BUDGET"] = args.memory_budget
+        with warnings.catch_warnings():
+            # numbers the reader accepts stay finite, so numpy's RuntimeWarnings (overflow, invalid value) would
+            # only be noise of a corner case: never printed in the middle of the one-line output
+            warnings.simplefilter("ignore", RuntimeWarning)
+            load_shader_modules(args)
+            return args.func(args)
+    except MemoryError:
+        print("softrender: error: out of memory (lower the size, or the memory budget: --memory-budget)",
+              file=sys.stderr)
+        return 2
     except SceneError as e:
         print(f"softrender: error: {e}", file=sys.stderr)
         return 2
@@ -308,7 +445,15 @@ def main(argv=None) -> int:
             print(f"softrender: error: {e}", file=sys.stderr)
             return 2
         raise
+    finally:
+        if args.memory_budget is not None:  # main may run in a process that goes on: leave it as it was
+            if budget_before is None:
+                os.environ.pop("SOFTRENDER_MEMORY_BUDGET", None)
+            else:
+                os.environ["SOFTRENDER_MEMORY_BUDGET"] = budget_before
 
+
+_restore_signal_handlers(_SAVED_HANDLERS)  # importing the module is done: main installs them again
 
 if __name__ == "__main__":
     sys.exit(main())

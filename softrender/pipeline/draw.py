@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from softrender.budget import check_frame
 from softrender.scene.blend import BlendState
 from softrender.pipeline.clip import ClippedTriangles
 from softrender.pipeline.drawlist import draw_list, drawing_order
@@ -202,6 +203,7 @@ def opaque_frame(scene: Scene) -> tuple[list[Draw], list[int], Framebuffer]:
     the method draws.
     """
     width, height = scene.render.size
+    check_frame(scene)  # the memory budget (softrender.budget), before anything is allocated
     draws = vertex_stage(scene)
     fb = Framebuffer.cleared(width, height, scene.render.clear_color)
     order = drawing_order(scene, draws)

@@ -170,14 +170,12 @@ def load_texture(path, file=None, key=None) -> Texture:
         When the file is missing, not a file, unreadable, not an image, or of
         an unsupported mode; the message names ``path``, ``file`` and ``key``.
     """
+    from softrender.scene.files import file_problem
+
     path = Path(path)
-    try:
-        stat = path.stat()
-    except OSError as exc:
-        reason = "does not exist" if isinstance(exc, FileNotFoundError) else f"cannot be read ({exc.strerror})"
-        raise SceneError(f"image file {str(path)!r} {reason}", file, key) from None
-    if not path.is_file():
-        raise SceneError(f"image file {str(path)!r} is not a file", file, key)
+    problem, stat = file_problem(path)  # a regular file of a bounded size, symlinks resolved
+    if problem:
+        raise SceneError(f"image file {str(path)!r} {problem}", file, key)
     try:
         return _load_cached(str(path.resolve()), stat.st_mtime_ns, stat.st_size)
     except _ImageProblem as e:
@@ -191,14 +189,30 @@ class _ImageProblem(Exception):
 @lru_cache(maxsize=64)
 def _load_cached(abspath: str, mtime_ns: int, size: int) -> Texture:
     # mtime and size only make the cache key: a changed file is a new entry
+    import warnings
+
+    from softrender import budget
+
     try:
-        with Image.open(abspath) as im:
-            problem = _image_problem(im)
-            if problem:
-                raise _ImageProblem(problem)
-            im.load()
-            return texture_from_image(im, os.path.basename(abspath))
+        with warnings.catch_warnings():
+            # Pillow's decompression-bomb warning (more texels than its limit) is an error here, not a message
+            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            with Image.open(abspath) as im:
+                problem = _image_problem(im)
+                if problem:
+                    raise _ImageProblem(problem)
+                w, h = im.size  # from the header: the budget is checked before anything is decoded
+                need = w * h * budget.TEXEL_BYTES
+                if need > budget.memory_budget():
+                    raise _ImageProblem(f"is {w} x {h} texels, about {budget.size_text(need)} decoded with its mip "
+                                        f"chain, more than the memory budget of "
+                                        f"{budget.size_text(budget.memory_budget())} (set {budget.ENV} or "
+                                        f"--memory-budget to change it)")
+                im.load()
+                return texture_from_image(im, os.path.basename(abspath))
     except UnidentifiedImageError:
         raise _ImageProblem("cannot be read: not an image Pillow recognises") from None
-    except (OSError, ValueError, SyntaxError, Image.DecompressionBombError) as e:
+    except (Image.DecompressionBombWarning, Image.DecompressionBombError) as e:
+        raise _ImageProblem(f"cannot be read: {e}") from None
+    except (OSError, ValueError, SyntaxError) as e:
         raise _ImageProblem(f"cannot be read: {type(e).__name__}: {e}") from None

@@ -65,8 +65,10 @@ from pathlib import Path
 import numpy as np
 
 from softrender.errors import SceneError
+from softrender.scene.files import file_problem, read_bytes
 from softrender.scene.images import texture_from_image
 from softrender.scene.mesh import Mesh, make_mesh
+from softrender.scene.toml_io import COORD_LIMIT
 
 #: File extensions :func:`load_mesh_file` reads (lower case).
 MESH_EXTENSIONS = (".obj", ".ply", ".stl", ".gltf", ".glb", ".dae")
@@ -106,13 +108,13 @@ def load_mesh_file(path, file=None, key=None) -> list[Mesh]:
         allowed = ", ".join(MESH_EXTENSIONS)
         raise SceneError(f"mesh file {str(path)!r}: unknown extension {ext or '(none)'!r} (allowed: {allowed})",
                          file, key)
-    try:
-        stat = path.stat()
-    except OSError as exc:
-        reason = "does not exist" if isinstance(exc, FileNotFoundError) else f"cannot be read ({exc.strerror})"
-        raise SceneError(f"mesh file {str(path)!r} {reason}", file, key) from None
-    if not path.is_file():
-        raise SceneError(f"mesh file {str(path)!r} is not a file", file, key)
+    problem, stat = file_problem(path)  # a regular file of a bounded size, symlinks resolved
+    if problem:
+        raise SceneError(f"mesh file {str(path)!r} {problem}", file, key)
+    from softrender import budget
+
+    budget.check(stat.st_size * budget.MESH_BYTES_PER_FILE_BYTE,
+                 f"mesh file {str(path)!r} ({budget.size_text(stat.st_size)})", file, key)
     try:
         return list(_load_cached(str(path.resolve()), stat.st_mtime_ns, stat.st_size))
     except _FileProblem as exc:
@@ -130,6 +132,10 @@ def _load(abspath: str) -> list[Mesh]:
 
     try:
         scene = _trimesh_scene(abspath)
+    except _FileProblem:
+        raise
+    except ModuleNotFoundError:  # trimesh guesses the text encoding of junk with an optional package
+        raise _FileProblem("cannot be read: it is not a mesh file of its kind (binary junk, or not text)") from None
     except Exception as exc:  # trimesh and its parsers raise all kinds of things
         raise _FileProblem(f"cannot be read: {type(exc).__name__}: {exc}") from None
 
@@ -176,11 +182,36 @@ def _trimesh_scene(abspath: str):
         from trimesh.resolvers import FilePathResolver
 
         with open(abspath, "rb") as stream:
-            kwargs = load_collada(stream, resolver=FilePathResolver(abspath))
+            kwargs = load_collada(stream, resolver=_regular_files_resolver(abspath))
         for mesh_kwargs in kwargs["geometry"].values():
             mesh_kwargs["process"] = False
         return load_scene(kwargs)
-    return load_scene(abspath, process=False)
+    return load_scene(abspath, process=False, resolver=_regular_files_resolver(abspath))
+
+
+def _regular_files_resolver(abspath: str):
+    """trimesh's resolver of the files a mesh file names (glTF buffers and images, OBJ materials and their
+    images), reading only regular files of a bounded size: a FIFO or a device there is an error, not a hang."""
+    from trimesh.resolvers import FilePathResolver
+
+    class RegularFiles(FilePathResolver):
+        def get(self, name: str):
+            for candidate in (name.strip(), name.strip().lstrip("/"), os.path.split(name)[-1]):
+                try:
+                    path = self.absolute(candidate)
+                except ValueError:
+                    continue
+                if os.path.lexists(path):
+                    problem, _ = file_problem(path)
+                    if problem:
+                        raise _FileProblem(f"names {name!r}, which {problem}")
+                    return read_bytes(path)
+            return super().get(name)
+
+        def namespaced(self, namespace: str):
+            return RegularFiles(os.path.join(self.parent, namespace), allow_anywhere=self.allow_anywhere)
+
+    return RegularFiles(abspath)
 
 
 def _to_mesh(geometry, transform: np.ndarray, name: str, multiply_colours: bool = True,
@@ -217,6 +248,9 @@ def _to_mesh(geometry, transform: np.ndarray, name: str, multiply_colours: bool 
             tangents = np.hstack([t / length, w[:, None]])
 
     positions = positions @ transform[:3, :3].T + transform[:3, 3]
+    if len(positions) and not np.abs(positions).max() <= COORD_LIMIT:  # NaN too: the transform may overflow
+        raise _FileProblem(f"has vertex coordinates beyond [-{COORD_LIMIT:g}, {COORD_LIMIT:g}] (float32 range) "
+                           f"{where}")
     if np.linalg.det(transform[:3, :3]) < 0:  # a mirror: keep the front faces in front
         faces = faces[:, [0, 2, 1]]
 
@@ -279,8 +313,7 @@ def _gltf_tangents(abspath: str) -> list[tuple[np.ndarray, np.ndarray]]:
     import urllib.parse
 
     try:
-        with open(abspath, "rb") as f:
-            data = f.read()
+        data = read_bytes(abspath)
         binary = None
         if data[:4] == b"glTF":
             doc, offset = None, 12
@@ -307,9 +340,8 @@ def _gltf_tangents(abspath: str) -> list[tuple[np.ndarray, np.ndarray]]:
                 buffers.append(binary)
             elif uri.startswith("data:"):
                 buffers.append(base64.b64decode(uri.split(",", 1)[1]))
-            else:
-                with open(os.path.join(os.path.dirname(abspath), urllib.parse.unquote(uri)), "rb") as f:
-                    buffers.append(f.read())
+            else:  # regular files only (trimesh has read them already, through the same check)
+                buffers.append(read_bytes(os.path.join(os.path.dirname(abspath), urllib.parse.unquote(uri))))
 
         def accessor(i: int, width: int):
             a = doc["accessors"][i]

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import tomllib
 from dataclasses import fields
 from typing import Any
@@ -32,6 +33,19 @@ from softrender.scene.blend import EQUATIONS, FACTORS, BlendState
 from softrender.scene.model import (BLEND_KEYS, CAMERA_KEYS, CULL_MODES, LIGHT_KINDS, OBJECT_KEYS, RENDER_KEYS,
                                     RENDER_MODES, TOLERANCE_KEYS, TOP_KEYS, Camera, Light, Object, RenderState, Scene,
                                     Tolerance)
+
+#: The largest magnitude a position, translation, scale or camera distance may have. The software path works
+#: in float32 (largest finite value about 3.4e38): coordinates up to 1e18 keep their squares and products with
+#: a transform's entries finite there, so a value the reader accepts never becomes inf or NaN on the way.
+COORD_LIMIT = 1e18
+
+#: The smallest and largest vertical field of view, in degrees: ``tan(fov_y / 2)`` must neither underflow nor
+#: lose every digit (a subnormal angle divides by zero in ``perspective``).
+FOV_RANGE = (1e-6, 180.0 - 1e-6)
+
+#: How deeply arrays and inline tables may nest in a scene file (a scene needs three levels; Python's TOML
+#: reader recurses once per level and would overflow the stack near a thousand).
+MAX_NESTING = 64
 
 # ---------------------------------------------------------------------------
 # Strict reading
@@ -168,6 +182,13 @@ def _num(x) -> str:
     return {math.inf: "inf", -math.inf: "-inf"}.get(x, f"{x:g}")
 
 
+def _check_coords(t: Table, name: str, values) -> None:
+    """Every one of ``values`` (the vector ``name`` of ``t``) within :data:`COORD_LIMIT` in magnitude."""
+    if any(abs(v) > COORD_LIMIT for v in values):
+        raise t.error(name, f"must have coordinates in [-{COORD_LIMIT:g}, {COORD_LIMIT:g}] (float32 range), "
+                            f"got {show(list(values))}")
+
+
 def _read_blend(t: Table, base: BlendState) -> BlendState:
     """A blend table: keys not given keep ``base``'s values."""
     factors, equations = tuple(FACTORS), tuple(EQUATIONS)
@@ -211,11 +232,20 @@ def _read_camera(t: Table) -> Camera:
         near=t.number("near", d.near, 0.0, lo_open=True),
         far=t.number("far", d.far),
     )
+    if not FOV_RANGE[0] <= c.fov_y <= FOV_RANGE[1]:
+        raise t.error("fov_y", f"must be in [{FOV_RANGE[0]:g}, {FOV_RANGE[1]:.6f}] degrees, got {c.fov_y!r}")
+    for name in ("eye", "target", "up"):
+        _check_coords(t, name, getattr(c, name))
+    if c.far > COORD_LIMIT:
+        raise t.error("far", f"must be at most {COORD_LIMIT:g} (float32 range), got {c.far:g}")
     if c.far <= c.near:
         raise t.error("far", f"must be greater than near ({c.near:g}), got {c.far:g}")
     view = [e - g for e, g in zip(c.eye, c.target)]
     if math.hypot(*view) == 0.0:
         raise t.error("target", "must differ from eye")
+    if math.hypot(*view) < 1e-12 * max(1.0, *map(abs, c.eye)):
+        raise t.error("target", f"must be farther from eye (at least 1e-12 times the size of eye's coordinates, "
+                                f"or 1e-12), got {math.hypot(*view):g}")
     cross = (view[1] * c.up[2] - view[2] * c.up[1], view[2] * c.up[0] - view[0] * c.up[2],
              view[0] * c.up[1] - view[1] * c.up[0])
     if math.hypot(*cross) <= 1e-12 * math.hypot(*view) * max(math.hypot(*c.up), 1e-300):
@@ -231,6 +261,9 @@ def _read_light(t: Table) -> Light:
     d = Light()
     light = Light(kind=kind, color=t.vector("color", d.color, 3, lo=0.0),
                   intensity=t.number("intensity", 1.0, lo=0.0))
+    if max(light.color) * light.intensity > COORD_LIMIT:  # the radiance, in float32 on the software path
+        raise t.error("intensity", f"times the largest colour component must be at most {COORD_LIMIT:g} "
+                                   f"(float32 range), got {max(light.color) * light.intensity:g}")
     if kind == "directional":
         light.direction = t.vector("direction", d.direction, 3)
         length = math.hypot(*light.direction)
@@ -238,6 +271,7 @@ def _read_light(t: Table) -> Light:
             raise t.error("direction", "must not be the zero vector")
     if kind == "point":
         light.position = t.vector("position", d.position, 3)
+        _check_coords(t, "position", light.position)
         light.attenuation = t.vector("attenuation", d.attenuation, 3, lo=0.0)
         if light.attenuation[0] == 0.0 and light.attenuation[1] == 0.0 and light.attenuation[2] == 0.0:
             raise t.error("attenuation", "must not be all zero (it divides the light)")
@@ -282,6 +316,8 @@ def _read_object(t: Table) -> Object:
     )
     if any(s == 0.0 for s in obj.scale):
         raise t.error("scale", f"must not be zero, got {list(obj.scale)}")
+    _check_coords(t, "translate", obj.translate)
+    _check_coords(t, "scale", obj.scale)
     t.finish(OBJECT_KEYS)
     return obj
 
@@ -330,12 +366,52 @@ def read_scene(data: dict, file: str | None = None) -> Scene:
     return scene
 
 
+# strings and comments (skipped: roughly, basic strings' escapes included) or one bracket
+_TOKENS = re.compile(r'"""[\s\S]*?"""|\'\'\'[\s\S]*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'|#[^\n]*|[\[\]{}]')
+
+
+def nesting_depth(text: str) -> int:
+    """How deeply arrays and inline tables nest in TOML ``text``, roughly: a check before parsing.
+
+    Counts the open ``[`` and ``{`` outside strings and comments (a table header ``[[a]]``
+    counts two). Malformed text may be misjudged either way; the reader then still
+    catches the parser's ``RecursionError`` (:func:`toml_of_text`).
+    """
+    if text.count("[") + text.count("{") <= MAX_NESTING:
+        return 0  # cannot nest deeper: skip the scan
+    depth = deepest = 0
+    for m in _TOKENS.finditer(text):
+        c = m.group()
+        if c in ("[", "{"):
+            depth += 1
+            deepest = max(deepest, depth)
+        elif c in ("]", "}"):
+            depth = max(0, depth - 1)
+    return deepest
+
+
+def _loads(text: str, file: str | None) -> dict:
+    """``tomllib.loads`` with the nesting limited to :data:`MAX_NESTING` (one error naming ``file``)."""
+    if nesting_depth(text) > MAX_NESTING:
+        raise SceneError(f"arrays and inline tables nest more than {MAX_NESTING} deep", file)
+    try:
+        return tomllib.loads(text)
+    except RecursionError:  # the bound above is rough: what it lets through may still be too deep
+        raise SceneError(f"arrays and inline tables nest too deeply (at most {MAX_NESTING} levels)", file) from None
+
+
 def toml_of_file(path: str | os.PathLike) -> dict:
     """The TOML document of a scene file; any failure to read it is one :class:`SceneError` naming the file."""
+    from softrender.scene.files import MAX_SCENE_BYTES, file_problem
+
     path = str(path)
+    problem, _ = file_problem(path, MAX_SCENE_BYTES)  # only a regular file: a FIFO or /dev/zero would never end
+    if problem and not problem.startswith(("does not exist", "is not a file", "cannot be read")):
+        raise SceneError(problem, path)
     try:
         with open(path, "rb") as f:
-            return tomllib.load(f)
+            data = f.read()
+        return _loads(data.decode("utf-8"), path)
     except FileNotFoundError:
         raise SceneError("no such scene file", path) from None
     except IsADirectoryError:
@@ -353,7 +429,7 @@ def toml_of_file(path: str | os.PathLike) -> dict:
 def toml_of_text(text: str, file: str | None = None) -> dict:
     """The TOML document of scene text (``file``, if given, is named in the error)."""
     try:
-        return tomllib.loads(text)
+        return _loads(text, file)
     except tomllib.TOMLDecodeError as e:
         raise SceneError(f"malformed TOML: {e}", file) from None
 

@@ -178,7 +178,11 @@ def light_uniforms(scene) -> dict:
         if light.kind == "directional":
             d = -np.asarray(light.direction, np.float64)
             types.append(LIGHT_DIRECTIONAL)
-            vectors.append(d / np.linalg.norm(d))
+            length = np.linalg.norm(d)
+            if not 1e-150 < length < 1e150:  # |d|^2 would underflow or overflow: scale by the largest first
+                d = d / np.abs(d).max()
+                length = np.linalg.norm(d)
+            vectors.append(d / length)
             atten.append((1.0, 0.0, 0.0))
         else:
             types.append(LIGHT_POINT)
@@ -482,7 +486,7 @@ def load_shader_module(path) -> tuple[str, ...]:
         spec.loader.exec_module(module)
     except SceneError:
         raise
-    except Exception as e:  # noqa: BLE001 - a user's file: any failure is one clear line
+    except (Exception, SystemExit) as e:  # noqa: BLE001 - a user's file: any failure is one clear line
         raise SceneError(f"cannot be loaded: {type(e).__name__}: {e}", shown, "--shader-module") from None
     names = tuple(n for n in SHADERS if n not in before)
     if not names:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from softrender.budget import ENV, FRAGMENT_BYTES, memory_budget, size_text
 from softrender.errors import SceneError
 from softrender.pipeline.draw import batch, rasterize_stream, shade
 from softrender.pipeline.fragment import scatter_rows
@@ -38,10 +39,11 @@ def eye_distance(scene, draw) -> float:
 # The transparent fragments and the draws' blend states
 
 
-def transparent_fragments(scene, draws, order, fb, bound=None, cap=None):
+def transparent_fragments(scene, draws, order, fb, bound=None, cap=None, budgeted=False):
     """Rasterize and shade the draws ``order``: the batch, the fragment stream and its float RGBA.
 
-    More than ``cap`` fragments (default :data:`ABUFFER_CAP`) is a :class:`SceneError` saying how many.
+    More than ``cap`` fragments (default :data:`ABUFFER_CAP`) is a :class:`SceneError` saying how many;
+    ``budgeted``: the cap is the memory budget's (``softrender.budget.fragment_cap``), and the message says so.
     """
     b = batch(draws, order)
     cap = ABUFFER_CAP if cap is None else cap
@@ -50,6 +52,11 @@ def transparent_fragments(scene, draws, order, fb, bound=None, cap=None):
     try:
         frags = rasterize_stream(scene, b, bound, cap)
     except TooManyFragments as e:
+        if budgeted:
+            raise SceneError(f"{scene.render.transparency}: the scene makes {e.count} transparent fragments, about "
+                             f"{size_text(e.count * FRAGMENT_BYTES)}; the memory budget of "
+                             f"{size_text(memory_budget())} holds {cap} beside the frame (set {ENV} or "
+                             f"--memory-budget to change it)", scene.path, "render.transparency") from None
         raise SceneError(f"{scene.render.transparency}: the scene makes {e.count} transparent fragments, more than "
                          f"the A-buffer's cap of {cap}", scene.path, "render.transparency") from None
     rgba = None

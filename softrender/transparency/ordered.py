@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from softrender.budget import fragment_cap
 from softrender.pipeline.merge import merge_ordered
 from softrender.transparency.common import draw_states, submission_order, transparent_fragments
 from softrender.transparency.registry import IN_ORDER, Method
@@ -19,7 +20,9 @@ def draw_ordered(scene, draws, order, fb) -> None:
     """OpenGL's per-fragment operations on the fragments of ``order``, in order."""
     depth_test = scene.render.depth_test
     bound = fb.depth if depth_test else np.full(fb.depth.shape, np.iinfo(np.uint32).max, np.uint32)
-    b, frags, rgba = transparent_fragments(scene, draws, order, fb, bound=bound, cap=np.iinfo(np.int64).max)
+    # every fragment of the frame is kept until it is merged: as many as the memory budget holds
+    b, frags, rgba = transparent_fragments(scene, draws, order, fb, bound=bound, cap=fragment_cap(scene),
+                                           budgeted=True)
     codes, constant, flags = draw_states(scene, draws)
     merge_ordered(frags.band_start, frags.pixel, frags.depth, b.draw[frags.tri], rgba, codes, constant, flags,
                   depth_test, fb.color.reshape(-1, 4), fb.depth.reshape(-1))

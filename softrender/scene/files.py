@@ -1,0 +1,64 @@
+"""The files a scene reads (the scene itself, meshes, images, a mesh's buffers): regular files only, of a bounded size.
+
+A FIFO would block a read forever, ``/dev/zero`` would fill memory, a
+directory or a device is no input at all: every input file is checked with
+``os.stat`` after its symlinks are resolved (so a link is judged by what it
+points to) and must be a regular file of at most :data:`MAX_FILE_BYTES`. Paths
+with a NUL character (which no file system can hold) are refused before any
+system call, with the same kind of message.
+"""
+
+from __future__ import annotations
+
+import os
+import stat as st
+
+#: The largest input file read (bytes): 1 GiB, far above any scene, mesh or image a frame can use.
+MAX_FILE_BYTES = 1 << 30
+
+#: The largest scene file read (bytes): scenes are a few kB of TOML.
+MAX_SCENE_BYTES = 16 << 20
+
+_KINDS = ((st.S_ISDIR, "a directory"), (st.S_ISFIFO, "a FIFO (named pipe)"), (st.S_ISCHR, "a character device"),
+          (st.S_ISBLK, "a block device"), (st.S_ISSOCK, "a socket"))
+
+
+def special_kind(mode: int) -> str | None:
+    """What a non-regular file is, in words (``"a FIFO (named pipe)"``), or None for a regular file."""
+    if st.S_ISREG(mode):
+        return None
+    return next((what for test, what in _KINDS if test(mode)), "not a regular file")
+
+
+def file_problem(path, limit: int = MAX_FILE_BYTES) -> tuple[str | None, os.stat_result | None]:
+    """``(what is wrong, None)`` or ``(None, stat)`` for the input file ``path`` (symlinks resolved).
+
+    The problem is a phrase to follow the path in a message: ``does not exist``,
+    ``is not a file (a FIFO (named pipe))``, ``is 2.1 GB, more than ...``.
+    """
+    text = os.fspath(path)
+    if isinstance(text, str) and "\0" in text or isinstance(text, bytes) and b"\0" in text:
+        return "is not a valid path (it holds a NUL character)", None
+    try:
+        info = os.stat(text)  # follows symlinks: the file that would be opened
+    except FileNotFoundError:
+        return "does not exist", None
+    except (OSError, ValueError) as exc:
+        return f"cannot be read ({getattr(exc, 'strerror', None) or exc})", None
+    kind = special_kind(info.st_mode)
+    if kind == "a directory":
+        return "is not a file", None
+    if kind is not None:
+        return f"is not a regular file ({kind})", None
+    if info.st_size > limit:
+        return f"is {info.st_size / 1e9:.1f} GB, more than the {limit / 1e9:.1f} GB an input file may have", None
+    return None, info
+
+
+def read_bytes(path, limit: int = MAX_FILE_BYTES) -> bytes:
+    """The bytes of a regular input file; ``OSError`` (with ``filename``) for anything else."""
+    problem, _ = file_problem(path, limit)
+    if problem:
+        raise OSError(0, problem, os.fspath(path))
+    with open(path, "rb") as f:
+        return f.read(limit + 1)
