@@ -19,6 +19,7 @@ Conventions
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -177,6 +178,8 @@ RENDER_KEYS = ("size", "clear_color", "cull", "mode", "transparency", "depth_tes
                "blend", "variants")
 BLEND_KEYS = ("src", "dst", "src_alpha", "dst_alpha", "equation", "equation_alpha", "color")
 CAMERA_KEYS = ("eye", "target", "up", "fov_y", "near", "far")
+# The camera's number ranges, (lo, hi, lo_open, hi_open): checked by the reader, offered by the viewer's widgets.
+CAMERA_RANGES = {"fov_y": (0.0, 180.0, True, True), "near": (0.0, math.inf, True, False)}
 LIGHT_KEYS = ("kind", "color", "intensity", "direction", "position", "attenuation")
 OBJECT_KEYS = ("name", "shape", "mesh", "part", "shape_params", "shader", "color", "alpha", "alpha_mode", "blend",
                "render_order",
