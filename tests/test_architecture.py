@@ -9,7 +9,7 @@ later). The rules:
   or the window and GL libraries (``moderngl``, ``glfw``, ``imgui_bundle``);
 - ``glref`` imports neither ``viewer`` nor ``softrender_tools``; ``viewer`` does
   not import ``softrender_tools``;
-- the scene model (``softrender/scene/``, ``softrender/errors.py``,
+- the scene model (``softrender/scene/``, ``softrender/errors.py``, ``budget.py``,
   ``image_io.py``, ``transform.py``) imports nothing else of ``softrender``: not
   the pipeline, shading, transparency, the algorithms, ``softrender.resolve``
   nor the ``softrender`` package itself (whose ``render`` and ``load_scene``
@@ -37,7 +37,7 @@ RULES = [
     ("glref", ("viewer", "softrender_tools")),
     ("viewer", ("softrender_tools",)),
 ]
-SCENE_LAYER = ("softrender.scene", "softrender.errors", "softrender.image_io", "softrender.transform")
+SCENE_LAYER = ("softrender.scene", "softrender.errors", "softrender.budget", "softrender.image_io", "softrender.transform")
 
 
 def _under(name: str, prefix: str) -> bool:

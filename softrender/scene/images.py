@@ -191,7 +191,7 @@ def _load_cached(abspath: str, mtime_ns: int, size: int) -> Texture:
     # mtime and size only make the cache key: a changed file is a new entry
     import warnings
 
-    from softrender import budget
+    import softrender.budget as budget
 
     try:
         with warnings.catch_warnings():

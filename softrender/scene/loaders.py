@@ -115,7 +115,7 @@ def load_mesh_file(path, file=None, key=None) -> list[Mesh]:
     problem, stat = file_problem(path)  # a regular file of a bounded size, symlinks resolved
     if problem:
         raise SceneError(f"mesh file {str(path)!r} {problem}", file, key)
-    from softrender import budget
+    import softrender.budget as budget
 
     budget.check(stat.st_size * budget.MESH_BYTES_PER_FILE_BYTE,
                  f"mesh file {str(path)!r} ({budget.size_text(stat.st_size)})", file, key)
