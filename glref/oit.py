@@ -13,15 +13,19 @@ depth buffer) and keep it only if it is strictly in front of the opaque depth,
 which they read from a copy of the frame's depth buffer, as the software path
 does (``softrender.transparency.methods``).
 
-``depth_peeling`` (Everitt 2001)
-    One pass per layer: a fragment takes part if its depth is strictly behind
-    the previous layer's (an R32F target the previous pass wrote) and in front
-    of the opaque depth; the depth test ``LESS`` keeps the nearest. Each layer
-    is added under an RGBA32F accumulation (``acc += (1 - acc.a) (a c, a)``,
-    blend ``ONE_MINUS_DST_ALPHA, ONE``), ``peel_layers`` passes or, with 0,
-    until an occlusion query counts no sample. The accumulation is then
-    blended over the frame with ``ONE, ONE_MINUS_SRC_ALPHA`` for colour and
-    alpha: ``softrender.pipeline.merge.finish_under``.
+``depth_peeling`` (Everitt 2001), run from the back (reverse depth peeling)
+    One pass per layer: a fragment takes part if its depth is strictly in
+    front of the previous layer's (an R32F target the previous pass wrote;
+    the opaque depth bounds the first) and of the opaque depth; the depth
+    test ``GREATER`` keeps the farthest. The pass writes the layer's colour,
+    depth and blend state (an index into the frame's distinct states). The
+    layer then goes into the frame with one full-screen pass per blend state,
+    each drawing only its pixels with that state's own GL blending: the
+    layers arrive back to front, each fragment blended by OpenGL's blend
+    stage with its object's state, exactly what sorted drawing does, for any
+    blend state. ``peel_layers`` passes (the farthest layers) or, with 0,
+    until an occlusion query counts no sample. This is
+    ``softrender.transparency.methods.draw_depth_peeling``, pass for pass.
 ``dual_depth_peeling`` (Bavoil and Myers 2008)
     A first pass finds each pixel's depth range (RG32F ``(-near, far)``, MAX
     blending); each later pass peels the nearest layer under a front
@@ -287,60 +291,73 @@ def _finish(renderer, res, fbo, pass_id, a, b=None, blend=("one", "one_minus_src
 # Methods
 
 
-def _depth_peeling(renderer, scene, items, order, fbo, res, opaque, stats):
-    import moderngl
+def blend_states(items, order):
+    """The distinct blend states of the draws ``order`` and, for each draw, the index of its state."""
+    states, index = [], []
+    for i in order:
+        blend = items[i].blend
+        if blend not in states:
+            states.append(blend)
+        index.append(states.index(blend))
+    return states, index
 
+
+def _depth_peeling(renderer, scene, items, order, fbo, res, opaque, stats):
     ctx = renderer.ctx
     size = tuple(scene.render.size)
 
     def make():
-        layer = _float_texture(ctx, size, 4)
+        layer, state = _float_texture(ctx, size, 4), _float_texture(ctx, size, 1)
         depth = [_float_texture(ctx, size, 1) for _ in range(2)]
         zbuf = ctx.depth_renderbuffer(size)
-        acc = _float_texture(ctx, size, 4)
-        return {"layer": layer, "depth0": depth[0], "depth1": depth[1], "zbuf": zbuf, "acc": acc,
-                "peel0": ctx.framebuffer([layer, depth[0]], zbuf), "peel1": ctx.framebuffer([layer, depth[1]], zbuf),
+        return {"layer": layer, "state": state, "depth0": depth[0], "depth1": depth[1], "zbuf": zbuf,
+                "peel0": ctx.framebuffer([layer, depth[0], state], zbuf),
+                "peel1": ctx.framebuffer([layer, depth[1], state], zbuf),
                 "clear0": ctx.framebuffer([depth[0]]), "clear1": ctx.framebuffer([depth[1]]),
-                "acc_fbo": ctx.framebuffer([acc])}
+                "clear_state": ctx.framebuffer([state])}
 
     t = res.get("depth_peeling", make)
-    t["acc_fbo"].use()
-    t["acc_fbo"].clear(0.0, 0.0, 0.0, 0.0)
+    states, state_of = blend_states(items, order)
     t["clear1"].use()
-    t["clear1"].clear(-1.0, -1.0, -1.0, -1.0)  # before the first layer: everything is behind
+    t["clear1"].clear(_NOTHING_LEFT, _NOTHING_LEFT, _NOTHING_LEFT, _NOTHING_LEFT)  # before the first layer
     limit = scene.render.peel_layers or MAX_PASSES
     query = res.samples_query()
     uniforms = {"oit_opaque_depth": 0, "oit_prev_depth": 1}
+    prog = res.composite_program(0)
     while stats.passes < limit:
         cur, prev = stats.passes % 2, (stats.passes + 1) % 2
         peel = t[f"peel{cur}"]
         peel.use()
-        peel.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        peel.clear(0.0, 0.0, 0.0, 0.0, depth=0.0)
         t[f"clear{cur}"].use()
-        t[f"clear{cur}"].clear(_NOTHING_LEFT, _NOTHING_LEFT, _NOTHING_LEFT, _NOTHING_LEFT)  # peeled: nothing
+        t[f"clear{cur}"].clear(-1.0, -1.0, -1.0, -1.0)  # where nothing is peeled, nothing is left in front
+        t["clear_state"].use()
+        t["clear_state"].clear(-1.0, -1.0, -1.0, -1.0)
         peel.use()
         _geometry_state(renderer, scene, depth_test=True)
+        ctx.depth_func = ">"  # the farthest fragment in front of the previous layer
         opaque["depth"].use(location=0)
         t[f"depth{prev}"].use(location=1)
         with query:
-            _draw_all(renderer, scene, items, order, "peel", uniforms)
+            _draw_all(renderer, scene, items, order, "peel", uniforms, per_draw=lambda k: {"oit_state": state_of[k]})
         stats.passes += 1
         if query.samples == 0:  # nothing left to peel
             break
         stats.layers += 1
-        # the layer under what is accumulated
-        t["acc_fbo"].use()
+        # the layer into the frame: one full-screen pass per blend state, with that state's GL blending
+        fbo.use()
         _fullscreen_state(ctx)
-        _blend(ctx, "one_minus_dst_alpha", "one")
-        prog = res.composite_program(0)
         t["layer"].use(location=0)
-        prog["oit_a"].value = 0
-        res.fullscreen(prog).render(vertices=3)
-        ctx.disable(moderngl.BLEND)
+        t["state"].use(location=1)
+        prog["oit_a"].value, prog["oit_b"].value = 0, 1
+        for k, blend in enumerate(states):
+            renderer.set_blend_state(blend, fbo, True, False)
+            prog["oit_state"].value = k
+            res.fullscreen(prog).render(vertices=3)
+        renderer.set_blend_state(None, fbo, False, True)
     else:
         if not scene.render.peel_layers:
             raise RuntimeError(f"depth peeling did not finish in {MAX_PASSES} passes")
-    _finish(renderer, res, fbo, 1, t["acc"])
 
 
 def _dual_depth_peeling(renderer, scene, items, order, fbo, res, opaque, stats):

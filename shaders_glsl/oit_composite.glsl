@@ -14,14 +14,18 @@ void main() {
 out vec4 frag_color;
 uniform sampler2D oit_a;
 uniform sampler2D oit_b;
+uniform int oit_state;
 
 void main() {
     ivec2 px = ivec2(gl_FragCoord.xy);
     vec4 a = texelFetch(oit_a, px, 0);
 #if OIT_PASS == 0
-    // depth peeling, a layer under the accumulation (blend ONE_MINUS_DST_ALPHA, ONE):
-    // acc += (1 - acc.a) * (a c, a); an empty pixel's layer is 0 and adds nothing
-    frag_color = vec4(a.rgb * a.a, a.a);
+    // depth peeling, the pixels of a peeled layer whose fragment has blend state oit_state (the
+    // host sets that state, so OpenGL's own blend stage blends the fragment's colour as a sorted
+    // draw would); oit_b holds each pixel's state, -1 where nothing was peeled
+    if (int(texelFetch(oit_b, px, 0).r) != oit_state)
+        discard;
+    frag_color = a;
 #elif OIT_PASS == 1
     // premultiplied accumulation over the opaque colour (blend ONE, ONE_MINUS_SRC_ALPHA)
     if (a.a <= 0.0)

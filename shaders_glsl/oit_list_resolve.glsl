@@ -45,15 +45,17 @@ layout(rgba8, binding = 0) uniform image2D oit_color;  // the opaque colour, ble
 uniform int oit_width;
 uniform int oit_height;
 
-// x in [0, 1] to unorm8: clamp, scale, round to nearest (in double, as the software's float64)
+// x to unorm8 as llvmpipe converts a colour: clamp to [0, 1], times 255 in float, round to
+// nearest even (softrender.pipeline.merge._unorm8)
 int unorm8(float x) {
-    return int(double(clamp(x, 0.0, 1.0)) * 255.0LF + 0.5LF);
+    return int(roundEven(clamp(x, 0.0, 1.0) * 255.0));
 }
 
-// a * b / 255 rounded to nearest, exactly, for unorm8 a and b
+// a * b / 255 for unorm8 a and b as llvmpipe's lp_build_mul_norm computes it: t = a b,
+// (t + (t >> 8) + 128) >> 8 (softrender.pipeline.merge._mul; not always round(a b / 255))
 int mul8(int a, int b) {
-    int t = a * b + 128;
-    return (t + (t >> 8)) >> 8;
+    int t = a * b;
+    return (t + (t >> 8) + 128) >> 8;
 }
 
 int factor(int code, int sc, int sa, int dc, int da, int kc, int ka, bool alpha_channel) {

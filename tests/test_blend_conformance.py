@@ -1,7 +1,8 @@
 """Blend conformance over dEQP's set (es3fBlendTests): every equation with every pair of source and
 destination factors, separate colour and alpha factors and equations, the blend colour
 (0.2, 0.4, 0.6, 0.8), overlapping quads of varied colours and alphas over a non-uniform background,
-depth test off. Software equals OpenGL within 1/255 per channel (dEQP allows 4/255)."""
+depth test off; and chains of ``dst_color`` / ``one_minus_dst_color`` factors through four layers whose
+colours fall between unorm8 steps. Software equals OpenGL within 1/255 per channel (dEQP allows 4/255)."""
 
 from __future__ import annotations
 
@@ -52,6 +53,79 @@ def base_scene(tmp_path_factory):
                                     depth_test=False),
                  camera=Camera(eye=(0.0, 0.0, 3.0), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0)),
                  lights=[], objects=objects)
+
+
+@pytest.fixture(scope="module")
+def chain_scene(base_scene, tmp_path_factory):
+    """Four quads over a background of 48 x 48 one-pixel cells of random colours, each quad covering most
+    of the image: nearly every pixel is a chain of four blends over its own destination, each factor of the
+    next blend reading the destination the previous one rounded.
+
+    That is the case ``dst_color`` and ``one_minus_dst_color`` make sensitive to the exact unorm8 product:
+    ``d * dst_color`` doubles a difference of one per layer where ``d`` is large. The quads' colours
+    (multiples of 1/255) were picked, among random ones, for chains that rounding ``a b / 255`` to nearest
+    instead of llvmpipe's way takes up to 5/255 away from OpenGL.
+    """
+    folder = tmp_path_factory.mktemp("chain")
+    n, size = 48, 2.8
+    step = size / n
+    rng = np.random.default_rng(5)
+    vertices, faces, colors = [], [], []
+    for j in range(n):
+        for i in range(n):
+            x, y = -size / 2 + i * step, -size / 2 + j * step
+            a = len(vertices)
+            vertices += [(x, y, -0.5), (x + step, y, -0.5), (x + step, y + step, -0.5), (x, y + step, -0.5)]
+            faces += [(a, a + 1, a + 2), (a, a + 2, a + 3)]
+            colors += [tuple(rng.integers(0, 256, 3)) + (255,)] * 4
+    grid = trimesh.Trimesh(np.array(vertices), np.array(faces), vertex_colors=np.array(colors, np.uint8),
+                           process=False)
+    path = folder / "cells.ply"
+    grid.export(path)
+    u8 = lambda *v: tuple(x / 255 for x in v)
+    quads = [(u8(79, 241, 178), 124 / 255, (-0.05, 0.0, 0.0)), (u8(34, 200, 102), 166 / 255, (0.05, 0.05, 0.1)),
+             (u8(158, 75, 93), 226 / 255, (0.0, -0.05, 0.2)), (u8(198, 222, 34), 125 / 255, (0.03, 0.0, 0.3))]
+    objects = [Object(shape=None, mesh=str(path), shader="color", color=(1.0, 1.0, 1.0), alpha=1.0)]
+    objects += [Object(shape="plane", shader="color", color=c, alpha=a, translate=t, scale=(1.6, 1.6, 1.0))
+                for c, a, t in quads]
+    return replace(base_scene, objects=objects)
+
+
+DST_COLOR_PAIRS = [(s, d) for s, d in itertools.product(FACTORS, FACTORS)
+                   if {"dst_color", "one_minus_dst_color"} & {s, d}]
+
+
+@pytest.mark.parametrize("equation", ["add", "subtract", "reverse_subtract"])
+def test_dst_color_chains_through_four_layers(equation, chain_scene, gl):
+    """Every factor pair with ``dst_color`` or ``one_minus_dst_color``, for the colour and for alpha, four layers
+    deep: OpenGL's products round as llvmpipe's, not as ``round(a b / 255)`` (with that, 1/255 per
+    blend grows to several through the chain)."""
+    bad = []
+    for src, dst in DST_COLOR_PAIRS:
+        d = worst_difference(with_blend(chain_scene, src=src, dst=dst, equation=equation),
+                             f"chain-{equation}-{src}-{dst}")
+        if d > 1:
+            bad.append(f"{src}/{dst}: {d}/255")
+    assert not bad, f"{len(bad)} of {len(DST_COLOR_PAIRS)} factor pairs differ by more than 1/255: {bad[:8]}"
+
+
+def test_dst_color_chains_with_separate_alpha(chain_scene, gl):
+    """Colour and alpha each with a destination-colour factor and their own equation (alpha's chain feeds
+    the next layer's ``dst_alpha`` and ``src_alpha_saturate``)."""
+    rng = np.random.default_rng(11)
+    names, equations = list(FACTORS), ["add", "subtract", "reverse_subtract"]
+    bad = []
+    for k in range(40):
+        s, d = DST_COLOR_PAIRS[rng.integers(len(DST_COLOR_PAIRS))]
+        sa, da = DST_COLOR_PAIRS[rng.integers(len(DST_COLOR_PAIRS))]
+        e, ea = (equations[i] for i in rng.integers(0, 3, 2))
+        if k % 2:
+            da = names[rng.integers(len(names))]
+        diff = worst_difference(with_blend(chain_scene, src=s, dst=d, src_alpha=sa, dst_alpha=da, equation=e,
+                                           equation_alpha=ea), f"chain-separate-{k}")
+        if diff > 1:
+            bad.append(f"{s},{d},{sa},{da},{e},{ea}: {diff}/255")
+    assert not bad, bad[:8]
 
 
 def worst_difference(scene, name):

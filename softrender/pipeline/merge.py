@@ -7,11 +7,23 @@ or by pixels (the other per-pixel resolves); each thread owns its pixels, so
 the image does not depend on the number of threads.
 
 The blend arithmetic is OpenGL's on a unorm target (``blend`` module
-docstring), carried out the way Mesa llvmpipe does for RGBA8, which the
-tests found to match it exactly: the source colour and the blend colour are
-converted to unorm8 first (clamp, round to nearest), factors are unorm8
-values (``1 - x`` is ``255 - x``), each product is ``round(a * b / 255)``,
-and the sum or difference saturates to [0, 255].
+docstring), carried out bit for bit the way Mesa llvmpipe does for RGBA8
+(``lp_bld_blend_aos.c`` blends in 8-bit integers; checked against it on every
+factor pair of every equation for 2^18 random operands each):
+
+- the source colour and the blend colour are converted to unorm8 first, as
+  ``lp_build_clamped_float_to_unsigned_norm`` does: clamp to [0, 1], multiply
+  by 255 in float32, round to nearest, ties to even;
+- the destination is the stored unorm8 value; factors are unorm8 values
+  (``1 - x`` is ``255 - x``, ``lp_build_comp``);
+- each product ``a * b / 255`` is ``lp_build_mul_norm``'s geometric series
+  with rounding (Jim Blinn): ``t = a b``, ``(t + (t >> 8) + 128) >> 8``. That
+  is *not* always ``round(a b / 255)``: it is one less for 24 of the 65,536
+  products (152 * 229 gives 136, not 137), and a chain of ``dst_color`` factors through
+  several layers carries such a difference into the next layer's factor;
+- the sum or difference saturates to [0, 255] (``lp_build_add`` and
+  ``lp_build_sub`` on unsigned normalized types clamp); min and max ignore
+  the factors.
 
 Per-draw state arrives as arrays indexed by the fragment's draw:
 
@@ -67,9 +79,10 @@ def _factor(code, sc, sa, dc, da, kc, ka, alpha_channel):
 
 @nb.njit(cache=True, nogil=True, inline="always")
 def _mul(a, b):
-    """a * b / 255 rounded to nearest, exactly, for unorm8 a and b."""
-    t = a * b + 128
-    return (t + (t >> 8)) >> 8
+    """a * b / 255 for unorm8 a and b as llvmpipe computes it: ``(t + (t >> 8) + 128) >> 8`` with ``t = a b``
+    (``lp_build_mul_norm``; exact at 0 and 255, otherwise within 1 of ``round(a b / 255)``)."""
+    t = a * b
+    return (t + (t >> 8) + 128) >> 8
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
@@ -89,7 +102,9 @@ def _equation(eq, s, S, d, D):
 
 @nb.njit(cache=True, nogil=True, inline="always")
 def _unorm8(v):
-    return np.uint8(min(max(v, 0.0), 1.0) * 255.0 + 0.5)
+    """Float to unorm8 as llvmpipe converts a colour: clamp, times 255 in float32, round to nearest even."""
+    x = np.float32(min(max(np.float32(v), np.float32(0.0)), np.float32(1.0)))
+    return np.uint8(np.rint(x * np.float32(255.0)))
 
 
 @nb.njit(cache=True, nogil=True)
@@ -333,18 +348,20 @@ def resolve_abuffer(band_start, pixel, depth, tri, draw_of_tri, src, codes, cons
         ### END SOLUTION
 
 
-# Final composites as OpenGL's blend stage does them on RGBA8: (src factor, dst factor) for colour and alpha.
-_UNDER_FINAL = np.array([1, 7, 1, 7, 0, 0], np.int64)      # one, one_minus_src_alpha: premultiplied over
+# Final composite as OpenGL's blend stage does it on RGBA8: (src factor, dst factor) for colour and alpha.
 _WEIGHTED_FINAL = np.array([7, 6, 0, 1, 0, 0], np.int64)   # colour: avg * (1 - reveal) + dst * reveal; keep alpha
 _NO_CONSTANT = np.zeros(4, np.float32)
 
 
 @nb.njit(parallel=True, cache=True, nogil=True)
-def peel_layer(band_start, pixel, depth, opaque_depth, prev, chosen):
-    """One depth-peeling pass: per pixel, the nearest fragment behind ``prev`` and in front of the opaque depth.
+def peel_back_layer(band_start, pixel, depth, bound, chosen):
+    """One reverse depth-peeling pass: per pixel, the farthest fragment strictly in front of ``bound``.
 
-    Equal depths keep the first fragment (the depth test is LESS). Writes
-    ``chosen`` (fragment or -1) and returns how many pixels peeled one.
+    ``bound`` starts as the opaque depth and then holds the previous layer's
+    depth, so successive passes peel the layers from the back to the front.
+    Equal depths keep the first fragment in stream order (the pass's depth
+    test is GREATER). Writes ``chosen`` (fragment or -1) and returns how many
+    pixels peeled one.
     """
     chosen[:] = -1
     n_bands = band_start.shape[0] - 1
@@ -353,39 +370,31 @@ def peel_layer(band_start, pixel, depth, opaque_depth, prev, chosen):
         n = 0
         for f in range(band_start[band], band_start[band + 1]):
             p = pixel[f]
-            d = np.int64(depth[f])
-            if d > prev[p] and d < opaque_depth[p]:
+            d = depth[f]
+            if d < bound[p]:
                 c = chosen[p]
                 if c < 0:
                     n += 1
                     chosen[p] = f
-                elif d < depth[c]:
+                elif d > depth[c]:
                     chosen[p] = f
         counts[band] = n
     return counts.sum()
 
 
 @nb.njit(parallel=True, cache=True, nogil=True)
-def composite_under(chosen, rgba, acc, prev, depth):
-    """Add a peeled layer behind what is accumulated (front to back): ``acc += (1 - acc.a) * (a c, a)``."""
+def blend_layer(chosen, src, tri, draw_of_tri, codes, constant, depth, bound, color):
+    """Blend a peeled layer into the colour, each fragment with its own draw's blend state, and move
+    ``bound`` to its depth: what the layer's draw would do in sorted order, in the same arithmetic."""
     for p in nb.prange(chosen.shape[0]):
         f = chosen[p]
         if f < 0:
             continue
-        a = min(max(np.float64(rgba[f, 3]), 0.0), 1.0)
-        t = (1.0 - acc[p, 3]) * a
-        for c in range(3):
-            acc[p, c] += t * min(max(np.float64(rgba[f, c]), 0.0), 1.0)
-        acc[p, 3] += t
-        prev[p] = depth[f]
-
-
-@nb.njit(parallel=True, cache=True, nogil=True)
-def finish_under(acc, color):
-    """Blend the accumulated layers (premultiplied) over the opaque colour: one, one_minus_src_alpha."""
-    for p in nb.prange(acc.shape[0]):
-        if acc[p, 3] > 0.0:
-            blend_into(color, p, acc[p].astype(np.float32), _UNDER_FINAL, _NO_CONSTANT)
+        d = draw_of_tri[tri[f]]
+        k0, k1, k2, k3 = _constant(constant, d)
+        s0, s1, s2, s3 = np.int64(src[f, 0]), np.int64(src[f, 1]), np.int64(src[f, 2]), np.int64(src[f, 3])
+        _blend_unorm(color, p, s0, s1, s2, s3, _state(codes, d), k0, k1, k2, k3)
+        bound[p] = depth[f]
 
 
 @nb.njit(cache=True, nogil=True, inline="always")

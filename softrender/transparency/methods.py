@@ -18,12 +18,12 @@ One registry, read by the scene parser, the software pipeline, glref and the vie
     most ``ABUFFER_CAP`` fragments; a scene that needs more is an error saying
     how many it needs.
 ``depth_peeling``
-    Everitt's depth peeling: one pass per layer keeps, at each pixel, the
-    nearest transparent fragment behind the previous layer's depth (and in
-    front of the opaque depth); layers are composited front to back with the
-    *under* operator, which gives the *over* blend (``src_alpha``,
-    ``one_minus_src_alpha``); ``peel_layers`` passes, or (0) until a pass
-    peels nothing.
+    Everitt's depth peeling run from the back: one pass per layer keeps, at
+    each pixel, the farthest transparent fragment in front of the previous
+    layer's depth (the opaque depth at first) and blends it into the colour
+    with its object's blend state, so the layers arrive back to front and
+    every blend state gives the sorted result; ``peel_layers`` passes (the
+    farthest layers), or (0) until a pass peels nothing.
 ``weighted``
     McGuire and Bavoil's weighted blended OIT (2013, equation 7 weights):
     approximate; reports its error against an exact method instead of a pass.
@@ -273,23 +273,33 @@ def draw_abuffer(scene, draws, order, fb) -> None:
 
 
 def draw_depth_peeling(scene, draws, order, fb) -> None:
-    """Everitt's depth peeling, one layer per pass, composited front to back (under operator)."""
-    from softrender.pipeline.merge import composite_under, finish_under, peel_layer
+    """Depth peeling from the back (reverse depth peeling), exact for every blend state.
+
+    Each pass keeps, per pixel, the farthest transparent fragment strictly in
+    front of the previous layer's depth (the opaque depth for the first
+    pass) and blends it into the colour at once with its own draw's blend
+    state (``merge.blend_layer``): the layers reach the framebuffer back to
+    front, as sorted drawing would bring them, so any blend function,
+    equation and blend colour, per object, gives the A-buffer's image.
+    Fragments of equal depth at a pixel form one layer: the first in stream
+    order is kept. ``peel_layers`` passes (the farthest layers), or (0)
+    until a pass peels nothing.
+    """
+    from softrender.pipeline.merge import blend_layer, peel_back_layer, unorm8_colors
 
     b, frags, rgba = transparent_fragments(scene, draws, order, fb)
-    n_pix = fb.depth.size
-    prev = np.full(n_pix, -1, np.int64)           # the previous layer's depth (none yet)
-    acc = np.zeros((n_pix, 4), np.float64)          # premultiplied colour and alpha, front to back
-    chosen = np.empty(n_pix, np.int64)
+    codes, constant, _ = draw_states(scene, draws)
+    src = unorm8_colors(rgba)
+    bound = fb.depth.reshape(-1).copy()             # the previous layer's depth; first the opaque one
+    chosen = np.empty(fb.depth.size, np.int64)
+    color = fb.color.reshape(-1, 4)
     limit = scene.render.peel_layers or np.iinfo(np.int64).max
     layers = 0
     while layers < limit:
-        peeled = peel_layer(frags.band_start, frags.pixel, frags.depth, fb.depth.reshape(-1), prev, chosen)
-        if peeled == 0:  # the occlusion query found nothing left
-            break
-        composite_under(chosen, rgba, acc, prev, frags.depth)
+        if peel_back_layer(frags.band_start, frags.pixel, frags.depth, bound, chosen) == 0:
+            break  # the occlusion query found nothing left
+        blend_layer(chosen, src, frags.tri, b.draw, codes, constant, frags.depth, bound, color)
         layers += 1
-    finish_under(acc, fb.color.reshape(-1, 4))
 
 
 def draw_weighted(scene, draws, order, fb) -> None:
@@ -307,7 +317,7 @@ for _m in (
     Method("sorted", back_to_front, draw_ordered, exact=False),
     Method("abuffer", opaque_first, draw_abuffer),
     Method("bsp", by_render_order, draw_ordered, exact=False),
-    Method("depth_peeling", opaque_first, draw_depth_peeling, blend_states="over"),
+    Method("depth_peeling", opaque_first, draw_depth_peeling),
     Method("dual_depth_peeling", opaque_first, draw_abuffer, blend_states="over"),
     Method("linked_list", opaque_first, draw_abuffer),
     Method("weighted", opaque_first, draw_weighted, exact=False, blend_states="over"),

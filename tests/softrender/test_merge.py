@@ -25,12 +25,24 @@ from softrender.pipeline.rasterize import TooManyFragments, fragment_stream
 
 
 def unorm8(v: float) -> int:
-    return int(min(max(v, 0.0), 1.0) * 255.0 + 0.5)
+    """llvmpipe's float to unorm8: clamp, times 255 in float32, round half to even."""
+    return int(np.rint(np.float32(min(max(v, 0.0), 1.0)) * np.float32(255.0)))
 
 
 def mul(a: int, b: int) -> int:
-    """a * b / 255 rounded to nearest (never a tie for integers)."""
-    return int(a * b / 255 + 0.5)
+    """a * b / 255 as llvmpipe's lp_build_mul_norm (Blinn's geometric series with rounding)."""
+    t = a * b
+    return (t + (t >> 8) + 128) >> 8
+
+
+def test_the_product_is_llvmpipes_not_the_rounded_quotient():
+    """The products where the two differ are the ones the merger must get as llvmpipe does."""
+    got = np.zeros((1, 4), np.uint8)
+    got[0] = (229, 0, 0, 255)
+    # src * dst_color + dst * zero: 152 * 229 / 255 = 136.502, which llvmpipe's product gives as 136
+    blend_into(got, 0, np.float32([152 / 255, 0, 0, 1]), codes_of(("dst_color", "zero", "one", "zero", "add", "add")),
+               np.zeros(4, np.float32))
+    assert got[0, 0] == 136 and round(152 * 229 / 255) == 137
 
 
 def factor(name: str, s: int, sa: int, d: int, da: int, k: int, ka: int, alpha: bool) -> int:
