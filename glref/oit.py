@@ -34,7 +34,12 @@ does (``softrender.transparency.methods``).
     inside to the other range target (ping-pong). ``peel_layers`` counts these
     passes (each peels up to two layers); 0 runs until the occlusion query
     counts nothing. The final pass blends ``front + (1 - front.a) back`` over
-    the frame as depth peeling does. Equal depths on the front layer are
+    the frame with ``ONE, ONE_MINUS_SRC_ALPHA``. That composes exactly one
+    blend state, premultiplied over (colour ``src_alpha,
+    one_minus_src_alpha``, alpha ``one, one_minus_src_alpha``, both added);
+    a frame with any other state peels from the back only, each pass's far
+    layer blended with its object's own state, which is reverse depth
+    peeling (``stats.fallback``): exact for every state. Equal depths on the front layer are
     composited in submission order, the earlier in front (the A-buffer puts
     the later in front): the only place it can differ from the exact result.
 ``weighted`` (McGuire and Bavoil 2013)
@@ -48,14 +53,17 @@ does (``softrender.transparency.methods``).
     Per-pixel linked lists (OpenGL 4.3 shader storage): a head per pixel
     (cleared to 0xFFFFFFFF), an atomic node counter and a node buffer
     (colour, 24-bit depth, draw, primitive, next; 32 bytes). A full-screen
-    resolve gathers each list (at most :data:`MAX_LIST_FRAGMENTS`, the nearest
-    kept), sorts it back to front (equal depths in submission order, the
+    resolve gathers each whole list (no per-pixel limit, as the software
+    A-buffer has none), sorts it back to front (equal depths in submission order, the
     earlier first) and blends each fragment over the opaque colour with its
     own draw's blend state in llvmpipe's RGBA8 integer arithmetic
     (``softrender.pipeline.merge.blend_into``), writing the result with blending off;
     so any blend state works. The node buffer grows to what a frame needs, up
-    to :data:`LIST_CAPACITY` nodes; a frame that needs more is a
-    :class:`softrender.SceneError` saying how many.
+    to the software A-buffer's cap
+    (``softrender.transparency.methods.ABUFFER_CAP`` fragments, read at call
+    time); a frame that needs more stops with the software path's error, word
+    for word (:class:`softrender.SceneError`, the count and the cap): both
+    paths keep the same fragments or refuse the same frame.
 
 The scene's raster state holds in every geometry pass (culling, polygon mode
 ``line``). With ``depth_test = false`` the software path sends every draw,
@@ -87,8 +95,6 @@ from softrender.shading.shaders import camera_matrices, light_uniforms
 
 from .programs import GLSL_DIR, preprocess
 
-MAX_LIST_FRAGMENTS = 64       # per pixel, in the linked-list resolve: the nearest ones are kept
-LIST_CAPACITY = 1 << 23       # nodes, 32 bytes each: 256 MiB at most
 LIST_INITIAL_PER_PIXEL = 4    # nodes per pixel the node buffer starts with; it grows to what a frame needs
 NODE_BYTES = 32
 MAX_PASSES = 4096             # a safety net for peel_layers = 0; every pass peels something or stops
@@ -110,7 +116,8 @@ class OITStats:
     layers : int, peeling passes that peeled something (depth and dual depth peeling)
     fragments : int, list nodes the frame needed (linked list)
     capacity : int, nodes the node buffer held (linked list)
-    overflow_pixels : int, pixels whose list was longer than ``MAX_LIST_FRAGMENTS`` (linked list)
+    fallback : str, the method that drew instead (``depth_peeling`` for dual depth peeling under a blend state
+        other than premultiplied over), or ""
     """
 
     method: str
@@ -118,7 +125,7 @@ class OITStats:
     layers: int = 0
     fragments: int = 0
     capacity: int = 0
-    overflow_pixels: int = 0
+    fallback: str = ""
 
 
 # ---------------------------------------------------------------------------
@@ -156,8 +163,7 @@ class _Resources:
     def resolve_program(self):
         if self.resolve is None:
             path = GLSL_DIR / "oit_list_resolve.glsl"
-            self.resolve = self.ctx.compute_shader(
-                preprocess(path, "COMPUTE_SHADER", {"OIT_MAX_FRAGMENTS": MAX_LIST_FRAGMENTS}))
+            self.resolve = self.ctx.compute_shader(preprocess(path, "COMPUTE_SHADER"))
         return self.resolve
 
     def fullscreen(self, prog):
@@ -360,7 +366,19 @@ def _depth_peeling(renderer, scene, items, order, fbo, res, opaque, stats):
             raise RuntimeError(f"depth peeling did not finish in {MAX_PASSES} passes")
 
 
+# The one blend state dual depth peeling's float accumulations compose exactly: premultiplied over for colour and
+# alpha, (src_alpha, one_minus_src_alpha) and (one, one_minus_src_alpha), both added.
+_DUAL_NATIVE = ("src_alpha", "one_minus_src_alpha", "one", "one_minus_src_alpha", "add", "add")
+
+
 def _dual_depth_peeling(renderer, scene, items, order, fbo, res, opaque, stats):
+    if any(items[i].blend.resolved() != _DUAL_NATIVE for i in order):
+        # A front layer can only be blended once every layer behind it is in the frame: with a general blend
+        # state (not commutative, read from the destination) its accumulation under the nearer layers has no
+        # meaning. So the passes peel from the back only, each far layer blended with its object's state:
+        # reverse depth peeling, exact for every blend state, one layer a pass.
+        stats.fallback = "depth_peeling"
+        return _depth_peeling(renderer, scene, items, order, fbo, res, opaque, stats)
     ctx = renderer.ctx
     size = tuple(scene.render.size)
 
@@ -445,18 +463,19 @@ def blend_table(items, order) -> np.ndarray:
 
 
 def _linked_list(renderer, scene, items, order, fbo, res, opaque, stats):
-    import moderngl
+    from softrender.transparency import methods
 
     ctx = renderer.ctx
     width, height = size = tuple(scene.render.size)
+    cap = methods.ABUFFER_CAP  # the software A-buffer's, read now (tests and users may change it)
 
     def make():
         return {"heads": ctx.buffer(reserve=4 * width * height), "counter": ctx.buffer(reserve=16),
-                "overflow": ctx.buffer(reserve=16), "empty": ctx.empty_framebuffer(size)}
+                "empty": ctx.empty_framebuffer(size)}
 
     t = res.get("linked_list", make)
     if res.list_nodes is None:
-        res.list_capacity = max(1, min(LIST_CAPACITY, int(LIST_INITIAL_PER_PIXEL * width * height)))
+        res.list_capacity = max(1, min(cap, int(LIST_INITIAL_PER_PIXEL * width * height)))
         res.list_nodes = ctx.buffer(reserve=NODE_BYTES * max(res.list_capacity, 1))
     blends = ctx.buffer(blend_table(items, order).tobytes())
     no_head = np.full(width * height, 0xFFFFFFFF, np.uint32).tobytes()
@@ -478,36 +497,26 @@ def _linked_list(renderer, scene, items, order, fbo, res, opaque, stats):
             needed = int(np.frombuffer(t["counter"].read(4), np.uint32)[0])
             if needed <= res.list_capacity:
                 break
-            if needed > LIST_CAPACITY:
-                raise SceneError(f"linked_list: the frame makes {needed} transparent fragments in front of the "
-                                 f"opaque depth; the node buffer holds at most {LIST_CAPACITY} "
-                                 f"({LIST_CAPACITY * NODE_BYTES >> 20} MiB, glref.oit.LIST_CAPACITY)",
-                                 scene.path, "render.transparency")
+            if needed > cap:  # the software path's sentence (methods.transparent_fragments)
+                raise SceneError(f"{scene.render.transparency}: the scene makes {needed} transparent fragments, "
+                                 f"more than the A-buffer's cap of {cap}", scene.path, "render.transparency")
             # grow to what the frame needs (with room for the next frames) and draw the lists again
             res.list_nodes.release()
-            res.list_capacity = min(LIST_CAPACITY, max(needed + needed // 4, 2 * res.list_capacity))
+            res.list_capacity = min(cap, max(needed + needed // 4, 2 * res.list_capacity))
             res.list_nodes = ctx.buffer(reserve=NODE_BYTES * res.list_capacity)
         stats.fragments, stats.capacity = needed, res.list_capacity
         # the resolve: the lists blended into the copy of the opaque colour, which then goes back to the frame
-        t["overflow"].write(np.zeros(4, np.uint32).tobytes())
         t["heads"].bind_to_storage_buffer(0)
         res.list_nodes.bind_to_storage_buffer(2)
         blends.bind_to_storage_buffer(3)
-        t["overflow"].bind_to_storage_buffer(4)
         opaque["color"].bind_to_image(0, read=True, write=True)
         prog = res.resolve_program()
         prog["oit_width"].value, prog["oit_height"].value = width, height
         prog.run((width + 7) // 8, (height + 7) // 8)
         ctx.memory_barrier()
         ctx.copy_framebuffer(fbo, opaque["color_fbo"])
-        stats.overflow_pixels = int(np.frombuffer(t["overflow"].read(4), np.uint32)[0])
     finally:
         blends.release()
-    if stats.overflow_pixels:
-        import warnings
-
-        warnings.warn(f"linked_list: {stats.overflow_pixels} pixels have more than {MAX_LIST_FRAGMENTS} "
-                      "transparent fragments; only the nearest are blended", RuntimeWarning, stacklevel=3)
 
 
 _METHODS = {

@@ -1,8 +1,8 @@
 #version 430 core
 // Per-pixel linked lists, the resolve: a compute shader, one invocation per pixel. Each pixel
 // gathers its list, sorts it back to front (equal depths: the earlier draw and primitive first, as
-// the software A-buffer's stable sort) and blends the nearest OIT_MAX_FRAGMENTS of it, each
-// fragment over the opaque colour with its own draw's blend state, in the integer arithmetic of
+// the software A-buffer's stable sort) and blends all of it (no per-pixel limit, as the software
+// A-buffer), each fragment over the opaque colour with its own draw's blend state, in the integer arithmetic of
 // llvmpipe's RGBA8 blending that softrender.merge.blend_into emulates: unorm8 operands, products
 // round(a b / 255), saturating sums, min and max ignoring the factors. The colour image is read
 // and written in place (no blending).
@@ -15,9 +15,6 @@
 
 layout(local_size_x = 8, local_size_y = 8) in;
 
-#ifndef OIT_MAX_FRAGMENTS
-#define OIT_MAX_FRAGMENTS 64
-#endif
 #define OIT_END 0xFFFFFFFFu
 
 struct OitNode {
@@ -39,7 +36,6 @@ struct OitBlend {
 layout(std430, binding = 0) readonly buffer OitHeads { uint oit_heads[]; };
 layout(std430, binding = 2) readonly buffer OitNodes { OitNode oit_nodes[]; };
 layout(std430, binding = 3) readonly buffer OitBlends { OitBlend oit_blends[]; };
-layout(std430, binding = 4) coherent buffer OitOverflow { uint oit_overflow; };
 
 layout(rgba8, binding = 0) uniform image2D oit_color;  // the opaque colour, blended in place
 uniform int oit_width;
@@ -129,9 +125,6 @@ void main() {
     int n = 0;
     for (uint node = head; node != OIT_END; node = oit_nodes[node].next)
         ++n;
-    int skip = max(n - OIT_MAX_FRAGMENTS, 0);  // the farthest ones beyond the limit are left out
-    if (skip > 0)
-        atomicAdd(oit_overflow, 1u);
     ivec4 dst = ivec4(round(imageLoad(oit_color, px) * 255.0));
     uint prev = OIT_END;
     for (int step = 0; step < n; ++step) {
@@ -141,8 +134,7 @@ void main() {
                 best = node;
         }
         prev = best;
-        if (step >= skip)
-            dst = blend(dst, oit_nodes[best].color, oit_blends[oit_nodes[best].draw]);
+        dst = blend(dst, oit_nodes[best].color, oit_blends[oit_nodes[best].draw]);
     }
     if (n > 0)
         imageStore(oit_color, px, vec4(dst) / 255.0);

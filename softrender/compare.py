@@ -148,6 +148,16 @@ def compare_images(soft: np.ndarray, gl: np.ndarray, scene: Scene) -> Comparison
                       bool(passed))
 
 
+def approximation_error(image: np.ndarray, exact: np.ndarray, scene: Scene, within: int = 2) -> tuple[float, int]:
+    """How far an approximate method's image is from the exact one: (fraction of the pixels covered in either
+    within ``within``/255 per channel, the largest channel difference in 1/255)."""
+    clear = to_unorm8(scene.render.clear_color)
+    covered = coverage(image, clear) | coverage(exact, clear)
+    diff = np.abs(image.astype(np.int16) - exact.astype(np.int16)).max(axis=2)
+    n = int(covered.sum())
+    return float((diff[covered] <= within).sum() / max(n, 1)), int(diff.max())
+
+
 def diff_image(soft: np.ndarray, gl: np.ndarray, clear_rgba8) -> np.ndarray:
     """A heat map of the per-pixel error, ``(H, W, 4) uint8``.
 

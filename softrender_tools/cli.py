@@ -120,7 +120,28 @@ def cmd_compare(args) -> int:
     if args.side_by_side:
         save_png(out / "side_by_side.png", side_by_side(soft, gl))
     print(f"{Path(args.scene).name}: {result.summary()}  [{out}/]")
+    print_approximation(scene, soft, gl)
     return 0 if result.passed else 1
+
+
+def print_approximation(scene, soft, gl) -> None:
+    """For an approximate transparency method (``exact = False`` in its registry entry): its error on both paths
+    against the exact software A-buffer, as figures; the two paths agreeing is not the method being right."""
+    from dataclasses import replace
+
+    from softrender.compare import approximation_error
+    from softrender.pipeline.draw import render
+    from softrender.transparency.methods import get_method
+
+    method = scene.render.transparency
+    if method in ("none", "ordered") or get_method(method).exact:
+        return
+    exact = render(replace(scene, render=replace(scene.render, transparency="abuffer")))
+    figures = []
+    for name, image in (("soft", soft), ("gl", gl)):
+        within, largest = approximation_error(image, exact, scene)
+        figures.append(f"{name} {100 * within:.2f}% of covered pixels within 2/255, largest difference {largest}/255")
+    print(f"  {method} is approximate; against the exact abuffer: {'; '.join(figures)}")
 
 
 def cmd_bench(args) -> int:

@@ -55,39 +55,39 @@ def base_scene(tmp_path_factory):
                  lights=[], objects=objects)
 
 
-@pytest.fixture(scope="module")
-def chain_scene(base_scene, tmp_path_factory):
-    """Four quads over a background of 48 x 48 one-pixel cells of random colours, each quad covering most
-    of the image: nearly every pixel is a chain of four blends over its own destination, each factor of the
-    next blend reading the destination the previous one rounded.
-
-    That is the case ``dst_color`` and ``one_minus_dst_color`` make sensitive to the exact unorm8 product:
-    ``d * dst_color`` doubles a difference of one per layer where ``d`` is large. The quads' colours
-    (multiples of 1/255) were picked, among random ones, for chains that rounding ``a b / 255`` to nearest
-    instead of llvmpipe's way takes up to 5/255 away from OpenGL.
-    """
-    folder = tmp_path_factory.mktemp("chain")
-    n, size = 48, 2.8
+def cells_mesh(path, n: int, size: float, z: float, seed: int):
+    """A square of n x n flat-coloured cells (random multiples of 1/255) at depth ``z``, written to ``path``."""
     step = size / n
-    rng = np.random.default_rng(5)
+    rng = np.random.default_rng(seed)
     vertices, faces, colors = [], [], []
     for j in range(n):
         for i in range(n):
             x, y = -size / 2 + i * step, -size / 2 + j * step
             a = len(vertices)
-            vertices += [(x, y, -0.5), (x + step, y, -0.5), (x + step, y + step, -0.5), (x, y + step, -0.5)]
+            vertices += [(x, y, z), (x + step, y, z), (x + step, y + step, z), (x, y + step, z)]
             faces += [(a, a + 1, a + 2), (a, a + 2, a + 3)]
             colors += [tuple(rng.integers(0, 256, 3)) + (255,)] * 4
-    grid = trimesh.Trimesh(np.array(vertices), np.array(faces), vertex_colors=np.array(colors, np.uint8),
-                           process=False)
-    path = folder / "cells.ply"
-    grid.export(path)
-    u8 = lambda *v: tuple(x / 255 for x in v)
-    quads = [(u8(79, 241, 178), 124 / 255, (-0.05, 0.0, 0.0)), (u8(34, 200, 102), 166 / 255, (0.05, 0.05, 0.1)),
-             (u8(158, 75, 93), 226 / 255, (0.0, -0.05, 0.2)), (u8(198, 222, 34), 125 / 255, (0.03, 0.0, 0.3))]
-    objects = [Object(shape=None, mesh=str(path), shader="color", color=(1.0, 1.0, 1.0), alpha=1.0)]
-    objects += [Object(shape="plane", shader="color", color=c, alpha=a, translate=t, scale=(1.6, 1.6, 1.0))
-                for c, a, t in quads]
+    trimesh.Trimesh(np.array(vertices), np.array(faces), vertex_colors=np.array(colors, np.uint8),
+                    process=False).export(path)
+    return str(path)
+
+
+@pytest.fixture(scope="module")
+def chain_scene(base_scene, tmp_path_factory):
+    """Four layers of flat-coloured cells, about one a pixel, over an opaque layer of such cells: every pixel
+    is a chain of four blends of its own colours, each factor of the next blend reading the destination
+    the previous one rounded.
+
+    That is the case ``dst_color`` and ``one_minus_dst_color`` make sensitive to the exact unorm8 product
+    (``d * dst_color`` doubles a difference of one where ``d`` is large): rounding ``a b / 255`` to nearest
+    instead of llvmpipe's way takes some of these chains 2/255 away from OpenGL.
+    """
+    folder = tmp_path_factory.mktemp("chain")
+    objects = [Object(shape=None, mesh=cells_mesh(folder / "cells0.ply", 48, 2.8, -0.5, 5), shader="color",
+                      color=(1.0, 1.0, 1.0), alpha=1.0)]
+    for k, alpha in enumerate((124, 166, 226, 125)):
+        objects.append(Object(shape=None, mesh=cells_mesh(folder / f"cells{k + 1}.ply", 48, 2.6, 0.1 * k, 6 + k),
+                              shader="color", color=(1.0, 1.0, 1.0), alpha=alpha / 255))
     return replace(base_scene, objects=objects)
 
 
@@ -187,3 +187,22 @@ def test_blendgrid_marks_no_cell_on_the_flat_scene_and_shows_every_pair(base_sce
     assert len(cells) > 8
     assert describe(BlendState())[0] == "R = clamp(Sr * Sa + Dr * (1 - Sa), 0, 1)"
     assert describe(BlendState(src="src_alpha_saturate", dst="zero"))[3] == "A = clamp(Sa * 1 + Da * 0, 0, 1)"
+
+
+@pytest.mark.parametrize("cell", [(6, 6), (12, 10), (24, 24), (48, 36), (96, 72), (200, 150)])
+def test_blendgrid_labels_fit_their_rows_and_columns(cell):
+    """No two labels overlap at any cell size: each fits its row's height and its column's width (turned a
+    quarter turn where the column is narrow, then fitting the header's height)."""
+    from softrender_tools.blendgrid import BORDER, HEADER, LABEL, layout
+
+    rows, row_font, cols, col_font, rotated = layout(cell)
+    pitch_x, pitch_y = cell[0] + 2 * BORDER, cell[1] + 2 * BORDER
+    width = lambda font, text: font.getbbox(text)[2] - font.getbbox(text)[0]
+    assert max(width(row_font, r) for r in rows) <= LABEL - 4
+    assert row_font.size <= max(pitch_y - 2, 6) or pitch_y < 8
+    if rotated:
+        assert max(width(col_font, c) for c in cols) <= HEADER - 6
+        assert col_font.size <= max(pitch_x - 2, 6)
+    else:
+        assert max(width(col_font, c) for c in cols) <= pitch_x - 4
+    assert len(set(rows)) == len(set(cols)) == 15  # abbreviations stay distinct

@@ -289,6 +289,26 @@ def test_bench_prints_a_table_with_the_ratio(capsys, gl_context):
     assert "64x48" in lines[0]
 
 
+@pytest.mark.gl
+def test_bench_transparent_prints_every_method_of_each_path(capsys, gl_context):
+    """Table 6.1: one row per scene, an fps figure for each (path, method); weighted's error as figures; BSP
+    build times apart."""
+    from softrender_tools.bench import TRANSPARENT_METHODS
+
+    rc, stdout, stderr = main(capsys, "bench", "--transparent", "--scenes", "cube", "--size", "32x24",
+                              "--seconds", "0.05")
+    assert rc == 0, stderr
+    lines = stdout.strip().splitlines()
+    header = next(line for line in lines if line.startswith("scene"))
+    assert len(header.split()) == 1 + len(TRANSPARENT_METHODS)
+    assert "soft:bsp" in header and "gl:dual_depth_peeling".replace("depth_peeling", "peel") in header
+    row = next(line for line in lines if line.startswith("cube"))
+    assert len(row.split()) == 1 + len(TRANSPARENT_METHODS) and all(float(v) > 0 for v in row.split()[1:])
+    weighted = next(line for line in lines if line.strip().startswith("cube") and "within 2/255" in line)
+    assert "soft" in weighted and "gl" in weighted and "largest" in weighted
+    assert any(line.startswith("helix") for line in lines[lines.index(next(x for x in lines if "BSP build" in x)):])
+
+
 @pytest.mark.parametrize("args, fragments", [
     (["--scenes", "nosuch"], ["--scenes", "nosuch", "torus"]),
     (["--scenes", ","], ["--scenes"]),

@@ -176,7 +176,8 @@ def test_gl_one_peel_layer_differs_from_all(method, gl):
 
 @pytest.mark.gl
 def test_gl_one_peel_layer_is_the_softwares(gl):
-    """peel_layers = 1 is the same truncated image on both paths (the nearest layer only)."""
+    """peel_layers = 1 is the same truncated image on both paths (the farthest layer only: peeling runs from
+    the back)."""
     assert_agree("transparency-helix-peel1", soft_image("helix", "depth_peeling", 1),
                  gl_image("helix", "depth_peeling", 1), load("helix"), "depth_peeling with one layer")
 
@@ -249,3 +250,134 @@ def gl_image_of(scene):
     import glref
 
     return glref.render(scene)
+
+
+# ---------------------------------------------------------------------------
+# Every blend state: each exact method against sorted drawing, OpenGL's own
+
+BLEND_SCENE = """
+[render]
+size = [32, 32]
+clear_color = [0.3, 0.55, 0.8, 0.4]
+transparency = "sorted"
+[camera]
+eye = [0.0, 0.0, 4.0]
+target = [0.0, 0.0, 0.0]
+up = [0.0, 1.0, 0.0]
+[[objects]]
+shape = "plane"
+shader = "color"
+color = [0.35, 0.2, 0.6]
+translate = [0.6, 0.0, -1.0]
+scale = [1.2, 3.0, 1.0]
+[[objects]]
+shape = "plane"
+shader = "color"
+color = [0.9, 0.3, 0.15]
+alpha = 0.45
+translate = [-0.2, -0.2, -0.4]
+scale = 0.9
+[[objects]]
+shape = "plane"
+shader = "color"
+color = [0.2, 0.8, 0.35]
+alpha = 0.7
+translate = [0.15, 0.1, 0.0]
+scale = 0.9
+[[objects]]
+shape = "plane"
+shader = "color"
+color = [0.25, 0.4, 0.95]
+alpha = 0.6
+translate = [0.0, 0.3, 0.4]
+scale = 0.8
+[objects.blend]
+src = "one_minus_dst_color"
+dst = "src_alpha"
+equation = "reverse_subtract"
+color = [0.7, 0.2, 0.5, 0.35]
+"""
+SOFT_EXACT = ["abuffer", "depth_peeling"]
+
+
+@functools.lru_cache(maxsize=None)
+def blend_scene():
+    """An opaque quad over a two-toned clear colour and three transparent quads, the nearest with its own blend
+    state: where they overlap, three layers deep, each blended in sorted order over what is behind."""
+    import softrender
+
+    return softrender.loads_scene(BLEND_SCENE)
+
+
+def with_scene_blend(**state):
+    from softrender.scene.blend import BlendState
+
+    return with_render(blend_scene(), blend=BlendState(color=(0.2, 0.4, 0.6, 0.8), **state))
+
+
+def exact_method_differences(scene) -> list[str]:
+    """Each exact method on each path against OpenGL's sorted drawing of ``scene``: those beyond 1/255."""
+    import glref
+    import softrender
+
+    reference = glref.render(with_render(scene, transparency="sorted")).astype(int)
+    bad = []
+    for path, render, names in (("soft", softrender.render, SOFT_EXACT), ("gl", glref.render, GL_EXACT)):
+        for method in names:
+            d = int(np.abs(render(with_render(scene, transparency=method)).astype(int) - reference).max())
+            if d > 1:
+                bad.append(f"{path} {method}: {d}/255")
+    return bad
+
+
+def test_blend_scene_has_three_layers_and_its_own_state():
+    """The check can fail: three transparent layers overlap and the per-object state changes the image."""
+    import softrender
+    from softrender.transparency.methods import draw_items
+
+    scene = with_scene_blend(src="one", dst="one")
+    assert sum(not d.opaque for d in draw_items(scene)) >= 3  # under one/one the alpha-1 quad blends too
+    img = softrender.render(with_render(scene, transparency="abuffer"))
+    alike = dataclasses.replace(scene, objects=scene.objects[:3] + [dataclasses.replace(scene.objects[3], blend=None)])
+    assert np.abs(img.astype(int) - softrender.render(with_render(alike, transparency="abuffer")).astype(int)).max() > 20
+    # additive is not over: an exact method that composited "over" would show
+    over = softrender.render(with_render(with_scene_blend(), transparency="abuffer"))
+    assert np.abs(img.astype(int) - over.astype(int)).max() > 20
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("src", ["zero", "one", "src_color", "one_minus_src_color", "dst_color", "one_minus_dst_color",
+                                 "src_alpha", "one_minus_src_alpha", "dst_alpha", "one_minus_dst_alpha",
+                                 "constant_color", "one_minus_constant_color", "constant_alpha",
+                                 "one_minus_constant_alpha", "src_alpha_saturate"])
+def test_exact_methods_equal_sorted_for_every_factor_pair(src, gl):
+    from softrender.scene.blend import FACTORS
+
+    bad = [f"{src}/{dst}: {b}" for dst in FACTORS for b in exact_method_differences(with_scene_blend(src=src, dst=dst))]
+    assert not bad, f"{len(bad)} beyond 1/255: {bad[:8]}"
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("equation", ["subtract", "reverse_subtract", "min", "max"])
+def test_exact_methods_equal_sorted_for_every_equation(equation, gl):
+    bad = []
+    for src, dst in (("src_alpha", "one"), ("dst_color", "one_minus_src_alpha"), ("one", "one_minus_dst_color"),
+                     ("constant_color", "src_alpha_saturate")):
+        bad += [f"{src}/{dst}: {b}" for b in exact_method_differences(with_scene_blend(src=src, dst=dst,
+                                                                                       equation=equation))]
+    assert not bad, bad[:8]
+
+
+@pytest.mark.gl
+def test_exact_methods_equal_sorted_for_separate_states(gl):
+    from softrender.scene.blend import EQUATIONS, FACTORS
+
+    rng = np.random.default_rng(4)
+    names, equations = list(FACTORS), list(EQUATIONS)
+    bad = []
+    for _ in range(12):
+        s, d, sa, da = (names[i] for i in rng.integers(0, len(names), 4))
+        e, ea = (equations[i] for i in rng.integers(0, len(equations), 2))
+        bad += [f"{s},{d},{sa},{da},{e},{ea}: {b}" for b in exact_method_differences(
+            with_scene_blend(src=s, dst=d, src_alpha=sa, dst_alpha=da, equation=e, equation_alpha=ea))]
+    assert not bad, bad[:8]

@@ -318,7 +318,7 @@ for _m in (
     Method("abuffer", opaque_first, draw_abuffer),
     Method("bsp", by_render_order, draw_ordered, exact=False),
     Method("depth_peeling", opaque_first, draw_depth_peeling),
-    Method("dual_depth_peeling", opaque_first, draw_abuffer, blend_states="over"),
+    Method("dual_depth_peeling", opaque_first, draw_abuffer),
     Method("linked_list", opaque_first, draw_abuffer),
     Method("weighted", opaque_first, draw_weighted, exact=False, blend_states="over"),
 ):

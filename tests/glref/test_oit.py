@@ -196,19 +196,26 @@ def test_linked_list_counts_its_nodes(renderer):
     assert stats.fragments > 3 * 0.05 * 96 * 72 and stats.fragments <= stats.capacity
 
 
-def test_linked_list_capacity_error(renderer, monkeypatch):
-    from glref import oit
+def test_over_the_cap_both_paths_stop_with_the_same_error(renderer, monkeypatch):
+    """The node buffer's cap is the software A-buffer's: over it, both paths refuse the frame in one sentence."""
+    import softrender
     from softrender import SceneError
+    from softrender.transparency import methods
 
     renderer.render(stack_scene(4, transparency="linked_list"))
     needed = renderer.last_oit.fragments
-    monkeypatch.setattr(oit, "LIST_CAPACITY", needed - 1)
+    monkeypatch.setattr(methods, "ABUFFER_CAP", needed - 1)
     from glref.renderer import GLRenderer
 
     fresh = GLRenderer(renderer.ctx)
-    with pytest.raises(SceneError, match=f"makes {needed} transparent fragments.*at most {needed - 1}"):
-        fresh.render(stack_scene(4, transparency="linked_list"))
-    monkeypatch.setattr(oit, "LIST_CAPACITY", needed)
+    messages = []
+    for render in (fresh.render, softrender.render):
+        with pytest.raises(SceneError, match=f"makes {needed} transparent fragments, more than the A-buffer's "
+                                             f"cap of {needed - 1}") as e:
+            render(stack_scene(4, transparency="abuffer"))
+        messages.append(str(e.value))
+    assert messages[0] == messages[1]
+    monkeypatch.setattr(methods, "ABUFFER_CAP", needed)
     fresh.render(stack_scene(4, transparency="linked_list"))
     assert fresh.last_oit.fragments == needed
 
@@ -226,23 +233,29 @@ def test_linked_list_grows_to_the_frame(renderer, monkeypatch):
     assert fresh.last_oit.passes == 2 and fresh.last_oit.capacity >= needed
 
 
-def test_linked_list_keeps_the_nearest_when_a_list_is_too_long(renderer, monkeypatch):
+def deep_scene(n: int, transparency: str = "linked_list"):
+    """``n`` faint squares (alpha 0.03) in front of the floor: the farthest six red, the others blue."""
+    import softrender
+
+    text = STACK.replace('transparency = "depth_peeling"', f'transparency = "{transparency}"') + "".join(
+        f'[[objects]]\nshape = "plane"\nshader = "color"\ncolor = {[0.9, 0.0, 0.1] if k < 6 else [0.0, 0.2, 0.9]}\n'
+        f'alpha = 0.03\ntranslate = [0.0, 0.0, {-2.9 + 2.9 * k / n}]\nscale = 1.5\n' for k in range(n))
+    return softrender.loads_scene(text)
+
+
+def test_linked_list_keeps_every_fragment_of_a_deep_pixel(renderer):
+    """70 layers at a pixel (more than the 64 the resolve once kept): GL blends them all, as the software does."""
     import dataclasses
 
-    from glref import oit
+    import softrender
 
-    monkeypatch.setattr(oit, "MAX_LIST_FRAGMENTS", 2)
-    from glref.renderer import GLRenderer
-
-    fresh = GLRenderer(renderer.ctx)
-    scene = stack_scene(4, transparency="linked_list")
-    with pytest.warns(RuntimeWarning, match="more than 2 transparent fragments"):
-        short = fresh.render(scene)
-    assert fresh.last_oit.overflow_pixels > 0
-    # the nearest two squares over the floor: what two peeling passes give
-    two = renderer.render(dataclasses.replace(scene, render=dataclasses.replace(
-        scene.render, transparency="depth_peeling", peel_layers=2)))
-    assert np.abs(short.astype(int) - two.astype(int)).max() <= 2
+    scene = deep_scene(70)
+    gl_image = renderer.render(scene)
+    soft = softrender.render(scene)
+    assert np.abs(gl_image.astype(int) - soft.astype(int)).max() <= 1
+    # dropping the six farthest layers shows: the nearest 64 alone are another image
+    near = dataclasses.replace(scene, objects=scene.objects[:1] + scene.objects[7:])
+    assert np.abs(softrender.render(near).astype(int) - soft.astype(int)).max() > 2
 
 
 # ---------------------------------------------------------------------------

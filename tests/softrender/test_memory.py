@@ -34,7 +34,7 @@ import resource
 from softrender_tools.bench import transparent
 from softrender.pipeline.draw import render
 from softrender.scene.model import load_scene
-s = transparent(load_scene("scenes/cube.toml").with_size(400, 300), "soft")
+s = transparent(load_scene("scenes/cube.toml").with_size(400, 300), "abuffer")
 for _ in range(3):
     render(s)
 before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
