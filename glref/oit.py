@@ -25,7 +25,7 @@ does (``softrender.transparency.methods``).
     stage with its object's state, exactly what sorted drawing does, for any
     blend state. ``peel_layers`` passes (the farthest layers) or, with 0,
     until an occlusion query counts no sample. This is
-    ``softrender.transparency.methods.draw_depth_peeling``, pass for pass.
+    ``softrender.transparency.depth_peeling.draw_depth_peeling``, pass for pass.
 ``dual_depth_peeling`` (Bavoil and Myers 2008)
     A first pass finds each pixel's depth range (RG32F ``(-near, far)``, MAX
     blending); each later pass peels the nearest layer under a front
@@ -60,7 +60,7 @@ does (``softrender.transparency.methods``).
     (``softrender.pipeline.merge.blend_into``), writing the result with blending off;
     so any blend state works. The node buffer grows to what a frame needs, up
     to the software A-buffer's cap
-    (``softrender.transparency.methods.ABUFFER_CAP`` fragments, read at call
+    (``softrender.transparency.common.ABUFFER_CAP`` fragments, read at call
     time); a frame that needs more stops with the software path's error, word
     for word (:class:`softrender.SceneError`, the count and the cap): both
     paths keep the same fragments or refuse the same frame.
@@ -91,7 +91,6 @@ import numpy as np
 
 from softrender.scene.blend import GL_EQUATIONS, GL_FACTORS
 from softrender.errors import SceneError
-from softrender.shading.shaders import camera_matrices, light_uniforms
 
 from .programs import GLSL_DIR, preprocess
 
@@ -269,11 +268,9 @@ def _blend_per_buffer(ctx, states):
 
 def _draw_all(renderer, scene, items, order, variant, uniforms, per_draw=None):
     """Draw ``items[i] for i in order`` with the ``variant`` of their twins; ``per_draw(k)`` adds uniforms."""
-    view, proj = camera_matrices(scene)
-    lights = light_uniforms(scene)
     for k, i in enumerate(order):
         extra = uniforms if per_draw is None else {**uniforms, **per_draw(k)}
-        renderer.draw_item(scene, items[i], view, proj, lights, variant=variant, extra_uniforms=extra)
+        renderer.draw_item(scene, items[i], variant=variant, extra_uniforms=extra)
 
 
 def _finish(renderer, res, fbo, pass_id, a, b=None, blend=("one", "one_minus_src_alpha", "one", "one_minus_src_alpha")):
@@ -463,11 +460,11 @@ def blend_table(items, order) -> np.ndarray:
 
 
 def _linked_list(renderer, scene, items, order, fbo, res, opaque, stats):
-    from softrender.transparency import methods
+    from softrender.transparency import common
 
     ctx = renderer.ctx
     width, height = size = tuple(scene.render.size)
-    cap = methods.ABUFFER_CAP  # the software A-buffer's, read now (tests and users may change it)
+    cap = common.ABUFFER_CAP  # the software A-buffer's, read now (tests and users may change it)
 
     def make():
         return {"heads": ctx.buffer(reserve=4 * width * height), "counter": ctx.buffer(reserve=16),
@@ -519,13 +516,14 @@ def _linked_list(renderer, scene, items, order, fbo, res, opaque, stats):
         blends.release()
 
 
-_METHODS = {
+PASSES = {
     "depth_peeling": _depth_peeling,
     "dual_depth_peeling": _dual_depth_peeling,
     "weighted": _weighted,
     "linked_list": _linked_list,
-    "abuffer": _linked_list,
 }
+"""The order-independent passes by name: what a transparency method's ``gl`` fact names
+(``softrender.transparency.registry.Method``; a test checks that the two agree)."""
 
 
 def draw_transparent(renderer, scene, items, order, fbo) -> OITStats:
@@ -537,15 +535,17 @@ def draw_transparent(renderer, scene, items, order, fbo) -> OITStats:
     """
     import moderngl
 
-    from softrender.transparency.methods import drawing_order
+    from softrender.pipeline.drawlist import drawing_order
+    from softrender.transparency.registry import get_method, gl_of, methods
 
     method = scene.render.transparency
-    try:
-        run = _METHODS[method]
-    except KeyError:
-        raise ValueError(f"glref.oit has no method {method!r}; it draws {', '.join(_METHODS)}") from None
+    gl = gl_of(get_method(method))
+    if gl not in PASSES:
+        drawn = [m.name for m in methods().values() if gl_of(m) in PASSES]
+        raise ValueError(f"glref.oit has no method {method!r}; it draws {', '.join(drawn)}")
+    run = PASSES[gl]
     ctx = renderer.ctx
-    stats = OITStats("linked_list" if method == "abuffer" else method)
+    stats = OITStats(gl)
     renderer.last_oit = stats
     if not scene.render.depth_test:
         # nothing was depth tested: as on the software path, every draw goes through the method

@@ -1,26 +1,46 @@
 """``softrender bench``: frames per second of the software path and of OpenGL, each in its own process.
 
 Each back end renders the scene repeatedly for the given time after one
-warm-up frame (which loads the compiled kernels); a frame is a complete
-``render(scene) -> (H, W, 4) uint8`` on both sides, so OpenGL's figure
-includes reading the image back, as the software one includes producing it.
-The ratio soft / gl is the figure to read: machines here are shared and noisy,
-so compare only figures measured in the same run.
+warm-up frame (which loads the compiled kernels and makes the GL objects).
+Three figures per row, each measured in a process of its own:
 
-``--transparent`` renders the same scenes with every object at alpha 0.5 and
-prints one row per scene with the frames per second of every transparency
-method on each path that has it (:data:`TRANSPARENT_METHODS`, the original's
-table 6.1), each in its own process; BSP frames reuse the trees built in the
-warm-up frame, and the build times of the helix's and the Stanford bunny's
-trees (in ``../shared/models/`` when present) are a table of their own. The
-approximate method, ``weighted``, gets its error against the exact A-buffer
-as figures: the fraction of covered pixels within 2/255 and the largest
-difference.
+``soft``
+    ``softrender.render(scene) -> (H, W, 4) uint8``, the whole frame.
+``gl``
+    OpenGL the way a fast OpenGL program uses it: programs, vertex and index
+    buffers, vertex arrays, uniforms and the framebuffer are made once; a
+    frame is the clear, the draws and the read-back of the RGBA8 image into
+    a buffer made once (:func:`gl_frames`). This is the figure the ratio
+    ``soft/gl`` is taken against.
+``glref``
+    ``glref.render(scene)`` per call, which also rebuilds the draw list and
+    the uniforms and flips the image, as the comparisons use it.
+
+Rows: each scene at each size (default cube, torus and helix at 800 x 600
+and at 1920 x 1080, and the Stanford bunny, 69,451 triangles from
+``../shared/models/``, built in code as ``bunny``). ``--rounds N`` measures
+every row N times, the back ends interleaved, and reports the medians
+(the ratio: the median of the rounds' ratios). ``--json`` prints one JSON
+document instead of the table. Machines here are shared and noisy: compare
+only figures measured in the same run.
+
+``--transparent`` renders the same scenes with every object at alpha 0.5:
+the software A-buffer against OpenGL depth peeling with 8 layers (the GL
+figure: the renderer's passes on objects made once, and the read-back), and
+reports how long the BSP trees of the helix and of the Stanford bunny take
+to build. Then the original's table 6.1 (:func:`run_method_table`): one row
+per scene, the frames per second of every transparency method on each path
+that has it (:data:`TRANSPARENT_METHODS`, every layer peeled, each figure in
+a process of its own; BSP frames reuse the trees the warm-up frame built, so
+the build times stay in their own table), and the error of the approximate
+``weighted`` against the exact A-buffer as figures: the fraction of covered
+pixels within 2/255 and the largest difference.
 """
 
 from __future__ import annotations
 
 import json
+import statistics
 import subprocess
 import sys
 import time
@@ -28,52 +48,156 @@ from pathlib import Path
 
 from softrender.errors import SceneError
 
+BACKENDS = ("soft", "gl", "glref")
+DEFAULT_SCENES = "cube,torus,helix,bunny"
+DEFAULT_SIZES = ((800, 600), (1920, 1080))
+BUNNY = Path(__file__).resolve().parent.parent.parent / "shared" / "models" / "stanford-bunny.obj"
+BUILT_IN = ("bunny",)  # scenes built in code (a mesh outside the project)
+
 
 def scene_path(name: str) -> Path:
-    """A scene name in ``scenes/`` (``torus``) or a path to a scene file."""
-    from softrender_tools.cli import SCENES_DIR
+    """A built-in scene's name (``torus``) or a path to a scene file (``cli.scene_file``); ``bunny`` as is."""
+    from softrender_tools.cli import SCENES_DIR, scene_file
 
-    p = Path(name)
+    if name in BUILT_IN:
+        if not BUNNY.exists():
+            raise SceneError(f"the bunny scene needs {BUNNY}, which is missing", key="--scenes")
+        return Path(name)
+    p = Path(scene_file(name))
     if p.suffix == ".toml" or p.exists():
         return p
-    candidate = SCENES_DIR / f"{name}.toml"
-    if not candidate.exists():
-        known = sorted(q.stem for q in SCENES_DIR.glob("*.toml"))
-        raise SceneError(f"no scene named {name!r} in {SCENES_DIR} (known: {', '.join(known)})", key="--scenes")
-    return candidate
+    known = sorted(q.stem for q in SCENES_DIR.glob("*.toml"))
+    raise SceneError(f"no scene named {name!r} in {SCENES_DIR} (known: {', '.join(known + list(BUILT_IN))})",
+                     key="--scenes")
 
 
-# (path, method) columns of the --transparent table: every method each path has
+def bench_scene(path: str):
+    """The scene of a row: a scene file, or ``bunny`` (the Stanford bunny under the benchmark scenes' lights)."""
+    from softrender.resolve import load_scene
+
+    if str(path) != "bunny":
+        return load_scene(path)
+    from softrender.scene.model import Camera, Light, Object, RenderState, Scene
+
+    # the cube scene's lights and colour, the camera of tests/test_models.py; culling off, as in the others
+    return Scene(render=RenderState(size=(800, 600), clear_color=(0.95, 0.95, 0.95, 1.0), cull="none"),
+                 camera=Camera(eye=(-0.05, 0.2, 0.35), target=(-0.02, 0.1, 0.0), up=(0.0, 1.0, 0.0),
+                               near=0.01, far=5.0),
+                 lights=[Light("ambient", (0.15, 0.15, 0.15)),
+                         Light("directional", (0.85, 0.85, 0.85), 1.0, (-0.3, -0.5, -0.8))],
+                 objects=[Object(shape=None, mesh=str(BUNNY), shader="lambert_phong", color=(0.85, 0.55, 0.3))])
+
+
+def transparent_methods() -> dict[str, str]:
+    """The method each back end draws ``--transparent`` with, by back end (``soft``, ``gl``).
+
+    From the registry's facts: the first registered exact order-independent
+    method that the back end implements itself (not through a stand-in):
+    software ``abuffer``, OpenGL ``depth_peeling``.
+    """
+    from softrender.transparency.registry import methods
+
+    exact = [m for m in methods().values() if m.order_independent and m.exact]
+    return {"soft": next(m.name for m in exact if m.software is not None),
+            "gl": next(m.name for m in exact if m.gl is not None)}
+
+
+def transparent(scene, backend: str):
+    """The scene with every object at alpha 0.5, drawn with the back end's method of ``--transparent``."""
+    from dataclasses import replace
+
+    method = transparent_methods()["soft" if backend == "soft" else "gl"]
+    return replace(scene, render=replace(scene.render, transparency=method, peel_layers=8),
+                   objects=[replace(o, alpha=0.5) for o in scene.objects])
+
+
+# (path, method) columns of the method table: every transparency method each path has
 TRANSPARENT_METHODS = [("soft", m) for m in ("ordered", "sorted", "abuffer", "bsp", "depth_peeling", "weighted")] + [
     ("gl", m) for m in ("depth_peeling", "dual_depth_peeling", "linked_list", "weighted")]
 
 
-def transparent(scene, method: str):
-    """The scene with every object at alpha 0.5, drawn with ``method`` (all layers peeled)."""
+def with_method(scene, method: str):
+    """The scene with every object at alpha 0.5, drawn with the transparency ``method``, every layer peeled."""
     from dataclasses import replace
 
     return replace(scene, render=replace(scene.render, transparency=method, peel_layers=0),
                    objects=[replace(o, alpha=0.5) for o in scene.objects])
 
 
-def measure(backend: str, path: str, size: tuple[int, int], seconds: float, method: str | None = None) -> dict:
-    """Render in this process for ``seconds`` (with ``method``: the see-through scene drawn with that
-    transparency method); returns ``{"fps": ..., "frames": ...}``."""
-    from softrender.scene.model import load_scene
+def gl_frames(scene):
+    """A frame function drawing ``scene`` the way a fast OpenGL program does: everything made once.
 
-    scene = load_scene(path).with_size(*size)
+    The programs, buffers and vertex arrays are ``glref``'s (the same GLSL
+    twins, uniforms and meshes); the uniforms are written once, since they do
+    not change between frames; a frame clears, draws each item and reads the
+    RGBA8 image back into a buffer made once. Transparent scenes draw
+    through the renderer's passes (``GLRenderer.draw``) on the same objects.
+    """
+    import numpy as np
+
+    from glref.renderer import GLRenderer, set_uniforms
+    from softrender.pipeline.drawlist import draw_list, drawing_order
+
+    renderer = GLRenderer()
+    width, height = scene.render.size
+    fbo = renderer.framebuffer(width, height)
+    pixels = np.empty(width * height * 4, np.uint8)
+    items = draw_list(scene)
+    if any(not item.opaque for item in items):
+        def frame():
+            renderer.draw(scene, fbo)
+            fbo.read_into(pixels, components=4, alignment=1)
+        return frame
+    import moderngl
+
+    order = drawing_order(scene, items)
+    draws = []
+    for i in order:
+        item = items[i]
+        vao = renderer.vertex_array(item.shader, item.mesh)
+        draws.append((renderer.program(item.shader), item.uniforms, vao))
+    single = len({id(p) for p, _, _ in draws}) == len(draws)  # each program draws once: set its uniforms once
+    if single:
+        for prog, u, _ in draws:
+            set_uniforms(prog, u)
+    ctx = renderer.ctx
+
+    def frame():
+        fbo.use()
+        ctx.viewport = (0, 0, width, height)
+        fbo.clear(*scene.render.clear_color, depth=1.0)
+        renderer.set_raster_state(scene)
+        for prog, u, vao in draws:
+            if not single:
+                set_uniforms(prog, u)
+            vao.render(moderngl.TRIANGLES)
+        fbo.read_into(pixels, components=4, alignment=1)
+    return frame
+
+
+def measure(backend: str, path: str, size: tuple[int, int], seconds: float, see_through: bool = False,
+            method: str | None = None) -> dict:
+    """Render in this process for ``seconds`` (with ``method``: :func:`with_method`); returns
+    ``{"fps": ..., "frames": ...}``."""
+    scene = bench_scene(path).with_size(*size)
     if method is not None:
-        scene = transparent(scene, method)
+        scene = with_method(scene, method)
+    elif see_through:
+        scene = transparent(scene, backend)
     if backend == "gl":
+        frame = gl_frames(scene)
+    elif backend == "glref":
         import glref
 
-        render = glref.render
+        frame = lambda: glref.render(scene)
     else:
         from softrender.pipeline.draw import render
-    render(scene)  # warm-up: compiled kernels, GL programs and buffers
+
+        frame = lambda: render(scene)
+    frame()  # warm-up: compiled kernels, GL programs and buffers
     frames, start = 0, time.perf_counter()
     while True:
-        render(scene)
+        frame()
         frames += 1
         elapsed = time.perf_counter() - start
         if elapsed >= seconds and frames >= 3:
@@ -81,9 +205,11 @@ def measure(backend: str, path: str, size: tuple[int, int], seconds: float, meth
     return {"fps": frames / elapsed, "frames": frames}
 
 
-def _in_subprocess(backend: str, path: Path, size, seconds: float, method: str | None = None) -> dict:
+def _in_subprocess(backend: str, path: Path, size, seconds: float, see_through: bool = False,
+                   method: str | None = None) -> dict:
+    kind = f"method:{method}" if method is not None else "transparent" if see_through else "opaque"
     cmd = [sys.executable, "-m", "softrender_tools.bench", backend, str(path), str(size[0]), str(size[1]), str(seconds),
-           method or "opaque"]
+           kind]
     done = subprocess.run(cmd, capture_output=True, text=True)
     if done.returncode != 0:
         raise RuntimeError(f"{backend} benchmark of {path} failed:\n{done.stderr.strip()}")
@@ -96,11 +222,10 @@ def bsp_build_times() -> list[tuple[str, int, int, float]]:
     from softrender.scene.shapes import make_shape
 
     meshes = [("helix", make_shape("helix", {}))]
-    bunny = Path(__file__).resolve().parent.parent.parent / "shared" / "models" / "stanford-bunny.obj"
-    if bunny.exists():
+    if BUNNY.exists():
         from softrender.scene.loaders import load_mesh_file
 
-        meshes.append(("stanford-bunny", load_mesh_file(bunny)[0]))
+        meshes.append(("stanford-bunny", load_mesh_file(BUNNY)[0]))
     build(make_shape("cube", {}), progress=False)  # loads the compiled build: not part of a build's time
     out = []
     for name, mesh in meshes:
@@ -109,23 +234,18 @@ def bsp_build_times() -> list[tuple[str, int, int, float]]:
     return out
 
 
-def weighted_error(path: Path, size) -> str:
-    """``weighted`` against the exact A-buffer on the see-through scene, both paths: the figures, not a pass."""
+def weighted_error(path, size) -> str:
+    """``weighted`` against the exact A-buffer on the see-through scene, both paths: figures, not a pass."""
+    import glref
     from softrender.compare import approximation_error
     from softrender.pipeline.draw import render
-    from softrender.scene.model import load_scene
 
-    scene = load_scene(path).with_size(*size)
-    exact = render(transparent(scene, "abuffer"))
+    scene = bench_scene(path).with_size(*size)
+    exact = render(with_method(scene, "abuffer"))
     parts = []
-    for backend in ("soft", "gl"):
+    for backend, draw in (("soft", render), ("gl", glref.render)):
         try:
-            if backend == "gl":
-                import glref
-
-                image = glref.render(transparent(scene, "weighted"))
-            else:
-                image = render(transparent(scene, "weighted"))
+            image = draw(with_method(scene, "weighted"))
         except Exception as e:  # noqa: BLE001 - reported: the other figures still stand
             parts.append(f"{backend} unavailable ({str(e).splitlines()[0]})")
             continue
@@ -134,32 +254,65 @@ def weighted_error(path: Path, size) -> str:
     return "; ".join(parts)
 
 
-def run_transparent_bench(names: list[str], paths: list[Path], size, seconds: float) -> int:
-    """The --transparent table: one row per scene, the fps of every method on each path, then BSP build times."""
-    print("transparent: every object at alpha 0.5, every layer; fps of each method, each in its own process")
-    heads = [f"{backend}:{m}".replace("depth_peeling", "peel").replace("linked_list", "list") for backend, m in
+def run_method_table(names: list[str], size, seconds: float) -> None:
+    """Table 6.1: one row per scene, the fps of every (path, method) of :data:`TRANSPARENT_METHODS`."""
+    paths = [scene_path(n) for n in names]
+    heads = [f"{b}:{m}".replace("depth_peeling", "peel").replace("linked_list", "list") for b, m in
              TRANSPARENT_METHODS]
-    print(f"{'scene':<12} " + " ".join(f"{h:>{max(len(h), 7)}}" for h in heads))
+    widths = [max(len(h), 7) for h in heads]
+    print(f"every transparency method at {size[0]}x{size[1]}, alpha 0.5, every layer (fps):")
+    print(f"{'scene':<12} " + " ".join(f"{h:>{w}}" for h, w in zip(heads, widths)))
     for name, path in zip(names, paths):
         cells = []
-        for (backend, method), head in zip(TRANSPARENT_METHODS, heads):
+        for (backend, method), w in zip(TRANSPARENT_METHODS, widths):
             try:
-                cells.append(f"{_in_subprocess(backend, path, size, seconds, method)['fps']:>{max(len(head), 7)}.1f}")
+                cells.append(f"{_in_subprocess(backend, path, size, seconds, method=method)['fps']:>{w}.1f}")
             except RuntimeError as e:
-                cells.append(f"{'-':>{max(len(head), 7)}}")
+                cells.append(f"{'-':>{w}}")
                 print(f"  ({backend} {method} failed: {str(e).splitlines()[-1]})", file=sys.stderr)
         print(f"{Path(name).stem:<12} " + " ".join(cells), flush=True)
     print("weighted (approximate) against the exact A-buffer, covered pixels:")
     for name, path in zip(names, paths):
         print(f"  {Path(name).stem:<10} {weighted_error(path, size)}", flush=True)
-    print(f"{'BSP build':<16} {'triangles':>10} {'after splits':>13} {'seconds':>8}")
-    for name, n, split, secs in bsp_build_times():
-        print(f"{name:<16} {n:>10} {split:>13} {secs:8.2f}", flush=True)
-    return 0
 
 
-def run_bench(names: list[str], size: tuple[int, int], seconds: float, see_through: bool = False) -> int:
+def bench_rows(names: list[str], sizes, seconds: float, see_through: bool = False, rounds: int = 1,
+               backends=BACKENDS) -> list[dict]:
+    """Measure every (scene, size): ``rounds`` times, the back ends one after the other in each round.
+
+    Each row: ``scene``, ``size``, ``{backend}_fps`` (median over the rounds;
+    None where it failed) and ``soft/{backend}``, the median of the rounds'
+    ratios.
+    """
     paths = [scene_path(n) for n in names]
+    rows = []
+    for size in sizes:
+        for name, path in zip(names, paths):
+            fps = {b: [] for b in backends}
+            for _ in range(rounds):
+                for b in backends:
+                    try:
+                        fps[b].append(_in_subprocess(b, path, size, seconds, see_through)["fps"])
+                    except RuntimeError as e:
+                        if b == "soft":
+                            raise
+                        fps[b].append(None)
+                        print(f"  ({b} failed: {str(e).splitlines()[-1]})", file=sys.stderr)
+            row = {"scene": Path(name).stem, "size": f"{size[0]}x{size[1]}"}
+            for b in backends:
+                got = [f for f in fps[b] if f is not None]
+                row[f"{b}_fps"] = statistics.median(got) if got else None
+            for b in backends[1:]:
+                ratios = [s / g for s, g in zip(fps["soft"], fps[b]) if g]
+                row[f"soft/{b}"] = statistics.median(ratios) if ratios else None
+            rows.append(row)
+            yield row
+
+
+def run_bench(names: list[str], sizes, seconds: float, see_through: bool = False, rounds: int = 1,
+              as_json: bool = False) -> int:
+    if isinstance(sizes, tuple) and len(sizes) == 2 and isinstance(sizes[0], int):
+        sizes = [sizes]
     try:
         from glref.context import renderer_info
 
@@ -168,24 +321,45 @@ def run_bench(names: list[str], size: tuple[int, int], seconds: float, see_throu
         gl_name = f"unavailable ({e})"
     import numba
 
-    print(f"softrender bench: {size[0]}x{size[1]}, {seconds:g} s per measurement, "
-          f"software threads {numba.config.NUMBA_NUM_THREADS}, GL: {gl_name}")
+    header = {"sizes": [f"{w}x{h}" for w, h in sizes], "seconds": seconds, "rounds": rounds,
+              "software_threads": numba.config.NUMBA_NUM_THREADS, "gl": gl_name}
     if see_through:
-        return run_transparent_bench(names, paths, size, seconds)
-    print(f"{'scene':<12} {'soft fps':>10} {'gl fps':>10} {'soft/gl':>8}")
-    for name, path in zip(names, paths):
-        soft = _in_subprocess("soft", path, size, seconds)["fps"]
-        try:
-            gl = _in_subprocess("gl", path, size, seconds)["fps"]
-            ratio = f"{soft / gl:8.2f}"
-            gl_text = f"{gl:10.1f}"
-        except RuntimeError as e:
-            gl_text, ratio = f"{'-':>10}", f"{'-':>8}"
-            print(f"  (GL failed: {str(e).splitlines()[-1]})", file=sys.stderr)
-        print(f"{Path(name).stem:<12} {soft:10.1f} {gl_text} {ratio}", flush=True)
+        chosen = transparent_methods()
+        header["transparent"] = {"soft": chosen["soft"], "gl": chosen["gl"], "peel_layers": 8}
+    if not as_json:
+        print(f"softrender bench: {', '.join(header['sizes'])}, {seconds:g} s per measurement, {rounds} round(s), "
+              f"software threads {header['software_threads']}, GL: {gl_name}")
+        print("gl: objects made once, per frame clear + draw + read-back; glref: glref.render() per call")
+        if see_through:
+            print(f"transparent: every object at alpha 0.5; software {chosen['soft']}, GL {chosen['gl']} "
+                  "with 8 layers")
+        print(f"{'scene':<12} {'size':>9} {'soft fps':>10} {'gl fps':>10} {'soft/gl':>8} {'glref fps':>10} "
+              f"{'soft/glref':>10}")
+    show = lambda v, w, f: f"{v:{w}.{f}f}" if v is not None else f"{'-':>{w}}"
+    rows = []
+    for row in bench_rows(names, sizes, seconds, see_through, rounds):
+        rows.append(row)
+        if not as_json:
+            print(f"{row['scene']:<12} {row['size']:>9} {show(row['soft_fps'], 10, 1)} {show(row['gl_fps'], 10, 1)} "
+                  f"{show(row['soft/gl'], 8, 2)} {show(row['glref_fps'], 10, 1)} {show(row['soft/glref'], 10, 2)}",
+                  flush=True)
+    bsp = bsp_build_times() if see_through else []
+    if as_json:
+        header["rows"] = rows
+        if see_through:
+            header["bsp_build"] = [{"mesh": n, "triangles": k, "after_splits": s, "seconds": t}
+                                   for n, k, s, t in bsp]
+        print(json.dumps(header, indent=1))
+    elif see_through:
+        print(f"{'BSP build':<16} {'triangles':>10} {'after splits':>13} {'seconds':>8}")
+        for name, n, split, secs in bsp:
+            print(f"{name:<16} {n:>10} {split:>13} {secs:8.2f}", flush=True)
+        for size in sizes:
+            run_method_table(names, size, seconds)
     return 0
 
 
-if __name__ == "__main__":  # worker: python -m softrender_tools.bench BACKEND SCENE W H SECONDS opaque|METHOD
+if __name__ == "__main__":  # worker: python -m softrender_tools.bench BACKEND SCENE W H SECONDS opaque|transparent|method:M
     backend, path, w, h, secs, kind = sys.argv[1:7]
-    print(json.dumps(measure(backend, path, (int(w), int(h)), float(secs), None if kind == "opaque" else kind)))
+    method = kind.split(":", 1)[1] if kind.startswith("method:") else None
+    print(json.dumps(measure(backend, path, (int(w), int(h)), float(secs), kind == "transparent", method)))

@@ -193,7 +193,7 @@ def test_blendgrid_marks_no_cell_on_the_flat_scene_and_shows_every_pair(base_sce
 def test_blendgrid_labels_fit_their_rows_and_columns(cell):
     """No two labels overlap at any cell size: each fits its row's height and its column's width (turned a
     quarter turn where the column is narrow, then fitting the header's height)."""
-    from softrender_tools.blendgrid import BORDER, HEADER, LABEL, layout
+    from softrender.transparency.blendgrid import BORDER, HEADER, LABEL, layout
 
     rows, row_font, cols, col_font, rotated = layout(cell)
     pitch_x, pitch_y = cell[0] + 2 * BORDER, cell[1] + 2 * BORDER

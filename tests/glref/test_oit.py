@@ -126,6 +126,27 @@ def test_variant_needs_frag_color(tmp_path):
         variant_sources(types.SimpleNamespace(name="odd", glsl_path=path), "peel")
 
 
+def test_every_gl_fact_names_a_pass_and_every_pass_is_named():
+    """glref's passes and the registry's ``gl`` facts agree: no method without its pass, no pass unused."""
+    from glref import oit
+    from softrender.transparency.registry import IN_ORDER, methods
+
+    named = {m.gl for m in methods().values() if m.gl is not None}
+    assert IN_ORDER in named
+    assert named - {IN_ORDER} == set(oit.PASSES)
+
+
+def test_an_in_order_method_has_no_oit_pass(renderer):
+    """Handed to glref.oit, a method blended in order is a clear error listing those it draws."""
+    import softrender
+    from glref import oit
+
+    scene = softrender.Scene(render=softrender.RenderState(size=(8, 8), transparency="sorted"))
+    with pytest.raises(ValueError, match="glref.oit has no method 'sorted'; it draws abuffer, depth_peeling, "
+                                         "dual_depth_peeling, linked_list, weighted"):
+        oit.draw_transparent(renderer, scene, [], [], renderer.framebuffer(8, 8))
+
+
 def test_blend_table_is_std430():
     from glref.oit import blend_table
     from softrender.scene.blend import BlendState
@@ -200,11 +221,11 @@ def test_over_the_cap_both_paths_stop_with_the_same_error(renderer, monkeypatch)
     """The node buffer's cap is the software A-buffer's: over it, both paths refuse the frame in one sentence."""
     import softrender
     from softrender import SceneError
-    from softrender.transparency import methods
+    from softrender.transparency import common
 
     renderer.render(stack_scene(4, transparency="linked_list"))
     needed = renderer.last_oit.fragments
-    monkeypatch.setattr(methods, "ABUFFER_CAP", needed - 1)
+    monkeypatch.setattr(common, "ABUFFER_CAP", needed - 1)
     from glref.renderer import GLRenderer
 
     fresh = GLRenderer(renderer.ctx)
@@ -215,7 +236,7 @@ def test_over_the_cap_both_paths_stop_with_the_same_error(renderer, monkeypatch)
             render(stack_scene(4, transparency="abuffer"))
         messages.append(str(e.value))
     assert messages[0] == messages[1]
-    monkeypatch.setattr(methods, "ABUFFER_CAP", needed)
+    monkeypatch.setattr(common, "ABUFFER_CAP", needed)
     fresh.render(stack_scene(4, transparency="linked_list"))
     assert fresh.last_oit.fragments == needed
 
