@@ -223,7 +223,7 @@ def cmd_blendgrid(args) -> int:
     grid, differing = blend_grid(scene, args.equation, args.cell)
     save_png(args.output, grid)
     print(f"wrote {args.output}: 15 x 15 factor pairs, equation {args.equation}; "
-          f"{differing} cell(s) where software and GL differ by more than 1/255")
+          f"{differing} cell(s) where software and GL differ beyond the scene's comparison tolerance")
     return 0
 
 

@@ -109,7 +109,9 @@ def compose_grid(scene, render_soft, render_ref, equation: str = "add", cell: tu
         for j, dst in enumerate(names):
             s = cell_scene(scene, src, dst, equation, cell)
             soft, gl = render_soft(s), render_ref(s)
-            failed = not compare_images(soft, gl, s).passed
+            # identical images agree whatever the comparison says of them (a cell of nothing but the clear
+            # colour covers no pixel, which a lit comparison counts as failing)
+            failed = not np.array_equal(soft, gl) and not compare_images(soft, gl, s).passed
             # the pixels beyond the per-channel tolerance, painted where the cell fails
             diff = np.abs(soft.astype(int) - gl.astype(int)).max(axis=2) > resolved_tolerance(s).color
             y0 = HEADER + i * (h + 2 * BORDER)
