@@ -257,7 +257,28 @@ def cmd_compare(args) -> int:
     for name in names:
         save_png(targets[name], images[name])
     print(f"{Path(args.scene).name}: {result.summary()}  [{out}/]")
+    print_approximation(scene, soft, gl)
     return 0 if result.passed else 1
+
+
+def print_approximation(scene, soft, gl) -> None:
+    """For an approximate transparency method (``exact = False`` in its registry entry): its error on both paths
+    against the exact software A-buffer, as figures; the two paths agreeing is not the method being right."""
+    from dataclasses import replace
+
+    from softrender.compare import approximation_error
+    from softrender.pipeline.draw import render
+    from softrender.transparency.methods import get_method
+
+    method = scene.render.transparency
+    if method in ("none", "ordered") or get_method(method).exact:
+        return
+    exact = render(replace(scene, render=replace(scene.render, transparency="abuffer")))
+    figures = []
+    for name, image in (("soft", soft), ("gl", gl)):
+        within, largest = approximation_error(image, exact, scene)
+        figures.append(f"{name} {100 * within:.2f}% of covered pixels within 2/255, largest difference {largest}/255")
+    print(f"  {method} is approximate; against the exact abuffer: {'; '.join(figures)}")
 
 
 def cmd_bench(args) -> int:
@@ -306,7 +327,7 @@ def cmd_blendgrid(args) -> int:
     grid, differing = blend_grid(scene, args.equation, args.cell)
     save_png(target, grid)
     print(f"wrote {args.output}: 15 x 15 factor pairs, equation {args.equation}; "
-          f"{differing} cell(s) where software and GL differ by more than 1/255")
+          f"{differing} cell(s) where software and GL differ beyond the scene's comparison tolerance")
     return 0
 
 
