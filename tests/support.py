@@ -45,16 +45,36 @@ def assert_matches_gl(scene, name: str, soft=None):
 #
 # numba compiles each kernel on first use, single-threaded, and caches it beside the sources (``cache=True``), so a
 # clean clone spends minutes of the run compiling, on one core. When the cache is empty, the session starts one
-# more Python that renders every scene in ``scenes/`` at 64 x 48 (kernel signatures depend on types, not sizes)
-# in the reverse of the suite's order: it compiles on the second core what the suite reaches late, and the suite
-# then loads those kernels from the cache instead of compiling them. It only writes the cache the suite writes
-# anyway, so no image changes; ``SOFTRENDER_TEST_WARMUP=0`` switches it off.
+# more Python that renders every scene in ``scenes/`` at 64 x 48 (kernel signatures depend on types, not sizes),
+# and one scene with each algorithm that is not a default: it compiles on the second core, ahead of the suite, and
+# the suite then loads those kernels from the cache instead of compiling them. The suite starts with the opaque
+# pipeline and the lines (glref's tests), so the warmer starts with what comes after: the transparency scenes (the
+# BSP and the A-buffer are the longest compiles), the algorithm variants, then the other scenes, the suite's order
+# reversed. It only writes the cache the suite writes anyway, so no image changes (numba writes each cache file
+# whole, by renaming a finished temporary file); ``SOFTRENDER_TEST_WARMUP=0`` switches it off.
 
 WARM = """
 import sys
+from dataclasses import replace
 from softrender import load_scene, render
-for path in sys.argv[1:]:
-    render(load_scene(path).with_size(64, 48))
+from softrender.algorithms import variants
+
+SCENE_OF = {"clip": "clip_near", "fill": "overlap", "cull": "cull_back", "line": "lines"}  # each point's scene
+
+def draw(path, **chosen):
+    scene = load_scene(path).with_size(64, 48)
+    render(replace(scene, render=replace(scene.render, variants={**scene.render.variants, **chosen})))
+
+folder, paths = sys.argv[1], sys.argv[2:]
+first = [p for p in paths if "transparency" in p]
+for path in first:
+    draw(path)
+for point, stem in SCENE_OF.items():
+    for name in variants.names(point)[1:]:  # the first is the default, drawn with every scene
+        draw(f"{folder}/{stem}.toml", **{point: name})
+for path in paths:
+    if path not in first:
+        draw(path)
 """
 
 _warmer = None
@@ -77,8 +97,8 @@ def start_kernel_warmer() -> None:
     global _warmer
     if _warmer is not None or os.environ.get("SOFTRENDER_TEST_WARMUP") == "0" or not kernel_cache_is_empty():
         return
-    scenes = sorted(SCENES.glob("*.toml"), reverse=True)  # the suite meets the scenes' kernels roughly in order
-    _warmer = subprocess.Popen([sys.executable, "-c", WARM, *map(str, scenes)], cwd=ROOT,
+    scenes = sorted(SCENES.glob("*.toml"), reverse=True)
+    _warmer = subprocess.Popen([sys.executable, "-c", WARM, str(SCENES), *map(str, scenes)], cwd=ROOT,
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
