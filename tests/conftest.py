@@ -20,10 +20,13 @@ def pytest_sessionfinish(session):
 
 
 def pytest_collection_modifyitems(config, items):
-    """The viewer under Xvfb is a fresh Python (imports, kernels, a window) per test: labelled slow (they still run)."""
+    """The viewer under Xvfb is a fresh Python (imports, kernels, a window) per test: labelled slow (they still run).
+    Tests marked ``last`` (they watch the kernel cache, which the warming process writes) move to the end, where
+    the warming process is done and waiting for it holds nothing up."""
     for item in items:
         if "viewer_runner" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.slow)
+    items.sort(key=lambda item: item.get_closest_marker("last") is not None)  # stable: the rest keep their order
 
 
 def _gl_problem() -> str | None:

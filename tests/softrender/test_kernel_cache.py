@@ -34,6 +34,7 @@ def cache_entries() -> set[str]:
 
 @pytest.mark.skipif("NUMBA_CACHE_DIR" in os.environ, reason="the cache is not beside the sources")
 @pytest.mark.slow  # two processes, each compiling the (uncached) line kernel once per line algorithm
+@pytest.mark.last
 def test_a_second_process_adds_nothing_to_the_kernel_cache():
     wait_for_kernel_warmer()  # no other process writes the cache while this test counts its entries
     run = lambda: subprocess.run([sys.executable, "-c", RENDER], cwd=ROOT, check=True, capture_output=True)
