@@ -50,8 +50,11 @@ def assert_matches_gl(scene, name: str, soft=None):
 # the suite then loads those kernels from the cache instead of compiling them. The suite starts with the opaque
 # pipeline and the lines (glref's tests), so the warmer starts with what comes after: the transparency scenes (the
 # BSP and the A-buffer are the longest compiles), the algorithm variants, then the other scenes, the suite's order
-# reversed. It only writes the cache the suite writes anyway, so no image changes (numba writes each cache file
-# whole, by renaming a finished temporary file); ``SOFTRENDER_TEST_WARMUP=0`` switches it off.
+# reversed. It only writes the cache the suite writes anyway: numba writes each cache file whole (a finished
+# temporary file renamed), and two processes that compile the same signature of a kernel store the same code under
+# the same name. (numba takes no lock: two processes saving *different* new signatures of one kernel within the
+# same few milliseconds could pair an index entry with the other's file; the warmer draws the suite's own scenes,
+# so it mostly compiles the same signatures.) ``SOFTRENDER_TEST_WARMUP=0`` switches it off.
 
 WARM = """
 import sys
