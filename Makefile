@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed
 # chromium and chromium-driver: headless Chromium, in which the test of the course's grade report opens it
 APT_PACKAGES := libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri xvfb xauth xdotool chromium chromium-driver
 
-.PHONY: demo test fuzz bench system-deps venv clean
+.PHONY: demo test fuzz bench warmup system-deps venv clean
 
 system-deps:
 	@if ! dpkg -s $(APT_PACKAGES) >/dev/null 2>&1; then \
@@ -26,6 +26,8 @@ $(STAMP): pyproject.toml
 	fi
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e ".[all]"
+	@# compile every kernel into the user's kernel cache now, so that no command waits for a compile
+	$(PY) -m softrender_tools.cli warmup
 	@touch $(STAMP)
 
 venv: $(STAMP)
@@ -45,6 +47,10 @@ test: system-deps $(STAMP)
 FUZZ_EXAMPLES ?= 2000
 fuzz: system-deps $(STAMP)
 	SOFTRENDER_FUZZ=long SOFTRENDER_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q tests/test_fuzz.py
+
+# after changing the sources: compile the kernels again (the install step does it once)
+warmup: system-deps $(STAMP)
+	$(PY) -m softrender_tools.cli warmup
 
 bench: system-deps $(STAMP)
 	$(PY) -m softrender_tools.cli bench

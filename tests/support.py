@@ -85,10 +85,18 @@ _warmer = None
 
 def kernel_cache_is_empty() -> bool:
     """No numba index file where this checkout's kernels are cached (a clean clone)."""
+    import hashlib
     import os
 
-    where = Path(os.environ["NUMBA_CACHE_DIR"]) if os.environ.get("NUMBA_CACHE_DIR") else ROOT / "softrender"
-    return not any(where.rglob("*.nbi"))
+    from softrender import kernel_cache_dir
+
+    # numba names a source folder's cache folder by that folder's path (see softrender.kernel_cache_dir)
+    for d, _, _ in os.walk(ROOT / "softrender"):
+        d = os.path.abspath(d)
+        where = Path(kernel_cache_dir()) / f"{os.path.basename(d)}_{hashlib.sha1(d.encode()).hexdigest()}"
+        if where.is_dir() and any(where.glob("*.nbi")):
+            return False
+    return True
 
 
 def start_kernel_warmer() -> None:
