@@ -248,7 +248,9 @@ def _staff_commands(sub) -> None:
     """``pack`` and ``course`` (softrender_tools/course/commands.py); a course handout has no staff tools."""
     try:
         from softrender_tools.course.commands import add_parsers
-    except ImportError:
+    except ModuleNotFoundError as e:
+        if e.name not in ("softrender_tools.course", "softrender_tools.course.commands"):
+            raise
         return
     add_parsers(sub)
 

@@ -207,7 +207,7 @@ class _References:
         from dataclasses import replace
 
         import glref
-        from softrender.scene.model import load_scene
+        from softrender import load_scene
 
         key = (str(path), tuple(sorted(variants.items())))
         if key not in self.cache:
