@@ -52,7 +52,7 @@ from pathlib import Path
 import numpy as np
 
 from .compositor import LAYOUTS, Compositor, Rect, place
-from .controllers import keyboard
+from .controllers import keyboard, unsaved
 from .controllers.camera import CameraController
 from .controllers.grid import GridController
 from .controllers.inspector import Inspector
@@ -60,7 +60,7 @@ from .controllers.renderers import Renderers
 from .controllers.screenshot import SCREENSHOT_TIMEOUT, Screenshots, screenshot_paths
 from .controllers.script import ScriptRunner, run_action
 from .state import Session
-from .view import SIDEBAR_W, STATUS_H, ViewState
+from .view import SIDEBAR_W, STATUS_H, UNSAVED_MARK, ViewState
 from .worker import SoftWorker
 
 MAX_FPS = 60.0
@@ -71,7 +71,7 @@ NO_DISPLAY = ("softrender view: no display (DISPLAY and WAYLAND_DISPLAY are unse
               "compare without one with `softrender compare SCENE`, or render the viewer to a PNG with "
               "`xvfb-run -a softrender view SCENE --frames N --screenshot OUT.png`")
 KEY_NAMES = ("W", "A", "S", "D", "Q", "E", "C", "O", "L", "R", "P", "TAB", "SPACE", "LEFT_BRACKET",
-             "RIGHT_BRACKET", "F1", "F2", "F5", "F12", "ESCAPE", "1", "2", "3", "4", "5", "6")
+             "RIGHT_BRACKET", "F1", "F2", "F5", "F12", "ESCAPE", "1", "2", "3", "4", "5", "6", "Z", "Y")
 
 
 class NoDisplay(RuntimeError):
@@ -84,7 +84,7 @@ def has_display() -> bool:
 
 def window_title(session) -> str:
     name = Path(session.path).name if session.path else "built-in scene"
-    return f"softrender view - {name}"
+    return f"softrender view - {UNSAVED_MARK if session.dirty else ''}{name}"
 
 
 class App:
@@ -137,6 +137,7 @@ class App:
         glfw.set_scroll_callback(self.window, self.on_scroll)
         glfw.set_key_callback(self.window, self.on_key)
         glfw.set_drop_callback(self.window, self.on_drop)
+        glfw.set_window_close_callback(self.window, self.on_close)
         for setter in (glfw.set_char_callback, glfw.set_cursor_enter_callback, glfw.set_window_focus_callback):
             setter(self.window, lambda *a: self.touch())
         imgui.create_context()
@@ -271,7 +272,14 @@ class App:
     def on_drop(self, window, paths):
         self.touch()
         if paths:
-            self.session.open(paths[0])
+            unsaved.request(self, "open", paths[0])
+
+    def on_close(self, window):
+        """The window's close button: with unsaved edits, ask first (Save / Discard / Cancel)."""
+        self.touch()
+        if self.session.dirty:
+            self.glfw.set_window_should_close(window, False)
+            unsaved.request(self, "quit")
 
     # -- commands ------------------------------------------------------------
 
@@ -334,10 +342,14 @@ class App:
         imgui.backends.opengl3_new_frame()
         imgui.backends.glfw_new_frame()
         imgui.new_frame()
+        # a widget held since the last frame (a slider being dragged): its edits merge into one undo step
+        s.merging = imgui.is_any_item_active()
         try:
             panels.draw(s, v)
         except Exception as e:  # a bug in a panel: say so, keep the frame going
             self.report_exception("panels", e)
+        finally:
+            s.merging = False
         intents, v.intents = v.intents, []
         for action in intents:
             try:

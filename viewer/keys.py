@@ -35,10 +35,12 @@ HELP = (
     ("Space", "flip layout: show the other image (stops the automatic flip)"),
     ("P or F12", "screenshot: window and both images to out/screenshot-*.png"),
     ("Ctrl + S", "save the scene to its file"),
-    ("F5", "reload the scene file (it also reloads by itself when the file changes)"),
+    ("Ctrl + Z", "undo the last edit (200 steps; a slider or mouse drag is one step)"),
+    ("Ctrl + Shift + Z or Ctrl + Y", "redo"),
+    ("F5", "reload the scene file (it also reloads by itself when the file changes and has no unsaved edits)"),
     ("F1", "show / hide this help"),
     ("F2", "show / hide the side panel"),
-    ("Esc", "quit"),
+    ("Esc", "quit (with unsaved edits it asks first: Save / Discard / Cancel)"),
 )
 
 ALL_KEY_NAMES = tuple(MOVE_KEYS) + tuple(LAYOUT_KEYS) + (

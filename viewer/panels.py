@@ -39,6 +39,7 @@ from .fields import probe_choices, set_path, specs, widget_range
 from .inspector import fmt_rgba8, object_label
 from .keys import HELP, TARGETS
 from .state import declarations, scene_files
+from .view import UNSAVED_MARK
 from .view import SIDEBAR_W, STATUS_H  # noqa: F401  (re-exported: where the tests find the layout)
 
 FLOAT_DECIMALS = 4                  # the generic float widgets show (and step by) 1e-4
@@ -70,6 +71,7 @@ def draw(session, view) -> None:
         grid_window(session, view, ratio)
     if view.show_help:
         help_window(session, view)
+    unsaved_dialog(session, view)
 
 
 def _remember(view, key: str) -> None:
@@ -132,35 +134,94 @@ def _resolved(ps, path):
 
 
 def scene_panel(session, view) -> None:
-    s = session
+    """The file, the scene list (a click chooses, a double click or "Open" opens), the path field, Save / Reload.
+
+    Opening, reloading and quitting with unsaved edits ask first (:func:`unsaved_dialog`).
+    """
+    s, ps = session, view.panel
     imgui.text_wrapped(f"file: {s.path or '(built-in, not saved)'}")
-    imgui.text_disabled("reloads by itself when the file changes")
-    files = _scene_list(view.panel)
-    current = _resolved(view.panel, s.path)
+    if s.dirty:
+        _text_colored("warning", f"{UNSAVED_MARK} unsaved edits (Ctrl+S saves, Ctrl+Z undoes)")
+    else:
+        imgui.text_disabled("reloads by itself when the file changes")
+    files = _scene_list(ps)
+    current = _resolved(ps, s.path)
     if files and imgui.begin_list_box("##scenes", imgui.ImVec2(-1, 110)):
         for f in files:
-            chosen = current == f
-            clicked, _ = imgui.selectable(f.name, chosen)
-            if clicked and not chosen:
-                view.intend("open", str(f))
+            chosen = str(f) == ps.open_path or (not ps.open_path and current == f)
+            clicked, _ = imgui.selectable(f"{f.name}##scene", chosen, imgui.SelectableFlags_.allow_double_click)
+            if clicked:  # a click only chooses (into the path field): opening is a double click or "Open"
+                ps.open_path = str(f)
+                if imgui.is_mouse_double_clicked(0) and current != f:
+                    view.intend("open", str(f))
         imgui.end_list_box()
     imgui.set_next_item_width(-70)
-    enter, view.panel.open_path = imgui.input_text_with_hint("##open", "path/to/scene.toml", view.panel.open_path,
-                                                         imgui.InputTextFlags_.enter_returns_true)
+    if ps.focus == "open":
+        imgui.set_keyboard_focus_here()
+        ps.focus = None
+    enter, ps.open_path = imgui.input_text_with_hint("##open", "path/to/scene.toml", ps.open_path,
+                                                     imgui.InputTextFlags_.enter_returns_true)
+    _remember(view, "open_path")
     imgui.same_line()
-    if (imgui.button("Open") or enter) and view.panel.open_path.strip():
-        view.intend("open", view.panel.open_path.strip())
+    if (imgui.button("Open") or enter) and ps.open_path.strip():
+        view.intend("open", ps.open_path.strip())
     if imgui.button("Save") and s.path:
         s.save()
     imgui.same_line()
     if imgui.button("Reload"):
-        s.reload()
-    imgui.set_next_item_width(-70)
-    enter, view.panel.save_path = imgui.input_text_with_hint("##saveas", "save as .toml", view.panel.save_path,
-                                                         imgui.InputTextFlags_.enter_returns_true)
+        view.intend("reload")
     imgui.same_line()
-    if (imgui.button("Save as") or enter) and view.panel.save_path.strip():
-        s.save(view.panel.save_path.strip())
+    imgui.begin_disabled(not s.undo_depth)
+    if imgui.button("Undo"):
+        view.intend("undo")
+    imgui.end_disabled()
+    imgui.same_line()
+    imgui.begin_disabled(not s.redo_depth)
+    if imgui.button("Redo"):
+        view.intend("redo")
+    imgui.end_disabled()
+    imgui.set_next_item_width(-70)
+    if ps.focus == "saveas":
+        imgui.set_keyboard_focus_here()
+        ps.focus = None
+    enter, ps.save_path = imgui.input_text_with_hint("##saveas", "save as .toml", ps.save_path,
+                                                     imgui.InputTextFlags_.enter_returns_true)
+    imgui.same_line()
+    if (imgui.button("Save as") or enter) and ps.save_path.strip():
+        s.save(ps.save_path.strip())
+
+
+CONFIRM_POPUP = "Unsaved edits##confirm"
+
+
+def unsaved_dialog(session, view) -> None:
+    """The modal dialog that asks before unsaved edits would be lost: Save / Discard / Cancel."""
+    action = view.confirm
+    if action is not None and not imgui.is_popup_open(CONFIRM_POPUP):
+        imgui.open_popup(CONFIRM_POPUP)
+    if not imgui.is_popup_open(CONFIRM_POPUP):
+        return
+    shown, _ = imgui.begin_popup_modal(CONFIRM_POPUP, None, imgui.WindowFlags_.always_auto_resize)
+    if not shown:
+        return
+    if action is None:  # answered elsewhere (a script, Esc)
+        imgui.close_current_popup()
+        imgui.end_popup()
+        return
+    name = Path(session.path).name if session.path else "the built-in scene"
+    what = {"open": f"opening {Path(action[1]).name}", "reload": "reloading the file",
+            "quit": "quitting"}.get(action[0], action[0])
+    imgui.text(f"{name} has unsaved edits.")
+    imgui.text(f"Save them before {what}?")
+    if not session.path:
+        imgui.text_disabled("(no file yet: use Save as, or Discard)")
+    for label, choice in (("Save", "save"), ("Discard", "discard"), ("Cancel", "cancel")):
+        if imgui.button(label, imgui.ImVec2(90, 0)):
+            view.intend("confirm", choice)
+            imgui.close_current_popup()
+        imgui.same_line()
+    imgui.new_line()
+    imgui.end_popup()
 
 
 # -- view ----------------------------------------------------------------------

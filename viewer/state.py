@@ -9,6 +9,14 @@ and the last good scene stays. Values with a declared range (a shader's
 :class:`softrender.Param`) are clamped to it, and the clamping is reported.
 
 ``generation`` counts accepted changes: the renderers redraw when it moves.
+
+Every accepted change is also one step of the undo history: the scene before
+it is kept (the edit already works on a copy, so the old scene object is kept
+as it is), at most :data:`UNDO_STEPS` of them. While :attr:`Session.merging` is
+set (an interface widget is held, a mouse drag lasts) changes with the same
+label merge into one step, so a slider drag undoes in one go. Each state of the
+scene has a number; the scene is *dirty* (unsaved) when the number differs from
+the one last saved or opened, so undoing back to the saved state is clean again.
 """
 
 from __future__ import annotations
@@ -17,6 +25,7 @@ import copy
 import dataclasses
 import os
 import time
+from collections import deque
 from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
@@ -31,6 +40,7 @@ from softrender.scene.toml_io import dumps_scene
 SCENES_DIR = Path(resources.files("scenes")).resolve()
 DEFAULT_SCENE = SCENES_DIR / "default.toml"
 MAX_MESSAGES = 100
+UNDO_STEPS = 200      # undo history: scenes kept (each a deep copy: a few kB for the TOML scenes)
 
 
 def builtin_scene() -> Scene:
@@ -123,6 +133,14 @@ class Session:
         self._stamp = self._file_stamp()
         self._missing_reported = False
         self._last_poll = 0.0
+        self._undo: deque = deque(maxlen=UNDO_STEPS)   # (scene, version) before each step
+        self._redo: list = []
+        self._version = 0           # the number of the scene's state: every change makes a new one
+        self._next_version = 1
+        self._saved_version = 0     # the state last opened, reloaded or saved
+        self._last_what = None      # the label of the last step (merging)
+        self._changed_on_disk = False
+        self.merging = False        # set while a widget is held: same-label changes merge into one step
 
     # -- construction ------------------------------------------------------
 
@@ -170,6 +188,54 @@ class Session:
 
     # -- the document ------------------------------------------------------
 
+    @property
+    def dirty(self) -> bool:
+        """The scene has changes that are not in its file (it was edited since it was opened or saved)."""
+        return self._version != self._saved_version
+
+    @property
+    def undo_depth(self) -> int:
+        return len(self._undo)
+
+    @property
+    def redo_depth(self) -> int:
+        return len(self._redo)
+
+    def _record(self, previous: Scene, what: str, merge: bool | None = None) -> None:
+        """A change from ``previous`` to the current scene happened: one more undo step (or merged into the last)."""
+        merge = self.merging if merge is None else merge
+        if not (merge and what == self._last_what and self._undo):
+            self._undo.append((previous, self._version))
+        self._redo.clear()
+        self._last_what = what
+        self._version, self._next_version = self._next_version, self._next_version + 1
+
+    def _forget_history(self) -> None:
+        self._undo.clear()
+        self._redo.clear()
+        self._last_what = None
+        self._version, self._next_version = self._next_version, self._next_version + 1
+        self._saved_version = self._version
+        self._changed_on_disk = False
+
+    def undo(self) -> bool:
+        """Go back one step; False when there is none."""
+        return self._step(self._undo, self._redo, "undo")
+
+    def redo(self) -> bool:
+        """Redo the last undone step; False when there is none."""
+        return self._step(self._redo, self._undo, "redo")
+
+    def _step(self, source, target, what: str) -> bool:
+        if not source:
+            self.report("info", f"nothing to {what}")
+            return False
+        target.append((self.scene, self._version))
+        self.scene, self._version = source.pop()
+        self._last_what = None  # the next change is a step of its own
+        self._changed()
+        return True
+
     def _changed(self) -> None:
         self.generation += 1
         self.selected_object = min(self.selected_object, max(len(self.scene.objects) - 1, 0))
@@ -186,12 +252,15 @@ class Session:
             self.path = str(path)
         self._stamp = self._file_stamp()
         self._missing_reported = False
+        self._forget_history()  # the history was that of the scene replaced
         self._changed()
 
-    def edit(self, change, what: str = "edit") -> bool:
+    def edit(self, change, what: str = "edit", merge: bool | None = None) -> bool:
         """Apply ``change(scene_copy)`` if the result is a valid scene; else report why and keep the scene.
 
-        ``change`` may modify the copy in place or return a new scene.
+        ``change`` may modify the copy in place or return a new scene. An
+        accepted change is one undo step, merged into the last one when it has
+        the same ``what`` and ``merge`` (default :attr:`merging`) is true.
         """
         candidate = copy.deepcopy(self.scene)
         try:
@@ -201,11 +270,12 @@ class Session:
         except (SceneError, ValueError, TypeError, IndexError, KeyError) as e:
             self.report("error", f"{what} rejected: {e}")
             return False
-        self.scene = candidate
+        previous, self.scene = self.scene, candidate
+        self._record(previous, what, merge)
         self._changed()
         return True
 
-    def set_camera(self, camera) -> None:
+    def set_camera(self, camera, what: str = "camera", merge: bool | None = None) -> None:
         """Install a camera from the navigation maths (:mod:`viewer.camera`), which only makes valid ones.
 
         The fast path for dragging: no copy of the scene and no trip through
@@ -216,7 +286,10 @@ class Session:
         if not all(isinstance(v, float) and v == v and abs(v) != float("inf") for v in values):
             self.report("error", f"camera move rejected: not finite: {camera}")
             return
+        # the scene before, for undo: a shallow copy keeps the old camera (edits never change a scene in place)
+        previous = copy.copy(self.scene)
         self.scene.camera = camera
+        self._record(previous, what, merge)
         self._changed()
 
     def snapshot(self) -> Scene:
@@ -282,6 +355,11 @@ class Session:
             return False
         self._missing_reported = False
         self._stamp = stamp
+        if self.dirty:  # reloading would throw the edits away: F5 asks first
+            self._changed_on_disk = True
+            self.report("warning", f"{self.path} changed on disk; not reloaded over the unsaved edits "
+                                   "(F5 reloads, asking first)")
+            return False
         return self.reload()
 
     def save(self, path: str | None = None) -> bool:
@@ -299,6 +377,8 @@ class Session:
         self.scene = scene
         self.path = path
         self._stamp = self._file_stamp()
+        self._saved_version = self._version
+        self._changed_on_disk = False
         self.report("info", f"saved {path}")
         return True
 

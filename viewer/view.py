@@ -18,6 +18,7 @@ from collections import deque
 from dataclasses import dataclass, field
 
 SIDEBAR_W = 390   # framebuffer pixels: the side panel
+UNSAVED_MARK = "*"  # before the scene's name (title, scene panel) while it has unsaved edits
 STATUS_H = 74     # framebuffer pixels: the status area under the images (3 lines)
 
 
@@ -89,6 +90,7 @@ class PanelState:
 
     open_path: str = ""
     save_path: str = ""
+    focus: str | None = None            # a text field to give the keyboard focus to ("open", "saveas"): scripts
     dismissed: object = None            # the error message whose banner was dismissed
     new_light: int = 1                  # the kind the "add light" button adds
     scene_files: list = field(default_factory=list)
@@ -116,6 +118,7 @@ class ViewState:
     sidebar_scroll: float | None = None  # scroll the side panel to this (scripts: screenshots of its lower panels)
     auto_compare: bool = True
     quit: bool = False
+    confirm: list | None = None         # the action waiting for Save / Discard / Cancel (unsaved edits)
     # what is on screen
     placements: list = field(default_factory=list)
     cursor: tuple = (-1.0, -1.0)        # framebuffer pixels

@@ -8,6 +8,8 @@ software half stays within one edit of the scene (see :mod:`viewer.app`).
 
 from __future__ import annotations
 
+import time
+
 from .. import camera as cam
 from .. import motion
 from ..keys import MOVE_KEYS, ROTATE_KEYS
@@ -27,6 +29,8 @@ class CameraController:
         self.drag = None                # (kind, button, last x, last y) while a button is down
         self._drag_kind = None          # the kind of the drag whose motion is still pending
         self._pending = [0.0, 0.0]      # mouse motion not yet applied
+        self._drag_applied = False      # the current drag has made its undo step (later motion merges into it)
+        self._last_scroll = -1e9        # when the wheel last zoomed (a burst of wheel steps is one undo step)
 
     @property
     def dragging(self) -> bool:
@@ -52,6 +56,7 @@ class CameraController:
             kind = "wipe"
         self.drag = (kind, button, x, y)
         self._drag_kind = kind
+        self._drag_applied = False
         v.cursor = (x, y)
 
     def cursor_moved(self, x: float, y: float) -> None:
@@ -82,15 +87,18 @@ class CameraController:
         if (dx == 0 and dy == 0) or not kind:
             return
         c = self.session.scene.camera
+        merge, self._drag_applied = self._drag_applied, True   # one undo step per drag
         if kind == "orbit":
-            self.session.set_camera(cam.orbit_drag(c, dx, dy))
+            self.session.set_camera(cam.orbit_drag(c, dx, dy), "orbit", merge)
         elif kind == "pan":
             v = self.view
             h = v.placements[0].rect.h if v.placements else self.session.scene.render.size[1]
-            self.session.set_camera(cam.pan(c, dx, dy, h))
+            self.session.set_camera(cam.pan(c, dx, dy, h), "pan", merge)
 
     def scrolled(self, steps: float) -> None:
-        self.session.set_camera(cam.zoom(self.session.scene.camera, steps))
+        now = time.monotonic()
+        merge, self._last_scroll = now - self._last_scroll < 0.5, now   # wheel steps half a second apart or less
+        self.session.set_camera(cam.zoom(self.session.scene.camera, steps), "zoom", merge)
 
     def reset(self) -> None:
         s = self.session

@@ -2,6 +2,11 @@
 
 A handler takes ``(app, name, shift)``; ``app`` is the :class:`viewer.app.App`
 that holds the session, the view state and the controllers.
+
+No shortcut fires while a text field has the keyboard (the keys are the
+field's text), and while the unsaved-edits dialog is up only Esc does (it
+cancels). Keys that would throw unsaved edits away (F5, Esc) ask first
+(:mod:`viewer.controllers.unsaved`).
 """
 
 from __future__ import annotations
@@ -9,6 +14,7 @@ from __future__ import annotations
 import time
 
 from ..keys import LAYOUT_KEYS, MOVE_KEYS, TARGETS
+from . import unsaved
 
 
 def _select(app, name, shift) -> None:
@@ -57,17 +63,43 @@ KEY_HANDLERS = {
     "R": lambda app, name, shift: app.camera.reset(),
     "SPACE": _flip,
     "P": _screenshot, "F12": _screenshot,
-    "F5": lambda app, name, shift: app.session.reload(),
+    "F5": lambda app, name, shift: unsaved.request(app, "reload"),
     "F1": _toggle("show_help"),
     "F2": _toggle("show_sidebar"),
-    "ESCAPE": lambda app, name, shift: setattr(app.view, "quit", True),
+    "ESCAPE": lambda app, name, shift: unsaved.request(app, "quit"),
 }
+
+
+def text_field_focused(imgui) -> bool:
+    """A Dear ImGui text field has the keyboard, now.
+
+    ``io.want_text_input`` is worked out at the start of a frame, so it is
+    stale for keys that arrive right after the click that focused a field
+    (a fast burst): the context's active item, set as the field is clicked,
+    says it at once.
+    """
+    if imgui.get_io().want_text_input:
+        return True
+    ctx = imgui.get_current_context()
+    return bool(ctx.active_id) and (ctx.input_text_state.id == ctx.active_id or ctx.want_text_input_next_frame == 1)
 
 
 def press(app, name: str, shift: bool = False, ctrl: bool = False) -> None:
     """Dispatch one key press (names as in :mod:`viewer.keys`)."""
+    if getattr(app, "imgui", None) is not None and text_field_focused(app.imgui):
+        return
+    if app.view.confirm is not None:
+        if name == "ESCAPE":
+            unsaved.confirm(app, "cancel")
+        return
     if ctrl and name == "S":
         app.session.save()
+        return
+    if ctrl and name == "Z":
+        app.session.redo() if shift else app.session.undo()
+        return
+    if ctrl and name == "Y":
+        app.session.redo()
         return
     handler = KEY_HANDLERS.get(name)
     if handler is not None:

@@ -10,7 +10,13 @@ true]``, ``["blend", 2, "src", "one"]``, ``["blend_preset", "scene",
 that of the pixel under the cursor in the current scene), ``["fragment", 1]``
 (select one), ``["grid", "add", 16, 12]``, ``["wait_grid"]``, ``["grid_click",
 x, y]`` (grid-image pixels) and ``["dump", "out/state.json"]`` (what the
-inspector, the blend panel and the grid show, as JSON). :data:`HANDLERS` maps
+inspector, the blend panel, the grid and the document state show, as JSON).
+Never losing work: ``["focus", "open"]`` (the keyboard to the Open path
+field), ``["type", "text"]`` (characters and key presses in one burst, as the
+window system delivers them), ``["blur"]``, ``["undo", N]``, ``["redo", N]``,
+``["quit"]``, ``["close_window"]`` and ``["confirm", "save" | "discard" |
+"cancel"]`` (the unsaved-edits dialog); ``open``, ``reload`` and ``quit`` ask
+first when the scene has unsaved edits. :data:`HANDLERS` maps
 each name to a function ``(app, *args)``; :data:`ACTIONS` lists them.
 
 The :class:`ScriptRunner` runs one action per frame, unless a screenshot or a
@@ -31,7 +37,7 @@ from .. import blending
 from .. import grid as bgrid
 from ..fields import set_path
 from ..state import scene_for_file
-from . import keyboard
+from . import keyboard, unsaved
 
 WAIT_TIMEOUT = 90.0      # scripted waits (fragments, grid) give up after this long
 
@@ -82,6 +88,26 @@ def _set_view(attr, convert, default=None):
     return handler
 
 
+def _set_panel(attr, convert, default=None):
+    def handler(app, *args):
+        setattr(app.view.panel, attr, convert(args[0]) if args else default)
+    return handler
+
+
+def _type(app, text):
+    """Type ``text`` as the window system would: each character to Dear ImGui (the focused field takes it)
+    and its key press to the viewer's key callback (where a shortcut letter must not fire while a field has
+    the keyboard). All in one burst, in one frame."""
+    glfw, io = app.glfw, app.imgui.get_io()
+    for ch in str(text):
+        key = getattr(glfw, f"KEY_{ch.upper()}", None) if ch.isalnum() else None
+        if key is not None:
+            app.on_key(app.window, key, 0, glfw.PRESS, 0)
+        io.add_input_character(ord(ch))
+        if key is not None:
+            app.on_key(app.window, key, 0, glfw.RELEASE, 0)
+
+
 def _set_inspector(attr, convert, default=None):
     def handler(app, *args):
         setattr(app.view.inspector, attr, convert(args[0]) if args else default)
@@ -100,9 +126,17 @@ HANDLERS = {
     "set": lambda app, path, value: app.session.edit(lambda sc: set_path(sc, path, value), f"set {path}"),
     "select": _select,
     "target": lambda app, target: setattr(app.view, "target", target),
-    "open": lambda app, path: app.session.open(path),
+    "open": lambda app, path: unsaved.request(app, "open", path),      # asks first with unsaved edits
     "save": lambda app, *path: app.session.save(path[0] if path else None),
-    "reload": lambda app: app.session.reload(),
+    "reload": lambda app: unsaved.request(app, "reload"),
+    "quit": lambda app: unsaved.request(app, "quit"),
+    "close_window": lambda app: app.on_close(app.window),                # the window's close button
+    "confirm": lambda app, choice: unsaved.confirm(app, choice),          # "save", "discard", "cancel"
+    "undo": lambda app, n=1: [app.session.undo() for _ in range(int(n))],
+    "redo": lambda app, n=1: [app.session.redo() for _ in range(int(n))],
+    "focus": _set_panel("focus", str),                                    # a text field: "open", "saveas"
+    "type": _type,
+    "blur": lambda app: app.imgui.internal.clear_active_id(),            # no widget has the keyboard
     "split": _set_view("split", float),
     "flip": _flip,
     "add_light": lambda app, kind: app.session.add_light(kind),
@@ -192,7 +226,12 @@ def state_dump(app) -> dict:
            "selected_equation": None, "soft_pixel": None,
            "blend": {"scene": blending.equation_lines(sc.render.blend), "object_index": None,
                      "object_override": None, "object": None},
-           "grid": None}
+           "grid": None,
+           "document": {"dirty": s.dirty, "title": v.title, "path": s.path, "undo": s.undo_depth,
+                        "redo": s.redo_depth, "confirm": v.confirm, "open_path": v.panel.open_path,
+                        "target": v.target, "layout": v.layout, "camera_eye": list(sc.camera.eye),
+                        "screenshots": [str(x) for x in app.shots.written],
+                        "screenshot_pending": str(app.shots.path) if app.shots.pending else None}}
     if f is not None:
         out["fragments"] = {"col": f.col, "row": f.row, "generation": f.generation, "opaque": list(f.opaque),
                             "final": list(f.final), "steps": f.rows()}
