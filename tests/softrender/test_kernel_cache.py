@@ -16,7 +16,7 @@ import sys
 
 import pytest
 
-from support import ROOT
+from support import ROOT, wait_for_kernel_warmer
 
 RENDER = """
 from dataclasses import replace
@@ -54,7 +54,10 @@ def test_kernels_are_cached_in_a_user_cache_folder(tmp_path):
     assert done.stdout.strip() == str(tmp_path / "softrender" / "numba")
 
 
+@pytest.mark.slow  # two processes, each compiling the (uncached) line kernel once per line algorithm
+@pytest.mark.last
 def test_a_second_process_adds_nothing_to_the_kernel_cache():
+    wait_for_kernel_warmer()  # no other process writes the cache while this test counts its entries
     run = lambda: subprocess.run([sys.executable, "-c", RENDER], cwd=ROOT, check=True, capture_output=True)
     run()  # compiles (or loads) whatever these frames need
     before = cache_entries()
