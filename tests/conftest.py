@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import pytest
 
@@ -12,7 +13,11 @@ from support import start_kernel_warmer, stop_kernel_warmer
 
 
 def pytest_sessionstart(session):
-    start_kernel_warmer()  # only on an empty kernel cache (a clean clone); see support.py
+    """Warm the kernel cache beside a run of the whole suite (``make test``: no paths, or ``tests``) on an empty
+    cache (a clean clone); see support.py. A run of some files or tests (a handout's grading) is not worth it."""
+    config = session.config
+    if [Path(config.invocation_params.dir, a).resolve() for a in config.args] == [ROOT / "tests"]:
+        start_kernel_warmer()
 
 
 def pytest_sessionfinish(session):
