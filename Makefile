@@ -40,6 +40,7 @@ demo: system-deps $(STAMP)
 	else echo "no display: see out/side_by_side.png and out/diff.png (the viewer runs under xvfb-run too)"; fi
 
 test: system-deps $(STAMP)
+	$(PY) -m ruff check .
 	$(PY) -m pytest
 
 # The fuzz suite's long profile (make test runs its short one): FUZZ_EXAMPLES generated inputs per test;
