@@ -6,7 +6,7 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
-APT_PACKAGES := libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri xvfb xauth xdotool
+APT_PACKAGES := libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 xvfb xauth xdotool
 
 .PHONY: demo test bench system-deps venv clean
 

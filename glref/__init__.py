@@ -1,4 +1,4 @@
-"""glref: the OpenGL reference renderer (moderngl on a headless EGL context).
+"""glref: the OpenGL reference renderer (moderngl on a headless EGL or OSMesa context, see ``context``).
 
 >>> import softrender, glref
 >>> ref = glref.render(softrender.load_scene("scenes/torus.toml"))   # (H, W, 4) uint8, row 0 at the top

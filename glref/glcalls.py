@@ -1,4 +1,5 @@
-"""The few OpenGL calls moderngl does not wrap, loaded with eglGetProcAddress (the contexts here are EGL).
+"""The few OpenGL calls moderngl does not wrap, loaded through the process's context: ``eglGetProcAddress``
+for EGL, ``OSMesaGetProcAddress`` for OSMesa (an EGL address is a no-op without a current EGL context).
 
 ``glBlendColor`` is one: moderngl sets blend functions and equations but not
 the constant colour that ``constant_color`` and ``constant_alpha`` read. The
@@ -14,10 +15,9 @@ import functools
 
 @functools.lru_cache(maxsize=None)
 def _proc(name: str, *argtypes):
-    egl = ctypes.CDLL("libEGL.so.1")
-    egl.eglGetProcAddress.restype = ctypes.c_void_p
-    egl.eglGetProcAddress.argtypes = [ctypes.c_char_p]
-    address = egl.eglGetProcAddress(name.encode())
+    from .context import proc_address
+
+    address = proc_address(name)
     if not address:
         raise RuntimeError(f"OpenGL function {name} is not available")
     return ctypes.CFUNCTYPE(None, *argtypes)(address)

@@ -132,6 +132,7 @@ def cmd_render(args) -> int:
     if args.backend == "gl":
         import glref
 
+        glref.context.choose(args.gl_context)
         image = glref.render(scene)
     else:
         from softrender.pipeline.draw import render
@@ -152,6 +153,7 @@ def cmd_compare(args) -> int:
     from softrender.pipeline.draw import render
 
     scene = _load(args)
+    glref.context.choose(args.gl_context)
     soft = render(scene)
     gl = glref.render(scene)
     result = compare_images(soft, gl, scene)
@@ -252,6 +254,12 @@ def _shader_module_option(parser) -> None:
                         help="a Python file that registers custom shaders (repeatable); scenes only name shaders")
 
 
+def _gl_context_option(parser) -> None:
+    parser.add_argument("--gl-context", choices=("egl", "osmesa"),
+                        help="headless OpenGL through EGL or OSMesa (default: $SOFTRENDER_GL_CONTEXT, "
+                             "else EGL, else OSMesa)")
+
+
 def load_shader_modules(args) -> None:
     """Import the ``--shader-module`` files (each once per process)."""
     from softrender.shading.shaders import load_shader_module
@@ -268,6 +276,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("scene")
     r.add_argument("-o", "--output", help="output PNG (default: SCENE-BACKEND.png)")
     r.add_argument("--backend", choices=("soft", "gl"), default="soft")
+    _gl_context_option(r)
     r.add_argument("--size", type=_size, help="WIDTHxHEIGHT, overrides the scene's size")
     r.add_argument("--variant", action="append", metavar="POINT=NAME",
                    help="choose an algorithm per variation point (repeatable; see scenes/README.md)")
@@ -279,6 +288,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--out", default="out/compare", help="folder for soft.png, gl.png and diff.png")
     c.add_argument("--size", type=_size)
     c.add_argument("--side-by-side", action="store_true", help="also write side_by_side.png")
+    _gl_context_option(c)
     c.add_argument("--variant", action="append", metavar="POINT=NAME",
                    help="choose an algorithm per variation point (repeatable; see scenes/README.md)")
     _shader_module_option(c)

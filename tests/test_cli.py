@@ -127,6 +127,29 @@ def test_compare_passes_and_writes_three_pngs(tmp_path, small_scene, gl_context)
 
 
 @pytest.mark.gl
+@pytest.mark.parametrize("kind", ["egl", "osmesa"])
+def test_gl_context_option(tmp_path, small_scene, kind):
+    # in a fresh process per context: the option picks the context compare and render --backend gl draw with
+    code = ("import sys; from softrender_tools import cli; from glref.context import context_kind; "
+            "rc = cli.main(sys.argv[1:]); print('context', context_kind()); sys.exit(rc)")
+    env = dict(os.environ, PYTHONPATH=str(ROOT), SOFTRENDER_GL_CONTEXT="")
+    for args in (["compare", small_scene, "--out", tmp_path / kind],
+                 ["render", small_scene, "--backend", "gl", "-o", tmp_path / f"{kind}.png"]):
+        done = subprocess.run([sys.executable, "-c", code, *map(str, args), "--gl-context", kind],
+                              capture_output=True, text=True, env=env, timeout=300)
+        if done.returncode == 2 and "libOSMesa" in done.stderr:
+            pytest.skip(done.stderr.strip())
+        assert done.returncode == 0, done.stdout + done.stderr
+        assert done.stdout.strip().splitlines()[-1] == f"context {kind}"
+    assert load_png(tmp_path / f"{kind}.png").shape == (72, 96, 4)
+
+
+def test_gl_context_option_rejects_other_names(capsys, small_scene):
+    rc, _, err = main(capsys, "compare", small_scene, "--gl-context", "wgl")
+    assert rc == 2 and "invalid choice: 'wgl'" in err
+
+
+@pytest.mark.gl
 def test_compare_fails_outside_a_strict_tolerance(capsys, tmp_path, gl_context):
     scene = tmp_path / "small.toml"
     scene.write_text(SMALL_LIT + "\n[tolerance]\ncolor = 0\nwithin = 1.0\noutlier = 0\noutlier_fraction = 0.0\n")
