@@ -10,14 +10,27 @@ from pathlib import Path
 import numpy as np
 
 
-def atomic_write_bytes(path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename."""
+def _umask() -> int:
+    # os.umask can only be read by setting it; set it straight back (one call pair, no file made between)
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def atomic_write_bytes(path, data: bytes, mode: int | None = None) -> None:
+    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename.
+
+    ``mode``: the file's permissions less the umask (``0o666`` gives what ``open`` would, 0644 under the
+    usual umask 022); None keeps ``mkstemp``'s 0600.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
+            if mode is not None:
+                os.fchmod(f.fileno(), mode & ~_umask())  # before the rename: the file never shows 0600
         os.replace(tmp, path)
     except BaseException:
         try:

@@ -448,12 +448,71 @@ def _toml_key(k) -> str:
     return k if bare else _toml_value(k)
 
 
-def save_scene(scene: Scene, path: str | os.PathLike) -> None:
-    """Write the scene to a TOML file (atomically: a temporary file renamed into place).
+def _merge(doc, base, new) -> None:
+    """Bring the tomlkit table ``doc`` (the user's file) from ``base`` (what the file meant) to ``new``.
 
-    Mesh paths are written as they are, relative to the scene's original folder;
-    save next to the original file to keep them valid. The text is made before
-    anything is written, so a scene that cannot be dumped leaves no file behind.
+    A three-way merge keyed by name: a key whose value is the same in ``base`` and ``new`` is left exactly as
+    the file has it (its spelling, its comments, or its absence when the file relied on the default); a key
+    that changed is written, one that went away is removed. Tables recurse; arrays of tables recurse element
+    by element while the counts agree and are replaced whole when objects or lights were added or removed.
+    """
+    import tomlkit
+
+    for key in [k for k in doc if k not in new]:
+        del doc[key]
+    for key, value in new.items():
+        old = base.get(key)
+        if old == value and key in doc:
+            continue
+        if key not in doc:
+            if old == value:
+                continue  # the file left it to the default and it is still the default
+            doc[key] = value
+        elif isinstance(value, dict) and isinstance(old, dict) and hasattr(doc[key], "items"):
+            _merge(doc[key], old, value)
+        elif (isinstance(value, list) and isinstance(old, list) and len(value) == len(old) == len(doc[key])
+              and all(isinstance(v, dict) for v in value) and isinstance(doc[key], tomlkit.items.AoT)):
+            for item, b, v in zip(doc[key], old, value):
+                _merge(item, b, v)
+        else:
+            doc[key] = value
+
+
+def _kept_text(scene: Scene, source: str) -> str | None:
+    """The file ``source`` with only what changed between its scene and ``scene`` rewritten (comments, key
+    order and formatting kept), or None when that cannot be done faithfully (no tomlkit, a file that is not a
+    readable scene, a merge that would not read back to ``scene``)."""
+    try:
+        import tomlkit
+    except ImportError:
+        return None
+    try:
+        with open(source, encoding="utf-8") as f:
+            text = f.read()
+        base = tomllib.loads(dumps_scene(read_scene_text(text, source)))
+        new = tomllib.loads(dumps_scene(scene))
+        doc = tomlkit.parse(text)
+        _merge(doc, base, new)
+        merged = tomlkit.dumps(doc)
+        # the one contract: the file reads back to the scene being saved, else the canonical text is written
+        if dumps_scene(read_scene_text(merged, source)) != dumps_scene(scene):
+            return None
+        return merged
+    except (OSError, UnicodeDecodeError, SceneError, ValueError, TypeError, tomllib.TOMLDecodeError,
+            tomlkit.exceptions.TOMLKitError):
+        return None
+
+
+def save_scene(scene: Scene, path: str | os.PathLike) -> None:
+    """Write the scene to a TOML file (atomically: a temporary file renamed into place, mode 0666 less the
+    umask, as a plain ``open`` would make it).
+
+    Where the scene came from a file (``scene.path``, else an existing ``path``), that file's text is kept:
+    only the values that changed are rewritten, so its comments, key order and omitted defaults stay (with
+    tomlkit installed; otherwise, or when the file cannot be merged faithfully, the canonical
+    :func:`dumps_scene` text is written). Mesh paths are written as they are, relative to the scene's
+    original folder; save next to the original file to keep them valid. The text is made before anything is
+    written, so a scene that cannot be dumped leaves no file behind.
 
     Raises
     ------
@@ -462,8 +521,15 @@ def save_scene(scene: Scene, path: str | os.PathLike) -> None:
     ValueError or TypeError
         From :func:`dumps_scene`, for a value no scene file can hold.
     """
-    data = dumps_scene(scene).encode()
+    text = dumps_scene(scene)  # raises before anything is touched
+    for source in (scene.path, path):
+        if source and str(source).endswith(".toml") and os.path.isfile(source):
+            kept = _kept_text(scene, str(source))
+            if kept is not None:
+                text = kept
+            break
     try:
-        atomic_write_bytes(path, data)
+        atomic_write_bytes(path, text.encode(), mode=0o666)
     except OSError as e:
         raise SceneError(f"cannot be written ({e.strerror or e})", str(path)) from None
+    return scene

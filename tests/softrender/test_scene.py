@@ -610,6 +610,78 @@ def test_save_scene_failing_to_dump_writes_nothing(tmp_path):
     assert path.read_text() == "old" and leftovers(tmp_path) == ["out.toml"]
 
 
+COMMENTED = """\
+# My scene: a torus under one light. Keep this comment!
+[camera]
+eye = [0.0, -3.0, 2.0]   # looking down a little
+target = [0.0, 0.0, 0.0]
+
+[render]
+size = [64, 48]
+cull = "none"
+
+# the only light
+[[lights]]
+kind = "directional"
+direction = [0.0, 0.0, -1.0]
+
+[[objects]]
+name = "ring"   # the one object
+shape = "torus"
+color = [0.8, 0.2, 0.2]
+"""
+
+
+def umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def test_save_scene_keeps_the_files_comments_and_order(tmp_path):
+    path = tmp_path / "mine.toml"
+    path.write_text(COMMENTED)
+    scene = load_scene(path)
+    changed = replace(scene, objects=[replace(scene.objects[0], color=(0.1, 0.9, 0.3))],
+                      camera=replace(scene.camera, fov_y=35.0))
+    save_scene(changed, path)
+    text = path.read_text()
+    for comment in ("# My scene: a torus under one light. Keep this comment!", "# looking down a little",
+                    "# the only light", "# the one object"):
+        assert comment in text, text
+    # the sections in the file's order ([camera] before [render]), defaults the file left out still left out
+    assert text.index("[camera]") < text.index("[render]") < text.index("[[lights]]") < text.index("[[objects]]")
+    assert "[render.blend]" not in text and "near" not in text
+    assert "color = [0.1, 0.9, 0.3]" in text and "fov_y = 35.0" in text
+    back = load_scene(path)
+    assert back.objects[0].color == (0.1, 0.9, 0.3) and back.camera.fov_y == 35.0
+    assert no_path(back) == no_path(changed)
+    assert (path.stat().st_mode & 0o777) == 0o666 & ~umask()
+    assert leftovers(tmp_path) == ["mine.toml"]
+
+
+def test_save_scene_with_an_object_added_and_a_light_removed(tmp_path):
+    path = tmp_path / "mine.toml"
+    path.write_text(COMMENTED)
+    scene = load_scene(path)
+    changed = replace(scene, lights=[], objects=[*scene.objects, Object(shape="cube", name="box")])
+    save_scene(changed, path)
+    text = path.read_text()
+    assert "# My scene: a torus under one light. Keep this comment!" in text
+    assert no_path(load_scene(path)) == no_path(changed)
+
+
+def test_save_scene_mode_follows_the_umask(tmp_path):
+    old = os.umask(0o027)
+    try:
+        save_scene(SCENE, tmp_path / "a.toml")
+    finally:
+        os.umask(old)
+    assert ((tmp_path / "a.toml").stat().st_mode & 0o777) == 0o640
+    save_scene(SCENE, tmp_path / "b.toml")
+    assert ((tmp_path / "b.toml").stat().st_mode & 0o777) == 0o666 & ~umask()
+
+
 # --------------------------------------------------------------------------- scenes/README.md
 
 
