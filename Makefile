@@ -6,9 +6,10 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
-APT_PACKAGES := libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 xvfb xauth xdotool
+# chromium and chromium-driver: headless Chromium, in which the test of the course's grade report opens it
+APT_PACKAGES := libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 xvfb xauth xdotool chromium chromium-driver
 
-.PHONY: demo test bench system-deps venv clean
+.PHONY: demo test fuzz bench warmup system-deps venv clean
 
 system-deps:
 	@if ! dpkg -s $(APT_PACKAGES) >/dev/null 2>&1; then \
@@ -25,6 +26,8 @@ $(STAMP): pyproject.toml
 	fi
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e ".[all]"
+	@# compile every kernel into the user's kernel cache now, so that no command waits for a compile
+	$(PY) -m softrender_tools.cli warmup
 	@touch $(STAMP)
 
 venv: $(STAMP)
@@ -38,6 +41,16 @@ demo: system-deps $(STAMP)
 
 test: system-deps $(STAMP)
 	$(PY) -m pytest
+
+# The fuzz suite's long profile (make test runs its short one): FUZZ_EXAMPLES generated inputs per test;
+# failing examples are kept in .hypothesis-fuzz/ and replayed first on the next run.
+FUZZ_EXAMPLES ?= 2000
+fuzz: system-deps $(STAMP)
+	SOFTRENDER_FUZZ=long SOFTRENDER_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(PY) -m pytest -q tests/test_fuzz.py
+
+# after changing the sources: compile the kernels again (the install step does it once)
+warmup: system-deps $(STAMP)
+	$(PY) -m softrender_tools.cli warmup
 
 bench: system-deps $(STAMP)
 	$(PY) -m softrender_tools.cli bench

@@ -9,7 +9,7 @@ later). The rules:
   or the window and GL libraries (``moderngl``, ``glfw``, ``imgui_bundle``);
 - ``glref`` imports neither ``viewer`` nor ``softrender_tools``; ``viewer`` does
   not import ``softrender_tools``;
-- the scene model (``softrender/scene/``, ``softrender/errors.py``,
+- the scene model (``softrender/scene/``, ``softrender/errors.py``, ``budget.py``,
   ``image_io.py``, ``transform.py``) imports nothing else of ``softrender``: not
   the pipeline, shading, transparency, the algorithms, ``softrender.resolve``
   nor the ``softrender`` package itself (whose ``render`` and ``load_scene``
@@ -37,7 +37,7 @@ RULES = [
     ("glref", ("viewer", "softrender_tools")),
     ("viewer", ("softrender_tools",)),
 ]
-SCENE_LAYER = ("softrender.scene", "softrender.errors", "softrender.image_io", "softrender.transform")
+SCENE_LAYER = ("softrender.scene", "softrender.errors", "softrender.budget", "softrender.image_io", "softrender.transform")
 
 
 def _under(name: str, prefix: str) -> bool:
@@ -187,3 +187,13 @@ def test_the_scene_model_imports_without_the_renderer():
                          env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == [], out.stdout
+
+
+def test_the_package_keeps_its_api():
+    """``softrender``'s names load on first use (so that the scene model imports alone): every one resolves."""
+    import softrender
+
+    for name in softrender.__all__:
+        assert getattr(softrender, name) is not None, name
+    assert set(softrender.__all__) <= set(dir(softrender))
+    from softrender import load_scene, render  # noqa: F401 - the from-import form works too

@@ -30,6 +30,14 @@ def cli(*args, cwd=ROOT):
     return subprocess.run([sys.executable, "-m", "softrender_tools.cli", *args], capture_output=True, text=True, cwd=cwd)
 
 
+def cli_here(capsys, *args) -> tuple[int, str]:
+    """``softrender_tools.cli.main(args)`` in this process (no interpreter start): (exit status, stderr)."""
+    from softrender_tools.cli import main
+
+    rc = main(list(args))
+    return rc, capsys.readouterr().err
+
+
 def env_for(folder: Path) -> dict:
     return {**os.environ, "PYTHONPATH": str(folder), "NUMBA_CACHE_DIR": str(folder / ".numba-cache")}
 
@@ -42,13 +50,21 @@ def handout(tmp_path_factory):
     return out
 
 
-def test_the_task_s_code_is_a_stub_and_the_rest_is_kept(handout):
+def test_the_task_s_code_is_a_stub_and_later_tasks_ship_compiled(handout):
     module = handout / "softrender" / "algorithms" / f"line_{LINE}.py"
     text = module.read_text()
     assert re.search(rf'raise NotImplementedError\("TODO task 1: {LINE}_pixels', text)
     assert text.count(pack.BEGIN) == text.count(pack.END) == 1
-    assert (handout / "softrender" / "transform.py").read_text() == (ROOT / "softrender" / "transform.py").read_text()
     assert (handout / "softrender" / "algorithms" / "lines.py").exists()  # the driver is given
+    # transform.py is task 2's: bytecode beside a shim that keeps the docstring, no reference source
+    shim = (handout / "softrender" / "transform.py").read_text()
+    assert (handout / "softrender" / "transform.pyc").exists() and "run(globals())" in shim
+    assert "def " not in shim and pack.BEGIN not in shim
+    marked = [f.relative_to(handout) for f in handout.rglob("*.py") if pack.BEGIN in f.read_text()]
+    assert marked == [Path("softrender/algorithms") / f"line_{LINE}.py"]  # markers only around the TODO
+    for staff in ("tasks.toml", "softrender_tools/pack.py", "softrender_tools/course", "tests/test_pack.py"):
+        assert not (handout / staff).exists(), staff
+    assert not list((handout / "tests").glob("test_course*"))
 
 
 def test_the_algorithms_not_chosen_are_gone_without_a_trace(handout):
@@ -58,14 +74,15 @@ def test_the_algorithms_not_chosen_are_gone_without_a_trace(handout):
     for point, name in gone:
         assert not (handout / "softrender" / "algorithms" / f"{point}_{name}.py").exists()
         assert f"{point}_{name}" not in init
-    assert pack.find_mentions(handout, gone, skip=["tests/viewer/test_fields.py"]) == []
+    course = pack.load_course(ROOT)
+    assert pack.find_mentions(handout, gone, aliases={k: course.algorithms[k]["aliases"] for k in gone}) == []
     readme = (handout / "scenes" / "README.md").read_text()
     assert f'| `line` | `"{LINE}"` |' in readme  # the defaults table names what the handout has
-    assert not (handout / "tasks.toml").exists() and not (handout / "tests" / "test_pack.py").exists()
     info = (handout / pack.HANDOUT_FILE).read_text()
     assert f'line = "{LINE}"' in info and "task = 1" in info
 
 
+@pytest.mark.slow  # the handout compiles its own kernels (its own sources, its own cache)
 def test_the_handout_imports_and_fails_only_its_task_s_tests(handout):
     r = subprocess.run([sys.executable, "-c", "import softrender; from softrender.algorithms import variants; "
                         "print(softrender.__file__, variants.names('line'))"],
@@ -88,23 +105,25 @@ def test_the_handout_imports_and_fails_only_its_task_s_tests(handout):
     (["--task", "1", "--variant", "line=no_such_line"], "unknown line algorithm"),
     (["--task", "1", "--variant", "shading=x"], "the form is POINT=NAME"),
     (["--task", "1"], "needs --task N and -o DIR"),
+    (["--task", "1", "--variant", "line"], "the form is POINT=NAME"),
 ])
-def test_bad_selections_are_exit_2_and_write_nothing(args, message, tmp_path):
+def test_bad_selections_are_exit_2_and_write_nothing(args, message, tmp_path, capsys):
+    """In this process; test_an_existing_folder_is_refused sees a real process's exit status."""
     out = tmp_path / "h"
-    r = cli("pack", *args, *([] if args == ["--task", "1"] else ["-o", str(out)]))
-    assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr, r.stderr
+    rc, err = cli_here(capsys, "pack", *args, *([] if args == ["--task", "1"] else ["-o", str(out)]))
+    assert rc == 2 and message in err and "Traceback" not in err, err
     assert not out.exists()
     assert not list(tmp_path.glob(".handout-*"))
     if "no_such_line" in args[-1]:
         for n in variants.names("line"):
-            assert n in r.stderr
+            assert n in err
 
 
 def test_an_existing_folder_is_refused(tmp_path):
     (tmp_path / "h").mkdir()
     (tmp_path / "h" / "x").write_text("mine")
     r = cli("pack", "--task", "2", "-o", str(tmp_path / "h"))
-    assert r.returncode == 2 and "must not exist" in r.stderr
+    assert r.returncode == 2 and "must not exist" in r.stderr and "Traceback" not in r.stderr
     assert [p.name for p in (tmp_path / "h").iterdir()] == ["x"]
 
 
@@ -135,6 +154,7 @@ def test_every_marker_of_the_project_belongs_to_a_task_and_every_task_has_code_a
         assert any(b.algorithm == (point, name) for b in course.blocks), f"{point}={name} has no marked code"
 
 
+@pytest.mark.slow  # two gradings, each a pytest and a render in the handout
 def test_check_grades_the_handout_before_and_after_it_is_written(handout):
     """Run last on the module's handout (in place, so that its compiled kernels are reused)."""
     info = (handout / pack.HANDOUT_FILE).read_text()
