@@ -7,7 +7,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 # chromium and chromium-driver: headless Chromium, in which the test of the course's grade report opens it
-APT_PACKAGES := libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri xvfb xauth xdotool chromium chromium-driver
+APT_PACKAGES := libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 xvfb xauth xdotool chromium chromium-driver
 
 .PHONY: demo test fuzz bench warmup system-deps venv clean
 

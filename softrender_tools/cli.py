@@ -219,6 +219,7 @@ def cmd_render(args) -> int:
     if args.backend == "gl":
         import glref
 
+        glref.context.choose(args.gl_context)
         image = glref.render(scene)
     else:
         from softrender.pipeline.draw import render
@@ -247,6 +248,7 @@ def cmd_compare(args) -> int:
     # every destination checked before anything is written: a bad one leaves none of the others
     targets = {name: check_output(str(out / name), "--out", scene_file(args.scene)) for name in names}
     scene = _load(args)
+    glref.context.choose(args.gl_context)
     soft = render(scene)
     gl = glref.render(scene)
     result = compare_images(soft, gl, scene)
@@ -361,6 +363,12 @@ def _shader_module_option(parser) -> None:
                         help="a Python file that registers custom shaders (repeatable); scenes only name shaders")
 
 
+def _gl_context_option(parser) -> None:
+    parser.add_argument("--gl-context", choices=("egl", "osmesa"),
+                        help="headless OpenGL through EGL or OSMesa (default: $SOFTRENDER_GL_CONTEXT, "
+                             "else EGL, else OSMesa)")
+
+
 def load_shader_modules(args) -> None:
     """Import the ``--shader-module`` files (each once per process)."""
     from softrender.shading.shaders import load_shader_module
@@ -390,6 +398,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("scene")
     r.add_argument("-o", "--output", help="output PNG (default: SCENE-BACKEND.png)")
     r.add_argument("--backend", choices=("soft", "gl"), default="soft")
+    _gl_context_option(r)
     r.add_argument("--size", type=_size, help="WIDTHxHEIGHT, overrides the scene's size")
     r.add_argument("--variant", action="append", metavar="POINT=NAME",
                    help="choose an algorithm per variation point (repeatable; see scenes/README.md)")
@@ -401,6 +410,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--out", default="out/compare", help="folder for soft.png, gl.png and diff.png")
     c.add_argument("--size", type=_size)
     c.add_argument("--side-by-side", action="store_true", help="also write side_by_side.png")
+    _gl_context_option(c)
     c.add_argument("--variant", action="append", metavar="POINT=NAME",
                    help="choose an algorithm per variation point (repeatable; see scenes/README.md)")
     _shader_module_option(c)
