@@ -126,4 +126,4 @@ def test_a_new_method_is_one_registration_on_gl_too(reversed_method, gl):
 def test_the_viewer_tooltip_states_the_facts():
     text = METHODS["dual_depth_peeling"].describe().splitlines()
     assert text == [METHODS["dual_depth_peeling"].summary, "order-independent: yes", "exact: yes",
-                    "blend states: over", "software: as abuffer", "OpenGL: dual_depth_peeling pass"]
+                    "blend states: any", "software: as abuffer", "OpenGL: dual_depth_peeling pass"]
