@@ -364,7 +364,7 @@ def exact_method_differences(scene) -> list[str]:
 def test_blend_scene_has_three_layers_and_its_own_state():
     """The check can fail: three transparent layers overlap and the per-object state changes the image."""
     import softrender
-    from softrender.transparency.methods import draw_items
+    from softrender.pipeline.drawlist import draw_list as draw_items
 
     scene = with_scene_blend(src="one", dst="one")
     assert sum(not d.opaque for d in draw_items(scene)) >= 3  # under one/one the alpha-1 quad blends too
