@@ -347,13 +347,15 @@ def with_scene_blend(**state):
 
 
 def exact_method_differences(scene) -> list[str]:
-    """Each exact method on each path against OpenGL's sorted drawing of ``scene``: those beyond 1/255."""
+    """Each exact method on each path against that path's sorted drawing of ``scene`` (the same fragments, blended
+    in sorted order): those beyond 1/255. Across the paths the fragments themselves may be 1/255 apart, which
+    factors such as ``dst_color`` amplify: that is ``compare``'s business, not the methods'."""
     import glref
     import softrender
 
-    reference = glref.render(with_render(scene, transparency="sorted")).astype(int)
     bad = []
     for path, render, names in (("soft", softrender.render, OWN_EXACT_SOFT), ("gl", glref.render, GL_EXACT)):
+        reference = render(with_render(scene, transparency="sorted")).astype(int)
         for method in names:
             d = int(np.abs(render(with_render(scene, transparency=method)).astype(int) - reference).max())
             if d > 1:
