@@ -3,7 +3,10 @@
 Build (Fuchs, Kedem and Naylor 1980), once per mesh, cached
 ----------------------------------------------------------
 Pick a splitting plane among the node's triangles (the candidate, of a few
-sampled, that splits the fewest triangles and balances best); triangles in
+sampled, that splits the fewest triangles and balances best; where all of them
+leave most of a large node on one side, as on a convex patch, planes through
+the median of the centroids along each axis compete too, so that a sphere
+builds in O(n log n) rather than peeling one triangle per node); triangles in
 the plane stay at the node, those wholly in front or behind go to the front
 or back child, and those that straddle it are cut along it into pieces
 (1 + 2 triangles, or 1 + 1 when a vertex lies on the plane), every vertex
@@ -42,7 +45,9 @@ from softrender.transparency.registry import IN_ORDER, Method
 EPSILON = 1e-6          # relative to the mesh's size
 CANDIDATES = 6          # splitting planes tried per node
 SAMPLE = 64             # triangles each candidate is scored on
+MEDIAN_AFTER = 256      # triangles in a node above which median planes compete (module docstring)
 PROGRESS_AFTER = 1.0    # seconds before a build shows a progress bar
+PROGRESS_EVERY = 5.0    # seconds between progress lines when stderr is not a terminal
 
 
 @dataclass(frozen=True, eq=False)
@@ -158,6 +163,37 @@ def _score(pos, tri, sample, plane, eps):
 
 
 @nb.njit(cache=True, nogil=True)
+def _sides(pos, tri, sample, plane, eps):
+    """``(split, in front, behind)`` counts of the sample's triangles against ``plane``."""
+    n_front = n_back = n_split = 0
+    for k in range(sample.shape[0]):
+        pos_side = neg_side = False
+        for j in range(3):
+            d = _distance(pos, tri, sample[k], j, plane, eps)
+            pos_side |= d > 0.0
+            neg_side |= d < 0.0
+        if pos_side and neg_side:
+            n_split += 1
+        elif pos_side:
+            n_front += 1
+        elif neg_side:
+            n_back += 1
+    return n_split, n_front, n_back
+
+
+@nb.njit(cache=True, nogil=True)
+def _median_plane(pos, tri, sample, axis, plane):
+    """The plane ``p[axis] = m``, m the median of the sample's centroids along ``axis``."""
+    c = np.empty(sample.shape[0])
+    for k in range(sample.shape[0]):
+        t = sample[k]
+        c[k] = (pos[tri[t, 0], axis] + pos[tri[t, 1], axis] + pos[tri[t, 2], axis]) / 3.0
+    plane[0] = plane[1] = plane[2] = 0.0
+    plane[axis] = 1.0
+    plane[3] = -np.median(c)
+
+
+@nb.njit(cache=True, nogil=True)
 def _rows(a, n):
     """``a`` with room for at least n rows (doubling)."""
     if n <= a.shape[0]:
@@ -216,6 +252,18 @@ def _build(positions, attrs, normal_col, tangent_col, triangles, eps, seed, prog
             if _plane_of(pos, tri, picks[c], candidate):
                 score = _score(pos, tri, sample, candidate, eps)
                 if best < 0 or score < best:
+                    best = score
+                    plane[:] = candidate
+        if n > MEDIAN_AFTER and best >= sample.shape[0] // 2:
+            # The triangles' own planes leave most of the sample on one side (a convex or nearly convex patch,
+            # a sphere: each node would peel off one triangle, O(n^2) in all). A plane through the median of the
+            # centroids along an axis halves such a set, cutting only the triangles along one curve: scored
+            # alike, and taken only if it has sampled triangles on both sides, so that the build goes on.
+            for axis in range(3):
+                _median_plane(pos, tri, sample, axis, candidate)
+                n_split, n_front, n_back = _sides(pos, tri, sample, candidate, eps)
+                score = 8 * n_split + abs(n_front - n_back)
+                if n_front > 0 and n_back > 0 and score < best:
                     best = score
                     plane[:] = candidate
         if best < 0:  # no sampled candidate has an area: take the first triangle that has one
@@ -348,8 +396,15 @@ def build(mesh: Mesh, progress: bool = True, seed: int = 0) -> BSPTree:
     worker.start()
     shown, total = False, max(len(mesh.indices), 1)
     tty = progress and sys.stderr.isatty()
+    next_line = start + PROGRESS_EVERY  # without a terminal: a plain line every PROGRESS_EVERY seconds
     while worker.is_alive():
         worker.join(0.1)
+        now = time.perf_counter()
+        if progress and not tty and worker.is_alive() and now > next_line:
+            next_line = now + PROGRESS_EVERY
+            sys.stderr.write(f"building the BSP tree of {mesh.name}: {int(counter[0])} of {total} triangles placed "
+                             f"({now - start:.0f} s)\n")
+            sys.stderr.flush()
         if tty and worker.is_alive() and time.perf_counter() - start > PROGRESS_AFTER:
             shown = True
             placed = int(counter[0])

@@ -1,0 +1,59 @@
+"""The BSP build on large convex meshes: median planes keep the tree shallow (O(n log n), not one triangle peeled
+per node), the tree stays a valid BSP tree, and a build without a terminal reports its progress in plain lines."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from softrender.scene.shapes import make_shape
+from softrender.transparency import bsp
+
+
+def _depth_and_check(tree) -> int:
+    """The tree's depth; asserts every triangle lies on its side of every ancestor's plane (within the epsilon)."""
+    pos = tree.mesh.positions
+    tris = tree.mesh.indices
+    eps = 1e-5 * float(np.ptp(pos, axis=0).max())
+    deepest = 0
+    stack = [(tree.root, [], 0)]
+    while stack:
+        node, ancestors, depth = stack.pop()
+        if node < 0:
+            continue
+        deepest = max(deepest, depth)
+        own = tree.node_tris[tree.tri_start[node]:tree.tri_start[node] + tree.tri_count[node]]
+        corners = pos[tris[own]].reshape(-1, 3)
+        for plane, sign in ancestors:
+            d = corners @ plane[:3] + plane[3]
+            assert (sign * d >= -eps).all()
+        stack.append((tree.front[node], ancestors + [(tree.plane[node], 1.0)], depth + 1))
+        stack.append((tree.back[node], ancestors + [(tree.plane[node], -1.0)], depth + 1))
+    return deepest
+
+
+def test_a_sphere_builds_a_shallow_valid_tree():
+    mesh = make_shape("sphere", {"segments": 128, "rings": 64})  # 16128 triangles, all of them convex
+    tree = bsp.build(mesh, progress=False)
+    depth = _depth_and_check(tree)
+    # peeling one triangle per node (the triangles' own planes only) gave a chain of about n / 2 nodes
+    assert depth < 200, depth
+    order = tree.back_to_front(np.array([0.0, -5.0, 0.5]))
+    assert len(np.unique(order)) == len(order) < 3 * len(mesh.indices)  # each piece once; splits stay few
+    # the pieces drawn cover the sphere exactly: their area is the mesh's (a straddling triangle's row stays in
+    # the split mesh, unused, beside its pieces)
+    assert np.isclose(_area(tree.mesh.positions, tree.mesh.indices[order]), _area(mesh.positions, mesh.indices),
+                      rtol=1e-6)
+
+
+def _area(pos, tris) -> float:
+    p = np.asarray(pos, np.float64)[tris]
+    return float(np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1).sum() / 2)
+
+
+def test_progress_lines_without_a_terminal(capsys, monkeypatch):
+    monkeypatch.setattr(bsp, "PROGRESS_EVERY", 0.0)
+    monkeypatch.setattr(bsp, "PROGRESS_AFTER", 0.0)
+    bsp.build(make_shape("sphere", {"segments": 8, "rings": 4}), progress=False)  # loads the builder
+    bsp.build(make_shape("sphere", {"segments": 512, "rings": 256}), progress=True)
+    err = capsys.readouterr().err
+    assert "building the BSP tree of" in err and "triangles placed" in err, err
