@@ -94,3 +94,43 @@ def fragment_cap(scene) -> int:
     """How many transparent fragments fit in the budget beside the frame of ``scene``."""
     w, h = scene.render.size
     return max(0, (memory_budget() - frame_bytes(w, h)) // FRAGMENT_BYTES)
+
+
+def check_textures(scene) -> None:
+    """The scene's texture files together within the budget, from their headers, before any is decoded.
+
+    Each distinct file (symlinks resolved) counts :data:`TEXEL_BYTES` per texel; the error names the slot
+    whose image takes the total past the budget. Files that cannot be read are left to the loader, which
+    reports them; images a mesh file names are counted by neither (the loader checks each against the budget).
+    """
+    import warnings
+    from pathlib import Path
+
+    from PIL import Image
+
+    from softrender.scene.files import file_problem
+
+    seen, total = set(), 0
+    for i, obj in enumerate(scene.objects):
+        for slot, spec in obj.textures.items():
+            path = getattr(spec, "path", None)
+            if not path:
+                continue
+            p = Path(path).expanduser()
+            p = p if p.is_absolute() else scene.base_dir / p
+            if file_problem(p)[0] is not None:
+                continue
+            real = os.path.realpath(p)
+            if real in seen:
+                continue
+            seen.add(real)
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    with Image.open(real) as im:
+                        w, h = im.size
+            except Exception:  # noqa: BLE001 - not an image: load_texture says so, with the reason
+                continue
+            total += w * h * TEXEL_BYTES
+            check(total, f"decoding the scene's first {len(seen)} texture file(s)", scene.path,
+                  f"objects[{i}].textures.{slot}")

@@ -24,6 +24,7 @@ from __future__ import annotations
 import os
 from dataclasses import replace
 
+from softrender import budget
 from softrender.algorithms import variants
 from softrender.errors import SceneError
 from softrender.scene.geometry import object_meshes
@@ -63,6 +64,7 @@ def resolve_scene(scene: Scene, expand_parts: bool = True) -> Scene:
                          f"not count), got {n}", file, "lights")
     for i, obj in enumerate(scene.objects):
         _resolve_object(obj, file, f"objects[{i}]")
+    budget.check_textures(scene)  # the images together, from their headers, before any is decoded
 
     # The geometry now, so that a bad shape or mesh file is reported at load time.
     expanded = []

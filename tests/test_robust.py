@@ -339,3 +339,20 @@ def test_decompression_bomb_is_an_error(tmp_path, capsys):
     s = scene(tmp_path, BASE + CUBE + "shader = 'texture'\ntextures = { base = 'bomb.png' }\n")
     rc, lines = run_cli(["render", s, "-o", tmp_path / "o.png"], capsys)
     assert_one_line_error(rc, lines, "objects[0].textures.base", "bomb.png", "decompression bomb")
+
+
+def test_textures_together_within_the_budget(tmp_path, monkeypatch):
+    """Three 4000 x 4000 images, 488 MB each decoded: two fit a 1 GB budget, the third is the error, before any
+    is decoded."""
+    from softrender.errors import SceneError
+    from softrender.resolve import load_scene
+
+    monkeypatch.setenv("SOFTRENDER_MEMORY_BUDGET", "1G")
+    text = BASE
+    for i in range(3):
+        _png_of_size(tmp_path / f"t{i}.png", 4000, 4000)
+        text += CUBE + f"shader = 'texture'\ntextures = {{ base = 't{i}.png' }}\n"
+    with pytest.raises(SceneError, match=r"objects\[2\]\.textures\.base: decoding the scene's first 3 texture "
+                                         r"file\(s\) needs about 1\.4 GB, more than the memory budget of 1\.0 GB"):
+        load_scene(scene(tmp_path, text))
+    load_scene(scene(tmp_path, text.replace("t2.png", "t0.png")))  # the same file twice counts once
