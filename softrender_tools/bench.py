@@ -28,7 +28,13 @@ only figures measured in the same run.
 the software A-buffer against OpenGL depth peeling with 8 layers (the GL
 figure: the renderer's passes on objects made once, and the read-back), and
 reports how long the BSP trees of the helix and of the Stanford bunny take
-to build.
+to build. Then the original's table 6.1 (:func:`run_method_table`): one row
+per scene, the frames per second of every transparency method on each path
+that has it (:data:`TRANSPARENT_METHODS`, every layer peeled, each figure in
+a process of its own; BSP frames reuse the trees the warm-up frame built, so
+the build times stay in their own table), and the error of the approximate
+``weighted`` against the exact A-buffer as figures: the fraction of covered
+pixels within 2/255 and the largest difference.
 """
 
 from __future__ import annotations
@@ -45,7 +51,19 @@ from softrender.errors import SceneError
 BACKENDS = ("soft", "gl", "glref")
 DEFAULT_SCENES = "cube,torus,helix,bunny"
 DEFAULT_SIZES = ((800, 600), (1920, 1080))
-BUNNY = Path(__file__).resolve().parent.parent.parent / "shared" / "models" / "stanford-bunny.obj"
+
+
+def _shared_model(name: str) -> Path:
+    """``shared/models/NAME`` beside the checkout or beside a folder above it (a worktree's checkout)."""
+    root = Path(__file__).resolve().parent.parent
+    for parent in root.parents:
+        candidate = parent / "shared" / "models" / name
+        if candidate.exists():
+            return candidate
+    return root.parent / "shared" / "models" / name
+
+
+BUNNY = _shared_model("stanford-bunny.obj")
 BUILT_IN = ("bunny",)  # scenes built in code (a mesh outside the project)
 
 
@@ -105,6 +123,19 @@ def transparent(scene, backend: str):
                    objects=[replace(o, alpha=0.5) for o in scene.objects])
 
 
+# (path, method) columns of the method table: every transparency method each path has
+TRANSPARENT_METHODS = [("soft", m) for m in ("ordered", "sorted", "abuffer", "bsp", "depth_peeling", "weighted")] + [
+    ("gl", m) for m in ("depth_peeling", "dual_depth_peeling", "linked_list", "weighted")]
+
+
+def with_method(scene, method: str):
+    """The scene with every object at alpha 0.5, drawn with the transparency ``method``, every layer peeled."""
+    from dataclasses import replace
+
+    return replace(scene, render=replace(scene.render, transparency=method, peel_layers=0),
+                   objects=[replace(o, alpha=0.5) for o in scene.objects])
+
+
 def gl_frames(scene):
     """A frame function drawing ``scene`` the way a fast OpenGL program does: everything made once.
 
@@ -156,10 +187,14 @@ def gl_frames(scene):
     return frame
 
 
-def measure(backend: str, path: str, size: tuple[int, int], seconds: float, see_through: bool = False) -> dict:
-    """Render in this process for ``seconds``; returns ``{"fps": ..., "frames": ...}``."""
+def measure(backend: str, path: str, size: tuple[int, int], seconds: float, see_through: bool = False,
+            method: str | None = None) -> dict:
+    """Render in this process for ``seconds`` (with ``method``: :func:`with_method`); returns
+    ``{"fps": ..., "frames": ...}``."""
     scene = bench_scene(path).with_size(*size)
-    if see_through:
+    if method is not None:
+        scene = with_method(scene, method)
+    elif see_through:
         scene = transparent(scene, backend)
     if backend == "gl":
         frame = gl_frames(scene)
@@ -182,9 +217,11 @@ def measure(backend: str, path: str, size: tuple[int, int], seconds: float, see_
     return {"fps": frames / elapsed, "frames": frames}
 
 
-def _in_subprocess(backend: str, path: Path, size, seconds: float, see_through: bool = False) -> dict:
+def _in_subprocess(backend: str, path: Path, size, seconds: float, see_through: bool = False,
+                   method: str | None = None) -> dict:
+    kind = f"method:{method}" if method is not None else "transparent" if see_through else "opaque"
     cmd = [sys.executable, "-m", "softrender_tools.bench", backend, str(path), str(size[0]), str(size[1]), str(seconds),
-           "transparent" if see_through else "opaque"]
+           kind]
     done = subprocess.run(cmd, capture_output=True, text=True)
     if done.returncode != 0:
         raise RuntimeError(f"{backend} benchmark of {path} failed:\n{done.stderr.strip()}")
@@ -207,6 +244,48 @@ def bsp_build_times() -> list[tuple[str, int, int, float]]:
         tree = build(mesh)
         out.append((name, len(mesh.indices), len(tree.node_tris), tree.build_seconds))
     return out
+
+
+def weighted_error(path, size) -> str:
+    """``weighted`` against the exact A-buffer on the see-through scene, both paths: figures, not a pass."""
+    import glref
+    from softrender.compare import approximation_error
+    from softrender.pipeline.draw import render
+
+    scene = bench_scene(path).with_size(*size)
+    exact = render(with_method(scene, "abuffer"))
+    parts = []
+    for backend, draw in (("soft", render), ("gl", glref.render)):
+        try:
+            image = draw(with_method(scene, "weighted"))
+        except Exception as e:  # noqa: BLE001 - reported: the other figures still stand
+            parts.append(f"{backend} unavailable ({str(e).splitlines()[0]})")
+            continue
+        within, largest = approximation_error(image, exact, scene)
+        parts.append(f"{backend} {100 * within:.1f}% within 2/255, largest {largest}/255")
+    return "; ".join(parts)
+
+
+def run_method_table(names: list[str], size, seconds: float) -> None:
+    """Table 6.1: one row per scene, the fps of every (path, method) of :data:`TRANSPARENT_METHODS`."""
+    paths = [scene_path(n) for n in names]
+    heads = [f"{b}:{m}".replace("depth_peeling", "peel").replace("linked_list", "list") for b, m in
+             TRANSPARENT_METHODS]
+    widths = [max(len(h), 7) for h in heads]
+    print(f"every transparency method at {size[0]}x{size[1]}, alpha 0.5, every layer (fps):")
+    print(f"{'scene':<12} " + " ".join(f"{h:>{w}}" for h, w in zip(heads, widths)))
+    for name, path in zip(names, paths):
+        cells = []
+        for (backend, method), w in zip(TRANSPARENT_METHODS, widths):
+            try:
+                cells.append(f"{_in_subprocess(backend, path, size, seconds, method=method)['fps']:>{w}.1f}")
+            except RuntimeError as e:
+                cells.append(f"{'-':>{w}}")
+                print(f"  ({backend} {method} failed: {str(e).splitlines()[-1]})", file=sys.stderr)
+        print(f"{Path(name).stem:<12} " + " ".join(cells), flush=True)
+    print("weighted (approximate) against the exact A-buffer, covered pixels:")
+    for name, path in zip(names, paths):
+        print(f"  {Path(name).stem:<10} {weighted_error(path, size)}", flush=True)
 
 
 def bench_rows(names: list[str], sizes, seconds: float, see_through: bool = False, rounds: int = 1,
@@ -287,9 +366,12 @@ def run_bench(names: list[str], sizes, seconds: float, see_through: bool = False
         print(f"{'BSP build':<16} {'triangles':>10} {'after splits':>13} {'seconds':>8}")
         for name, n, split, secs in bsp:
             print(f"{name:<16} {n:>10} {split:>13} {secs:8.2f}", flush=True)
+        for size in sizes:
+            run_method_table(names, size, seconds)
     return 0
 
 
-if __name__ == "__main__":  # worker: python -m softrender_tools.bench BACKEND SCENE W H SECONDS opaque|transparent
+if __name__ == "__main__":  # worker: python -m softrender_tools.bench BACKEND SCENE W H SECONDS opaque|transparent|method:M
     backend, path, w, h, secs, kind = sys.argv[1:7]
-    print(json.dumps(measure(backend, path, (int(w), int(h)), float(secs), kind == "transparent")))
+    method = kind.split(":", 1)[1] if kind.startswith("method:") else None
+    print(json.dumps(measure(backend, path, (int(w), int(h)), float(secs), kind == "transparent", method)))
