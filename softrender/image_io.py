@@ -30,13 +30,28 @@ def _umask() -> int:
 
 
 def remove_pending() -> None:
-    """Delete every temporary file still being written (a signal handler's cleanup; safe to call any time)."""
+    """Delete every temporary file (or folder) still being written (a signal handler's cleanup; safe any time)."""
+    import shutil
+
     for tmp in list(_PENDING):
         try:
-            os.unlink(tmp)
+            if os.path.isdir(tmp) and not os.path.islink(tmp):
+                shutil.rmtree(tmp, ignore_errors=True)
+            else:
+                os.unlink(tmp)
         except OSError:
             pass
         _PENDING.discard(tmp)
+
+
+def register_temporary(path) -> None:
+    """Have :func:`remove_pending` delete ``path`` (a staging file or folder) if a signal ends the run."""
+    _PENDING.add(str(path))
+
+
+def forget_temporary(path) -> None:
+    """``path`` is renamed into place or removed: no longer :func:`remove_pending`'s."""
+    _PENDING.discard(str(path))
 
 
 def _block_signals(block: bool) -> None:

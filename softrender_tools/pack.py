@@ -70,6 +70,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from softrender.image_io import forget_temporary, register_temporary
 from softrender.errors import SceneError
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -299,6 +300,7 @@ def build_handout(task: int, choices, out, root: Path = REPO_ROOT, student: str 
     t = course.tasks[task]
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=".handout-", dir=out.parent))
+    register_temporary(staging)  # a SIGINT or SIGTERM on the command line removes it too
     try:
         files = [f for f in (files or project_files(root)) if not staff_only(f)]
         for f in files:
@@ -325,6 +327,8 @@ def build_handout(task: int, choices, out, root: Path = REPO_ROOT, student: str 
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
+    finally:
+        forget_temporary(staging)
     return info
 
 

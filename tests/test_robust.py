@@ -79,8 +79,10 @@ def test_hostile_scene_is_one_line(tmp_path, capsys, case):
     assert not (tmp_path / "o.png").exists()
 
 
-def test_decompression_bomb_is_an_error(tmp_path, capsys):
-    """13000 x 13000 texels in a 160 kB PNG: Pillow's decompression-bomb warning is the one-line error."""
+def test_decompression_bomb_is_an_error(tmp_path, capsys, monkeypatch):
+    """13000 x 13000 texels in a 160 kB PNG: Pillow's decompression-bomb warning is the one-line error (under a
+    budget large enough not to refuse it first: at the default one, the budget's error names the same key)."""
+    monkeypatch.setenv("SOFTRENDER_MEMORY_BUDGET", "64G")
     _png_of_size(tmp_path / "bomb.png", 13000, 13000)
     s = scene(tmp_path, BASE + CUBE + "shader = 'texture'\ntextures = { base = 'bomb.png' }\n")
     rc, lines = run_cli(["render", s, "-o", tmp_path / "o.png"], capsys)
@@ -110,8 +112,10 @@ def test_shader_module_raising_system_exit(tmp_path, capsys):
     assert not (tmp_path / "o.png").exists()
 
 
-def test_decompression_bomb_is_an_error(tmp_path, capsys):
-    """13000 x 13000 texels in a 160 kB PNG: Pillow's decompression-bomb warning is the one-line error."""
+def test_decompression_bomb_is_an_error(tmp_path, capsys, monkeypatch):
+    """13000 x 13000 texels in a 160 kB PNG: Pillow's decompression-bomb warning is the one-line error (under a
+    budget large enough not to refuse it first: at the default one, the budget's error names the same key)."""
+    monkeypatch.setenv("SOFTRENDER_MEMORY_BUDGET", "64G")
     _png_of_size(tmp_path / "bomb.png", 13000, 13000)
     s = scene(tmp_path, BASE + CUBE + "shader = 'texture'\ntextures = { base = 'bomb.png' }\n")
     rc, lines = run_cli(["render", s, "-o", tmp_path / "o.png"], capsys)
@@ -333,8 +337,10 @@ for f in ["tex.toml", "quads.toml", "frame.toml"]:
     assert not (tmp_path / "o.png").exists()
 
 
-def test_decompression_bomb_is_an_error(tmp_path, capsys):
-    """13000 x 13000 texels in a 160 kB PNG: Pillow's decompression-bomb warning is the one-line error."""
+def test_decompression_bomb_is_an_error(tmp_path, capsys, monkeypatch):
+    """13000 x 13000 texels in a 160 kB PNG: Pillow's decompression-bomb warning is the one-line error (under a
+    budget large enough not to refuse it first: at the default one, the budget's error names the same key)."""
+    monkeypatch.setenv("SOFTRENDER_MEMORY_BUDGET", "64G")
     _png_of_size(tmp_path / "bomb.png", 13000, 13000)
     s = scene(tmp_path, BASE + CUBE + "shader = 'texture'\ntextures = { base = 'bomb.png' }\n")
     rc, lines = run_cli(["render", s, "-o", tmp_path / "o.png"], capsys)
@@ -356,3 +362,23 @@ def test_textures_together_within_the_budget(tmp_path, monkeypatch):
                                          r"file\(s\) needs about 1\.4 GB, more than the memory budget of 1\.0 GB"):
         load_scene(scene(tmp_path, text))
     load_scene(scene(tmp_path, text.replace("t2.png", "t0.png")))  # the same file twice counts once
+
+
+def test_signal_removes_a_registered_staging_folder(tmp_path):
+    """What ``pack`` registers (its ``.handout-XXXX`` staging folder) is removed when a signal ends the run."""
+    code = f"""
+import tempfile, time
+from softrender_tools import cli
+from softrender.image_io import register_temporary
+cli._install_signal_handlers()
+d = tempfile.mkdtemp(prefix=".handout-", dir={str(tmp_path)!r})
+open(d + "/f", "w").write("x")
+register_temporary(d)
+print("ready", flush=True)
+time.sleep(60)
+"""
+    p = _python(code)
+    assert p.stdout.readline().strip() == "ready"
+    p.send_signal(signal.SIGTERM)
+    p.communicate(timeout=60)
+    assert p.returncode == 143 and list(tmp_path.iterdir()) == []
