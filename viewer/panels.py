@@ -39,8 +39,7 @@ from .fields import probe_choices, set_path, specs, widget_range
 from .inspector import fmt_rgba8, object_label
 from .keys import HELP, TARGETS
 from .state import declarations, scene_files
-from .view import UNSAVED_MARK
-from .view import SIDEBAR_W, STATUS_H  # noqa: F401  (re-exported: where the tests find the layout)
+from .view import SIDEBAR_W, STATUS_H, UNSAVED_MARK  # noqa: F401  (re-exported: where the tests find the layout)
 
 FLOAT_DECIMALS = 4                  # the generic float widgets show (and step by) 1e-4
 FLT_MAX, FLT_LOWEST = 3.4028234e38, -3.4028234e38   # imgui's float range: "no bound"
@@ -209,8 +208,8 @@ def unsaved_dialog(session, view) -> None:
         imgui.end_popup()
         return
     name = Path(session.path).name if session.path else "the built-in scene"
-    what = {"open": f"opening {Path(action[1]).name}", "reload": "reloading the file",
-            "quit": "quitting"}.get(action[0], action[0])
+    what = (f"opening {Path(action[1]).name}" if action[0] == "open"
+            else {"reload": "reloading the file", "quit": "quitting"}.get(action[0], action[0]))
     imgui.text(f"{name} has unsaved edits.")
     imgui.text(f"Save them before {what}?")
     if not session.path:

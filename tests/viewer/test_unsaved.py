@@ -12,9 +12,9 @@ import types
 import pytest
 
 import softrender
+from viewer.compositor import Rect, place
 from viewer.controllers import keyboard, script, unsaved
 from viewer.controllers.camera import CameraController
-from viewer.compositor import Rect, place
 from viewer.state import UNDO_STEPS, Session
 from viewer.view import ViewState
 
@@ -204,6 +204,7 @@ def test_in_the_window(tmp_path, viewer_runner, small_scene_text):
     ]
     proc = viewer_runner(scene, script=script, frames=2, timeout=300)
     assert proc.returncode == 0, f"viewer failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
+    assert "internal error" not in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
 
     def doc(name):
         return json.loads((tmp_path / f"{name}.json").read_text())["document"]

@@ -107,7 +107,7 @@ def blend_run(tmp_path_factory, viewer_runner):
         ["blend", 3, "dst_alpha", "constant_alpha"], ["blend", 3, "color", [0.2, 0.4, 0.6, 0.8]],
         ["wait_fragments"], *at("blend"),
         # the blend grid on a small scene
-        ["open", str(planes)], ["grid", "add", *GRID_CELL], ["wait_grid"],
+        ["open", str(planes)], ["confirm", "discard"], ["grid", "add", *GRID_CELL], ["wait_grid"],
         ["grid_click", *_grid_point(*CLICK, GRID_CELL)], *at("grid"),
     ]
     proc = viewer_runner(layers, script=script, frames=2, window_size=WINDOW, timeout=150)

@@ -50,7 +50,7 @@ def session_run(tmp_path_factory, viewer_runner, small_scene_text):
         ["set", "render.cull", "back"], ["layout", "wipe"], ["split", 0.25], shot("wipe"),
         ["layout", "flip"], ["flip", True], shot("flip"),
         ["layout", "difference"], shot("diff"),
-        ["open", str(broken)], ["layout", "side_by_side"], shot("broken"),
+        ["open", str(broken)], ["confirm", "discard"], ["layout", "side_by_side"], shot("broken"),
     ]
     proc = viewer_runner(scene, script=script, frames=2, screenshot=d / "final.png", window_size=WINDOW)
     assert proc.returncode == 0, f"viewer failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
