@@ -13,15 +13,19 @@ depth buffer) and keep it only if it is strictly in front of the opaque depth,
 which they read from a copy of the frame's depth buffer, as the software path
 does (``softrender.transparency.methods``).
 
-``depth_peeling`` (Everitt 2001)
-    One pass per layer: a fragment takes part if its depth is strictly behind
-    the previous layer's (an R32F target the previous pass wrote) and in front
-    of the opaque depth; the depth test ``LESS`` keeps the nearest. Each layer
-    is added under an RGBA32F accumulation (``acc += (1 - acc.a) (a c, a)``,
-    blend ``ONE_MINUS_DST_ALPHA, ONE``), ``peel_layers`` passes or, with 0,
-    until an occlusion query counts no sample. The accumulation is then
-    blended over the frame with ``ONE, ONE_MINUS_SRC_ALPHA`` for colour and
-    alpha: ``softrender.pipeline.merge.finish_under``.
+``depth_peeling`` (Everitt 2001), run from the back (reverse depth peeling)
+    One pass per layer: a fragment takes part if its depth is strictly in
+    front of the previous layer's (an R32F target the previous pass wrote;
+    the opaque depth bounds the first) and of the opaque depth; the depth
+    test ``GREATER`` keeps the farthest. The pass writes the layer's colour,
+    depth and blend state (an index into the frame's distinct states). The
+    layer then goes into the frame with one full-screen pass per blend state,
+    each drawing only its pixels with that state's own GL blending: the
+    layers arrive back to front, each fragment blended by OpenGL's blend
+    stage with its object's state, exactly what sorted drawing does, for any
+    blend state. ``peel_layers`` passes (the farthest layers) or, with 0,
+    until an occlusion query counts no sample. This is
+    ``softrender.transparency.depth_peeling.draw_depth_peeling``, pass for pass.
 ``dual_depth_peeling`` (Bavoil and Myers 2008)
     A first pass finds each pixel's depth range (RG32F ``(-near, far)``, MAX
     blending); each later pass peels the nearest layer under a front
@@ -30,7 +34,12 @@ does (``softrender.transparency.methods``).
     inside to the other range target (ping-pong). ``peel_layers`` counts these
     passes (each peels up to two layers); 0 runs until the occlusion query
     counts nothing. The final pass blends ``front + (1 - front.a) back`` over
-    the frame as depth peeling does. Equal depths on the front layer are
+    the frame with ``ONE, ONE_MINUS_SRC_ALPHA``. That composes exactly one
+    blend state, premultiplied over (colour ``src_alpha,
+    one_minus_src_alpha``, alpha ``one, one_minus_src_alpha``, both added);
+    a frame with any other state peels from the back only, each pass's far
+    layer blended with its object's own state, which is reverse depth
+    peeling (``stats.fallback``): exact for every state. Equal depths on the front layer are
     composited in submission order, the earlier in front (the A-buffer puts
     the later in front): the only place it can differ from the exact result.
 ``weighted`` (McGuire and Bavoil 2013)
@@ -44,14 +53,17 @@ does (``softrender.transparency.methods``).
     Per-pixel linked lists (OpenGL 4.3 shader storage): a head per pixel
     (cleared to 0xFFFFFFFF), an atomic node counter and a node buffer
     (colour, 24-bit depth, draw, primitive, next; 32 bytes). A full-screen
-    resolve gathers each list (at most :data:`MAX_LIST_FRAGMENTS`, the nearest
-    kept), sorts it back to front (equal depths in submission order, the
+    resolve gathers each whole list (no per-pixel limit, as the software
+    A-buffer has none), sorts it back to front (equal depths in submission order, the
     earlier first) and blends each fragment over the opaque colour with its
     own draw's blend state in llvmpipe's RGBA8 integer arithmetic
     (``softrender.pipeline.merge.blend_into``), writing the result with blending off;
     so any blend state works. The node buffer grows to what a frame needs, up
-    to :data:`LIST_CAPACITY` nodes; a frame that needs more is a
-    :class:`softrender.SceneError` saying how many.
+    to the software A-buffer's cap
+    (``softrender.transparency.common.ABUFFER_CAP`` fragments, read at call
+    time); a frame that needs more stops with the software path's error, word
+    for word (:class:`softrender.SceneError`, the count and the cap): both
+    paths keep the same fragments or refuse the same frame.
 
 The scene's raster state holds in every geometry pass (culling, polygon mode
 ``line``). With ``depth_test = false`` the software path sends every draw,
@@ -82,8 +94,6 @@ from softrender.errors import SceneError
 
 from .programs import GLSL_DIR, preprocess
 
-MAX_LIST_FRAGMENTS = 64       # per pixel, in the linked-list resolve: the nearest ones are kept
-LIST_CAPACITY = 1 << 23       # nodes, 32 bytes each: 256 MiB at most
 LIST_INITIAL_PER_PIXEL = 4    # nodes per pixel the node buffer starts with; it grows to what a frame needs
 NODE_BYTES = 32
 MAX_PASSES = 4096             # a safety net for peel_layers = 0; every pass peels something or stops
@@ -105,7 +115,8 @@ class OITStats:
     layers : int, peeling passes that peeled something (depth and dual depth peeling)
     fragments : int, list nodes the frame needed (linked list)
     capacity : int, nodes the node buffer held (linked list)
-    overflow_pixels : int, pixels whose list was longer than ``MAX_LIST_FRAGMENTS`` (linked list)
+    fallback : str, the method that drew instead (``depth_peeling`` for dual depth peeling under a blend state
+        other than premultiplied over), or ""
     """
 
     method: str
@@ -113,7 +124,7 @@ class OITStats:
     layers: int = 0
     fragments: int = 0
     capacity: int = 0
-    overflow_pixels: int = 0
+    fallback: str = ""
 
 
 # ---------------------------------------------------------------------------
@@ -151,8 +162,7 @@ class _Resources:
     def resolve_program(self):
         if self.resolve is None:
             path = GLSL_DIR / "oit_list_resolve.glsl"
-            self.resolve = self.ctx.compute_shader(
-                preprocess(path, "COMPUTE_SHADER", {"OIT_MAX_FRAGMENTS": MAX_LIST_FRAGMENTS}))
+            self.resolve = self.ctx.compute_shader(preprocess(path, "COMPUTE_SHADER"))
         return self.resolve
 
     def fullscreen(self, prog):
@@ -284,63 +294,88 @@ def _finish(renderer, res, fbo, pass_id, a, b=None, blend=("one", "one_minus_src
 # Methods
 
 
-def _depth_peeling(renderer, scene, items, order, fbo, res, opaque, stats):
-    import moderngl
+def blend_states(items, order):
+    """The distinct blend states of the draws ``order`` and, for each draw, the index of its state."""
+    states, index = [], []
+    for i in order:
+        blend = items[i].blend
+        if blend not in states:
+            states.append(blend)
+        index.append(states.index(blend))
+    return states, index
 
+
+def _depth_peeling(renderer, scene, items, order, fbo, res, opaque, stats):
     ctx = renderer.ctx
     size = tuple(scene.render.size)
 
     def make():
-        layer = _float_texture(ctx, size, 4)
+        layer, state = _float_texture(ctx, size, 4), _float_texture(ctx, size, 1)
         depth = [_float_texture(ctx, size, 1) for _ in range(2)]
         zbuf = ctx.depth_renderbuffer(size)
-        acc = _float_texture(ctx, size, 4)
-        return {"layer": layer, "depth0": depth[0], "depth1": depth[1], "zbuf": zbuf, "acc": acc,
-                "peel0": ctx.framebuffer([layer, depth[0]], zbuf), "peel1": ctx.framebuffer([layer, depth[1]], zbuf),
+        return {"layer": layer, "state": state, "depth0": depth[0], "depth1": depth[1], "zbuf": zbuf,
+                "peel0": ctx.framebuffer([layer, depth[0], state], zbuf),
+                "peel1": ctx.framebuffer([layer, depth[1], state], zbuf),
                 "clear0": ctx.framebuffer([depth[0]]), "clear1": ctx.framebuffer([depth[1]]),
-                "acc_fbo": ctx.framebuffer([acc])}
+                "clear_state": ctx.framebuffer([state])}
 
     t = res.get("depth_peeling", make)
-    t["acc_fbo"].use()
-    t["acc_fbo"].clear(0.0, 0.0, 0.0, 0.0)
+    states, state_of = blend_states(items, order)
     t["clear1"].use()
-    t["clear1"].clear(-1.0, -1.0, -1.0, -1.0)  # before the first layer: everything is behind
+    t["clear1"].clear(_NOTHING_LEFT, _NOTHING_LEFT, _NOTHING_LEFT, _NOTHING_LEFT)  # before the first layer
     limit = scene.render.peel_layers or MAX_PASSES
     query = res.samples_query()
     uniforms = {"oit_opaque_depth": 0, "oit_prev_depth": 1}
+    prog = res.composite_program(0)
     while stats.passes < limit:
         cur, prev = stats.passes % 2, (stats.passes + 1) % 2
         peel = t[f"peel{cur}"]
         peel.use()
-        peel.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        peel.clear(0.0, 0.0, 0.0, 0.0, depth=0.0)
         t[f"clear{cur}"].use()
-        t[f"clear{cur}"].clear(_NOTHING_LEFT, _NOTHING_LEFT, _NOTHING_LEFT, _NOTHING_LEFT)  # peeled: nothing
+        t[f"clear{cur}"].clear(-1.0, -1.0, -1.0, -1.0)  # where nothing is peeled, nothing is left in front
+        t["clear_state"].use()
+        t["clear_state"].clear(-1.0, -1.0, -1.0, -1.0)
         peel.use()
         _geometry_state(renderer, scene, depth_test=True)
+        ctx.depth_func = ">"  # the farthest fragment in front of the previous layer
         opaque["depth"].use(location=0)
         t[f"depth{prev}"].use(location=1)
         with query:
-            _draw_all(renderer, scene, items, order, "peel", uniforms)
+            _draw_all(renderer, scene, items, order, "peel", uniforms, per_draw=lambda k: {"oit_state": state_of[k]})
         stats.passes += 1
         if query.samples == 0:  # nothing left to peel
             break
         stats.layers += 1
-        # the layer under what is accumulated
-        t["acc_fbo"].use()
+        # the layer into the frame: one full-screen pass per blend state, with that state's GL blending
+        fbo.use()
         _fullscreen_state(ctx)
-        _blend(ctx, "one_minus_dst_alpha", "one")
-        prog = res.composite_program(0)
         t["layer"].use(location=0)
-        prog["oit_a"].value = 0
-        res.fullscreen(prog).render(vertices=3)
-        ctx.disable(moderngl.BLEND)
+        t["state"].use(location=1)
+        prog["oit_a"].value, prog["oit_b"].value = 0, 1
+        for k, blend in enumerate(states):
+            renderer.set_blend_state(blend, fbo, True, False)
+            prog["oit_state"].value = k
+            res.fullscreen(prog).render(vertices=3)
+        renderer.set_blend_state(None, fbo, False, True)
     else:
         if not scene.render.peel_layers:
             raise RuntimeError(f"depth peeling did not finish in {MAX_PASSES} passes")
-    _finish(renderer, res, fbo, 1, t["acc"])
+
+
+# The one blend state dual depth peeling's float accumulations compose exactly: premultiplied over for colour and
+# alpha, (src_alpha, one_minus_src_alpha) and (one, one_minus_src_alpha), both added.
+_DUAL_NATIVE = ("src_alpha", "one_minus_src_alpha", "one", "one_minus_src_alpha", "add", "add")
 
 
 def _dual_depth_peeling(renderer, scene, items, order, fbo, res, opaque, stats):
+    if any(items[i].blend.resolved() != _DUAL_NATIVE for i in order):
+        # A front layer can only be blended once every layer behind it is in the frame: with a general blend
+        # state (not commutative, read from the destination) its accumulation under the nearer layers has no
+        # meaning. So the passes peel from the back only, each far layer blended with its object's state:
+        # reverse depth peeling, exact for every blend state, one layer a pass.
+        stats.fallback = "depth_peeling"
+        return _depth_peeling(renderer, scene, items, order, fbo, res, opaque, stats)
     ctx = renderer.ctx
     size = tuple(scene.render.size)
 
@@ -425,18 +460,19 @@ def blend_table(items, order) -> np.ndarray:
 
 
 def _linked_list(renderer, scene, items, order, fbo, res, opaque, stats):
-    import moderngl
+    from softrender.transparency import common
 
     ctx = renderer.ctx
     width, height = size = tuple(scene.render.size)
+    cap = common.ABUFFER_CAP  # the software A-buffer's, read now (tests and users may change it)
 
     def make():
         return {"heads": ctx.buffer(reserve=4 * width * height), "counter": ctx.buffer(reserve=16),
-                "overflow": ctx.buffer(reserve=16), "empty": ctx.empty_framebuffer(size)}
+                "empty": ctx.empty_framebuffer(size)}
 
     t = res.get("linked_list", make)
     if res.list_nodes is None:
-        res.list_capacity = max(1, min(LIST_CAPACITY, int(LIST_INITIAL_PER_PIXEL * width * height)))
+        res.list_capacity = max(1, min(cap, int(LIST_INITIAL_PER_PIXEL * width * height)))
         res.list_nodes = ctx.buffer(reserve=NODE_BYTES * max(res.list_capacity, 1))
     blends = ctx.buffer(blend_table(items, order).tobytes())
     no_head = np.full(width * height, 0xFFFFFFFF, np.uint32).tobytes()
@@ -458,36 +494,26 @@ def _linked_list(renderer, scene, items, order, fbo, res, opaque, stats):
             needed = int(np.frombuffer(t["counter"].read(4), np.uint32)[0])
             if needed <= res.list_capacity:
                 break
-            if needed > LIST_CAPACITY:
-                raise SceneError(f"linked_list: the frame makes {needed} transparent fragments in front of the "
-                                 f"opaque depth; the node buffer holds at most {LIST_CAPACITY} "
-                                 f"({LIST_CAPACITY * NODE_BYTES >> 20} MiB, glref.oit.LIST_CAPACITY)",
-                                 scene.path, "render.transparency")
+            if needed > cap:  # the software path's sentence (methods.transparent_fragments)
+                raise SceneError(f"{scene.render.transparency}: the scene makes {needed} transparent fragments, "
+                                 f"more than the A-buffer's cap of {cap}", scene.path, "render.transparency")
             # grow to what the frame needs (with room for the next frames) and draw the lists again
             res.list_nodes.release()
-            res.list_capacity = min(LIST_CAPACITY, max(needed + needed // 4, 2 * res.list_capacity))
+            res.list_capacity = min(cap, max(needed + needed // 4, 2 * res.list_capacity))
             res.list_nodes = ctx.buffer(reserve=NODE_BYTES * res.list_capacity)
         stats.fragments, stats.capacity = needed, res.list_capacity
         # the resolve: the lists blended into the copy of the opaque colour, which then goes back to the frame
-        t["overflow"].write(np.zeros(4, np.uint32).tobytes())
         t["heads"].bind_to_storage_buffer(0)
         res.list_nodes.bind_to_storage_buffer(2)
         blends.bind_to_storage_buffer(3)
-        t["overflow"].bind_to_storage_buffer(4)
         opaque["color"].bind_to_image(0, read=True, write=True)
         prog = res.resolve_program()
         prog["oit_width"].value, prog["oit_height"].value = width, height
         prog.run((width + 7) // 8, (height + 7) // 8)
         ctx.memory_barrier()
         ctx.copy_framebuffer(fbo, opaque["color_fbo"])
-        stats.overflow_pixels = int(np.frombuffer(t["overflow"].read(4), np.uint32)[0])
     finally:
         blends.release()
-    if stats.overflow_pixels:
-        import warnings
-
-        warnings.warn(f"linked_list: {stats.overflow_pixels} pixels have more than {MAX_LIST_FRAGMENTS} "
-                      "transparent fragments; only the nearest are blended", RuntimeWarning, stacklevel=3)
 
 
 PASSES = {

@@ -82,6 +82,8 @@ class Comparison:
     def summary(self) -> str:
         t = self.tolerance
         verdict = "PASS" if self.passed else "FAIL"
+        if self.covered == 0 and self.max_diff == 0:
+            return f"{verdict} {self.kind}: nothing is covered in either image (both are the clear colour)"
         if self.kind == "line":
             return (f"{verdict} line: {100 * self.coverage_fraction:.4f}% of pixels farther than 1 px from the other "
                     f"image's line (allowed {100 * t.coverage_fraction:.4f}%); max diff {self.max_diff}/255")
@@ -144,8 +146,22 @@ def compare_images(soft: np.ndarray, gl: np.ndarray, scene: Scene) -> Comparison
         within = float(((diff <= tol.color) & both).sum() / max(int(both.sum()), 1))
         outl = float(((diff > tol.outlier) & both).sum() / max(int(both.sum()), 1))
         passed = cov_frac <= tol.coverage_fraction and within >= tol.within and outl <= tol.outlier_fraction
+    if n_cov == 0 and not diff.any():
+        # nothing covered on either side and the images agree exactly (an empty scene, everything behind the
+        # camera or clipped): the two paths agree, even though there is no covered pixel to count
+        passed, within = True, 1.0
     return Comparison(kind, tol, int(diff.max()) if diff.size else 0, n_cov, within, outl, float(cov_frac),
                       bool(passed))
+
+
+def approximation_error(image: np.ndarray, exact: np.ndarray, scene: Scene, within: int = 2) -> tuple[float, int]:
+    """How far an approximate method's image is from the exact one: (fraction of the pixels covered in either
+    within ``within``/255 per channel, the largest channel difference in 1/255)."""
+    clear = to_unorm8(scene.render.clear_color)
+    covered = coverage(image, clear) | coverage(exact, clear)
+    diff = np.abs(image.astype(np.int16) - exact.astype(np.int16)).max(axis=2)
+    n = int(covered.sum())
+    return float((diff[covered] <= within).sum() / max(n, 1)), int(diff.max())
 
 
 def diff_image(soft: np.ndarray, gl: np.ndarray, clear_rgba8) -> np.ndarray:
