@@ -183,7 +183,9 @@ def test_in_the_window(tmp_path, viewer_runner, small_scene_text):
     other = tmp_path / "other.toml"
     other.write_text(small_scene_text.replace("[0.95, 0.95, 0.95, 1.0]", "[0.2, 0.3, 0.4, 1.0]"))
     d = lambda name: ["dump", str(tmp_path / f"{name}.json")]
-    typed = "cl2wsp"  # target camera, target light, layout 2, move forward / back, screenshot: if they fired
+    # 60 characters in one burst, shortcut letters among them (target camera / light, layout 2, move forward /
+    # back, screenshot, if they fired)
+    typed = ("scenes/cl2wsp-" * 5)[:60]
     fovs = [30.0 + 0.125 * k for k in range(110)]
     script = [
         d("clean"),
@@ -215,7 +217,7 @@ def test_in_the_window(tmp_path, viewer_runner, small_scene_text):
     clean = doc("clean")
     assert not clean["dirty"] and clean["title"] == "softrender view - small.toml"
     t = doc("typed")  # the field has every character; no shortcut fired
-    assert t["open_path"] == typed
+    assert len(typed) == 60 and t["open_path"] == typed
     assert (t["target"], t["layout"], t["camera_eye"]) == ("camera", "side_by_side", clean["camera_eye"])
     assert t["screenshot_pending"] is None and t["screenshots"] == [] and not t["dirty"]
     assert doc("shortcut")["target"] == "light"  # the same key outside the field does fire
