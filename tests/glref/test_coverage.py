@@ -60,14 +60,24 @@ def horizontal_edge_triangles(rng):
 
 def mismatches(scene, gl, **rule) -> int:
     """Pixels where the software image differs from GL's, with the given tie-break rule."""
+    import os
+
     if rule:
+        # the other tie-breaks are a knob of rasterize_fill only: the fused path (which has GL's rule built in)
+        # is turned off for them
         defaults = R.rasterize_fill.__defaults__
         R.rasterize_fill.__defaults__ = (R.BAND_ROWS, rule["left"], rule["horizontal"])
+        fused = os.environ.get("SOFTRENDER_FUSED")
+        os.environ["SOFTRENDER_FUSED"] = "0"
     try:
         soft = softrender.render(scene)
     finally:
         if rule:
             R.rasterize_fill.__defaults__ = defaults
+            if fused is None:
+                del os.environ["SOFTRENDER_FUSED"]
+            else:
+                os.environ["SOFTRENDER_FUSED"] = fused
     return int((np.abs(soft.astype(int) - gl.render(scene).astype(int)).max(axis=2) > 1).sum())
 
 
