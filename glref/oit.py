@@ -89,8 +89,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from softrender.scene.blend import GL_EQUATIONS, GL_FACTORS
 from softrender.errors import SceneError
+from softrender.scene.blend import GL_EQUATIONS, GL_FACTORS
 
 from .programs import GLSL_DIR, preprocess
 

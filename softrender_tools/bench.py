@@ -230,8 +230,8 @@ def _in_subprocess(backend: str, path: Path, size, seconds: float, see_through: 
 
 def bsp_build_times() -> list[tuple[str, int, int, float]]:
     """(name, triangles, triangles after splitting, seconds) for the helix and, when present, the bunny."""
-    from softrender.transparency.bsp import build
     from softrender.scene.shapes import make_shape
+    from softrender.transparency.bsp import build
 
     meshes = [("helix", make_shape("helix", {}))]
     if BUNNY.exists():

@@ -62,7 +62,6 @@ _SAVED_HANDLERS = _install_signal_handlers()
 
 import argparse  # noqa: E402
 import math  # noqa: E402
-import stat  # noqa: E402
 from importlib import resources  # noqa: E402
 from pathlib import Path  # noqa: E402
 
@@ -233,11 +232,10 @@ def cmd_render(args) -> int:
 
 def cmd_compare(args) -> int:
     import glref
-
     from softrender.compare import compare_images, diff_image, side_by_side
-    from softrender.pipeline.framebuffer import to_unorm8
     from softrender.image_io import save_png
     from softrender.pipeline.draw import render
+    from softrender.pipeline.framebuffer import to_unorm8
 
     out = Path(args.out)
     if not str(args.out).strip():
@@ -284,8 +282,8 @@ def print_approximation(scene, soft, gl) -> None:
 
 
 def cmd_bench(args) -> int:
-    from softrender_tools.bench import run_bench, scene_path
     from softrender.resolve import load_scene
+    from softrender_tools.bench import run_bench, scene_path
 
     names = [s.strip() for s in args.scenes.split(",") if s.strip()]
     if not names:
@@ -313,11 +311,10 @@ def cmd_warmup(args) -> int:
 
 
 def cmd_blendgrid(args) -> int:
-    from softrender_tools.blendgrid import blend_grid
-    from softrender.image_io import save_png
-
     from softrender import budget
+    from softrender.image_io import save_png
     from softrender.transparency.blendgrid import BORDER, HEADER, LABEL
+    from softrender_tools.blendgrid import blend_grid
 
     target = check_output(args.output, "-o", scene_file(args.scene))
     w, h = args.cell

@@ -70,8 +70,8 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from softrender.image_io import forget_temporary, register_temporary
 from softrender.errors import SceneError
+from softrender.image_io import forget_temporary, register_temporary
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 TASKS_FILE = REPO_ROOT / "tasks.toml"
@@ -771,9 +771,9 @@ def check_handout(folder, scenes=None, out=sys.stdout) -> int:
     if scenes:
         wanted = set(scenes)
         paths = [p for p in paths if p.stem in wanted]
-    import softrender
     from dataclasses import replace
 
+    import softrender
     from softrender.compare import compare_images
 
     identical = within = 0

@@ -7,9 +7,16 @@ import os
 from pathlib import Path
 
 import pytest
-
-from support import MODELS, OUTPUT, ROOT, SCENES, assert_matches_gl, dump_images  # noqa: F401
-from support import start_kernel_warmer, stop_kernel_warmer
+from support import (  # noqa: F401
+    MODELS,
+    OUTPUT,
+    ROOT,
+    SCENES,
+    assert_matches_gl,
+    dump_images,
+    start_kernel_warmer,
+    stop_kernel_warmer,
+)
 
 
 def pytest_sessionstart(session):

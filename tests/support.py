@@ -16,8 +16,8 @@ OUTPUT = ROOT / "test-output"
 def dump_images(name: str, soft, gl_image, scene) -> Path:
     """Write soft.png, gl.png and diff.png for a failed comparison; returns the folder."""
     from softrender.compare import diff_image
-    from softrender.pipeline.framebuffer import to_unorm8
     from softrender.image_io import save_png
+    from softrender.pipeline.framebuffer import to_unorm8
 
     out = OUTPUT / re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
     save_png(out / "soft.png", soft)

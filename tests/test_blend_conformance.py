@@ -12,8 +12,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import trimesh
-
 from support import dump_images
+
 from softrender.scene.blend import EQUATIONS, FACTORS, BlendState
 from softrender.scene.model import Camera, Object, RenderState, Scene
 

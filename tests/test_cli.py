@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from softrender_tools import cli
 from softrender.image_io import load_png
+from softrender_tools import cli
 
 ROOT = Path(__file__).resolve().parent.parent
 TORUS = ROOT / "scenes" / "torus.toml"

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import pytest
-
 from support import SCENES, assert_matches_gl
 
 SCENE_FILES = sorted(SCENES.glob("*.toml"))

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import pytest
-
 from support import assert_matches_gl
+
 from softrender.scene.model import Camera, Light, Object, RenderState, Scene
 
 pytestmark = pytest.mark.gl

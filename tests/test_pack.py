@@ -16,8 +16,8 @@ from pathlib import Path
 
 import pytest
 
-from softrender_tools import pack
 from softrender.algorithms import variants
+from softrender_tools import pack
 
 ROOT = Path(__file__).resolve().parent.parent
 LINE = next(n for n in variants.names("line") if n != variants.default("line"))  # not the default

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from support import assert_matches_gl
+
 from softrender.scene.model import Camera, Light, Object, RenderState, Scene
 from softrender.shading.shaders import SHADERS
 

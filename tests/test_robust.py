@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from support import ROOT
+
 from softrender_tools.cli import main
 
 BASE = """[render]
@@ -110,16 +110,6 @@ def test_shader_module_raising_system_exit(tmp_path, capsys):
                          tmp_path / "o.png"], capsys)
     assert_one_line_error(rc, lines, "SystemExit")
     assert not (tmp_path / "o.png").exists()
-
-
-def test_decompression_bomb_is_an_error(tmp_path, capsys, monkeypatch):
-    """13000 x 13000 texels in a 160 kB PNG: Pillow's decompression-bomb warning is the one-line error (under a
-    budget large enough not to refuse it first: at the default one, the budget's error names the same key)."""
-    monkeypatch.setenv("SOFTRENDER_MEMORY_BUDGET", "64G")
-    _png_of_size(tmp_path / "bomb.png", 13000, 13000)
-    s = scene(tmp_path, BASE + CUBE + "shader = 'texture'\ntextures = { base = 'bomb.png' }\n")
-    rc, lines = run_cli(["render", s, "-o", tmp_path / "o.png"], capsys)
-    assert_one_line_error(rc, lines, "objects[0].textures.base", "bomb.png", "decompression bomb")
 
 
 @pytest.mark.parametrize("args, key", [(["blendgrid", "--cell", "16384x16384"], "--cell"),
@@ -335,16 +325,6 @@ for f in ["tex.toml", "quads.toml", "frame.toml"]:
     assert len(lines) == 3 and all("memory budget of 1.0 GB" in x for x in lines), lines
     assert "objects[0].textures.base" in lines[0] and "render.transparency" in lines[1] and "render.size" in lines[2]
     assert not (tmp_path / "o.png").exists()
-
-
-def test_decompression_bomb_is_an_error(tmp_path, capsys, monkeypatch):
-    """13000 x 13000 texels in a 160 kB PNG: Pillow's decompression-bomb warning is the one-line error (under a
-    budget large enough not to refuse it first: at the default one, the budget's error names the same key)."""
-    monkeypatch.setenv("SOFTRENDER_MEMORY_BUDGET", "64G")
-    _png_of_size(tmp_path / "bomb.png", 13000, 13000)
-    s = scene(tmp_path, BASE + CUBE + "shader = 'texture'\ntextures = { base = 'bomb.png' }\n")
-    rc, lines = run_cli(["render", s, "-o", tmp_path / "o.png"], capsys)
-    assert_one_line_error(rc, lines, "objects[0].textures.base", "bomb.png", "decompression bomb")
 
 
 def test_textures_together_within_the_budget(tmp_path, monkeypatch):

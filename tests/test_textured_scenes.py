@@ -9,12 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import ROOT, assert_matches_gl
 from PIL import Image
 
 import softrender
 from softrender.scene.model import Camera, Light, Object, RenderState, Scene, TextureSpec, Tolerance
-
-from conftest import ROOT, assert_matches_gl
 
 pytestmark = pytest.mark.gl
 TEXTURES = ROOT / "scenes" / "textures"

@@ -20,9 +20,9 @@ import functools
 
 import numpy as np
 import pytest
+from support import SCENES, assert_matches_gl, dump_images
 
 from softrender.transparency.methods import METHODS
-from support import SCENES, assert_matches_gl, dump_images
 
 TOLERANCE = 2      # per channel, in 1/255
 WITHIN = 0.999     # of the covered pixels

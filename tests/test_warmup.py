@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+from support import ROOT
+
 from softrender.algorithms import variants
 from softrender.transparency.registry import methods
 from softrender_tools.warmup import frames
-from support import ROOT
 
 
 def test_warmup_draws_every_scene_variant_and_method_in_both_modes():

@@ -1,7 +1,7 @@
 """Sutherland-Hodgman clipping in homogeneous clip space, iterative (the kernel is in ``clip``)."""
 
-from softrender.pipeline.clip import clip_triangles
 from softrender.algorithms.variants import ClipAlgorithm, register
+from softrender.pipeline.clip import clip_triangles
 
 
 def clip(clip_positions, indices, width, height):

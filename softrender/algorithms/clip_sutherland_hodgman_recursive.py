@@ -17,8 +17,8 @@ the source triangle and edge flags ride along with every vertex.
 import numba as nb
 import numpy as np
 
-from softrender.pipeline.clip import MAX_POLY, PLANES, ClippedTriangles, clip_with, fan
 from softrender.algorithms.variants import ClipAlgorithm, compiled, register
+from softrender.pipeline.clip import MAX_POLY, PLANES, ClippedTriangles, clip_with, fan
 
 _AXES = np.array([a for a, _ in PLANES], np.int64)
 _SIGNS = np.array([s for _, s in PLANES], np.float64)

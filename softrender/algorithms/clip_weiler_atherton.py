@@ -48,8 +48,8 @@ of the source triangle.
 import numba as nb
 import numpy as np
 
-from softrender.pipeline.clip import ClippedTriangles, clip_with, drop_repeats, fan
 from softrender.algorithms.variants import ClipAlgorithm, compiled, register
+from softrender.pipeline.clip import ClippedTriangles, clip_with, drop_repeats, fan
 
 MAX_SUBJECT = 8   # a triangle cut by the near and far planes has at most 5 corners
 MAX_OUT = 24      # every subject edge gives at most two points, plus R's four corners

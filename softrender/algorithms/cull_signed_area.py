@@ -1,7 +1,7 @@
 """Culling by the sign of the snapped window-space area (the rule is in ``cull``)."""
 
-from softrender.pipeline.cull import cull_mask
 from softrender.algorithms.variants import CullAlgorithm, register
+from softrender.pipeline.cull import cull_mask
 
 
 def mask(screen, clip, mode):

@@ -28,9 +28,18 @@ submission order, exactly as the edge-function rasterizer does.
 import numba as nb
 import numpy as np
 
-from softrender.pipeline.rasterize import (BAND_ROWS, TIE_HORIZONTAL_B_POSITIVE, TIE_LEFT_A_POSITIVE, FragmentStream,
-                         TooManyFragments, _sample, _setup, bin_by_band, pixel_bounds)
 from softrender.algorithms.variants import FillAlgorithm, compiled, register
+from softrender.pipeline.rasterize import (
+    BAND_ROWS,
+    TIE_HORIZONTAL_B_POSITIVE,
+    TIE_LEFT_A_POSITIVE,
+    FragmentStream,
+    TooManyFragments,
+    _sample,
+    _setup,
+    bin_by_band,
+    pixel_bounds,
+)
 from softrender.pipeline.viewport import FIXED_ONE
 
 assert TIE_LEFT_A_POSITIVE and TIE_HORIZONTAL_B_POSITIVE  # the one fill rule this module implements

@@ -18,8 +18,8 @@ import math
 
 import numba as nb
 
-from softrender.algorithms.variants import LineAlgorithm, register
 from softrender.algorithms.lines import line_stream
+from softrender.algorithms.variants import LineAlgorithm, register
 
 
 @nb.njit(cache=True, nogil=True)

@@ -35,8 +35,8 @@ import math
 import numba as nb
 import numpy as np
 
-from softrender.algorithms.variants import LineAlgorithm, register
 from softrender.algorithms.lines import line_stream
+from softrender.algorithms.variants import LineAlgorithm, register
 
 F32 = np.float32
 HALF = F32(0.5)

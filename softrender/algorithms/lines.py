@@ -36,8 +36,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from softrender.pipeline.rasterize import FragmentStream, TooManyFragments, _depth24
 from softrender.algorithms.variants import compiled
+from softrender.pipeline.rasterize import FragmentStream, TooManyFragments, _depth24
 from softrender.pipeline.viewport import FIXED_ONE
 
 # Each triangle's edges in the order OpenGL draws them: (first vertex, second vertex).

@@ -28,22 +28,28 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from softrender.algorithms.variants import selected
 from softrender.budget import check_frame
-from softrender.scene.blend import BlendState
+from softrender.memory import keep_freed_memory
+from softrender.pipeline import fused
 from softrender.pipeline.clip import ClippedTriangles
 from softrender.pipeline.drawlist import draw_list, drawing_order
-from softrender.pipeline.fragment import (barycentric_gradients, covered_pixels, group_by_draw, interpolate, interpolate_runs,
-                       quad_barycentrics)
-from softrender.pipeline import fused
+from softrender.pipeline.fragment import (
+    barycentric_gradients,
+    covered_pixels,
+    group_by_draw,
+    interpolate,
+    interpolate_runs,
+    quad_barycentrics,
+)
 from softrender.pipeline.framebuffer import Framebuffer, packed_rgba8
-from softrender.memory import keep_freed_memory
-from softrender.scene.mesh import Mesh
 from softrender.pipeline.rasterize import FragmentStream, VisibilityBuffer, rasterize_fill, resolve_visibility
+from softrender.pipeline.viewport import ScreenTriangles, to_window
+from softrender.scene.blend import BlendState
+from softrender.scene.mesh import Mesh
 from softrender.scene.model import Scene
 from softrender.shading.shaders import Shader
 from softrender.transparency.registry import get_method, software_of
-from softrender.algorithms.variants import selected
-from softrender.pipeline.viewport import ScreenTriangles, to_window
 
 keep_freed_memory()  # frames reuse the blocks the previous frame freed (see ``memory``)
 

@@ -48,7 +48,13 @@ import numba as nb
 import numpy as np
 
 from softrender.pipeline.fragment import source_weights
-from softrender.pipeline.rasterize import BAND_ROWS, DEPTH_MAX, TIE_HORIZONTAL_B_POSITIVE, TIE_LEFT_A_POSITIVE, _fill_band
+from softrender.pipeline.rasterize import (
+    BAND_ROWS,
+    DEPTH_MAX,
+    TIE_HORIZONTAL_B_POSITIVE,
+    TIE_LEFT_A_POSITIVE,
+    _fill_band,
+)
 from softrender.shading.lighting import BLINN, FRAGMENT_LIT, FRAGMENT_UNLIT, LAMBERT, light_one, light_table
 
 NOT_FUSED = -1  # a draw the kernel leaves to the array path

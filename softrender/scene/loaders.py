@@ -183,7 +183,6 @@ def _trimesh_scene(abspath: str):
         # scene (it would merge vertices and drop the file's normals), so parse
         # the file into keyword arguments first and set it on every mesh
         from trimesh.exchange.dae import load_collada
-        from trimesh.resolvers import FilePathResolver
 
         with open(abspath, "rb") as stream:
             kwargs = load_collada(stream, resolver=_regular_files_resolver(abspath))

@@ -31,9 +31,24 @@ from typing import Any
 from softrender.errors import SceneError
 from softrender.image_io import atomic_write_bytes
 from softrender.scene.blend import EQUATIONS, FACTORS, BlendState
-from softrender.scene.model import (BLEND_KEYS, CAMERA_KEYS, CAMERA_RANGES, CULL_MODES, LIGHT_KINDS, OBJECT_KEYS,
-                                    RENDER_KEYS, RENDER_MODES, TOLERANCE_KEYS, TOP_KEYS, Camera, Light, Object,
-                                    RenderState, Scene, Tolerance)
+from softrender.scene.model import (
+    BLEND_KEYS,
+    CAMERA_KEYS,
+    CAMERA_RANGES,
+    CULL_MODES,
+    LIGHT_KINDS,
+    OBJECT_KEYS,
+    RENDER_KEYS,
+    RENDER_MODES,
+    TOLERANCE_KEYS,
+    TOP_KEYS,
+    Camera,
+    Light,
+    Object,
+    RenderState,
+    Scene,
+    Tolerance,
+)
 
 #: The largest magnitude a position, translation, scale or camera distance may have. The software path works
 #: in float32 (largest finite value about 3.4e38): coordinates up to 1e18 keep their squares and products with

@@ -47,8 +47,21 @@ import numpy as np
 from softrender.errors import SceneError
 from softrender.scene.geometry import object_meshes
 from softrender.shading.lighting import BLINN, COOK_TORRANCE, LAMBERT, OREN_NAYAR, brdf_points, light_table, with_alpha
-from softrender.shading.shaders import (ALPHA_MODES, BLINN_PARAMS, Choice, Param, Shader, _light_dirs, _normalize, _Phong, _vertex_common, get_shader,
-                      light, register_shader, surface_alpha)
+from softrender.shading.shaders import (
+    ALPHA_MODES,
+    BLINN_PARAMS,
+    Choice,
+    Param,
+    Shader,
+    _light_dirs,
+    _normalize,
+    _Phong,
+    _vertex_common,
+    get_shader,
+    light,
+    register_shader,
+    surface_alpha,
+)
 from softrender.shading.texture import BoundTexture, Sampler, load_texture, sample
 
 TEXTURE_UNIT0 = 4  # GL texture unit of the first slot (units 0-3 are left to other passes, e.g. depth peeling)

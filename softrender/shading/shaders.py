@@ -38,7 +38,17 @@ from typing import ClassVar
 import numpy as np
 
 from softrender.errors import SceneError
-from softrender.shading.lighting import BLINN, FRAGMENT_LIT, FRAGMENT_UNLIT, LAMBERT, LIGHT_DIRECTIONAL, LIGHT_POINT, light_points, light_table, with_alpha
+from softrender.shading.lighting import (
+    BLINN,
+    FRAGMENT_LIT,
+    FRAGMENT_UNLIT,
+    LAMBERT,
+    LIGHT_DIRECTIONAL,
+    LIGHT_POINT,
+    light_points,
+    light_table,
+    with_alpha,
+)
 from softrender.transform import look_at, model_matrix, normal_matrix, perspective
 
 MAX_LIGHTS = 16  # the GLSL twins size their light arrays with this

@@ -52,8 +52,15 @@ from dataclasses import dataclass, field
 import numba as nb
 import numpy as np
 
-from softrender.scene.images import (MAX_TEXTURE_SIZE, Texture, downsample, load_texture,  # noqa: F401 - re-exported
-                                     mip_chain, mip_sizes, texture_from_image)
+from softrender.scene.images import (  # noqa: F401 - re-exported
+    MAX_TEXTURE_SIZE,
+    Texture,
+    downsample,
+    load_texture,
+    mip_chain,
+    mip_sizes,
+    texture_from_image,
+)
 from softrender.scene.model import TEXTURE_FILTERS, TEXTURE_WRAPS
 
 NEAREST, LINEAR, LINEAR_MIPMAP_LINEAR = 0, 1, 2

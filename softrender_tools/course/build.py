@@ -14,9 +14,21 @@ import tempfile
 from pathlib import Path
 
 from softrender_tools import pack
-from softrender_tools.course.roster import (ASSIGNMENTS_FILE, COURSE_FILE, MANIFEST_FILE, ROSTER_FILE, CourseError,
-                                            assign, assignments_csv, manifest_csv, read_assignments, read_course,
-                                            read_manifest, read_roster, variants_text)
+from softrender_tools.course.roster import (
+    ASSIGNMENTS_FILE,
+    COURSE_FILE,
+    MANIFEST_FILE,
+    ROSTER_FILE,
+    CourseError,
+    assign,
+    assignments_csv,
+    manifest_csv,
+    read_assignments,
+    read_course,
+    read_manifest,
+    read_roster,
+    variants_text,
+)
 
 
 def _empty_or_new(folder: Path) -> None:

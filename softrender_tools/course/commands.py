@@ -5,9 +5,6 @@
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 
 def add_parsers(sub) -> None:
     """Add ``pack`` and ``course`` to the command line's subparsers."""

@@ -12,7 +12,6 @@ import sys
 
 import numpy as np
 import pytest
-
 from support import ROOT
 
 # (scene file, transparency method or None): plain, a mesh, lines, peeled transparency, a texture

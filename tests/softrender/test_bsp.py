@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import softrender
-from softrender.transparency import bsp
-from softrender.scene import shapes
 from softrender.compare import compare_images
+from softrender.scene import shapes
+from softrender.transparency import bsp
 
 
 def areas(mesh) -> np.ndarray:

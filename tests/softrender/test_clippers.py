@@ -35,8 +35,8 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from softrender.algorithms import variants
-from softrender.transform import perspective
 from softrender.pipeline.viewport import FIXED_ONE, to_window
+from softrender.transform import perspective
 
 W, H = 64, 48
 NEAR, FAR = 0.5, 10.0

@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from softrender.scene import shapes
 from softrender.errors import SceneError
+from softrender.scene import shapes
 from softrender.scene.export import EXPORT_EXTENSIONS, export_meshes
 from softrender.scene.loaders import load_mesh_file
 

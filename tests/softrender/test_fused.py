@@ -14,11 +14,11 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from support import ROOT
 
 from softrender import load_scene, render
 from softrender.pipeline import fused
 from softrender.shading.shaders import SHADERS, LambertPhong, get_shader, object_uniforms
-from support import ROOT
 
 SCENES = sorted((ROOT / "scenes").glob("*.toml"))
 

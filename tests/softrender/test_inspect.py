@@ -4,12 +4,11 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-import numpy as np
 import pytest
+from support import SCENES
 
 import softrender
 from softrender.pipeline.inspect import pixel_fragments
-from support import SCENES
 
 
 @pytest.mark.parametrize("method", ["abuffer", "ordered", "sorted"])

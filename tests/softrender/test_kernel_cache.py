@@ -15,7 +15,6 @@ import subprocess
 import sys
 
 import pytest
-
 from support import ROOT, wait_for_kernel_warmer
 
 RENDER = """

@@ -9,19 +9,26 @@ import math
 
 import numpy as np
 import pytest
+from support import ROOT
 
 import softrender
-from softrender_tools import cli
 from softrender.errors import SceneError
-from softrender.shading.lighting import COOK_TORRANCE, OREN_NAYAR, beckmann, cook_torrance_brdf, oren_nayar_factor
-from softrender.shading.materials import (brdf_light, cook_torrance_reference, oren_nayar_ab, oren_nayar_full,
-                                  oren_nayar_simplified, perturb_normal, reference_brdf_light, vertex_tangents)
 from softrender.resolve import loads_scene
 from softrender.scene.model import Camera, Light, Object, RenderState, Scene, TextureSpec
-from softrender.shading.shaders import SHADERS, get_shader, load_shader_module, object_uniforms, unregister_shader
 from softrender.scene.shapes import make_shape
-
-from support import ROOT
+from softrender.shading.lighting import COOK_TORRANCE, OREN_NAYAR, beckmann, cook_torrance_brdf, oren_nayar_factor
+from softrender.shading.materials import (
+    brdf_light,
+    cook_torrance_reference,
+    oren_nayar_ab,
+    oren_nayar_full,
+    oren_nayar_simplified,
+    perturb_normal,
+    reference_brdf_light,
+    vertex_tangents,
+)
+from softrender.shading.shaders import SHADERS, get_shader, load_shader_module, object_uniforms, unregister_shader
+from softrender_tools import cli
 
 EXAMPLE = ROOT / "examples" / "cel_shading.py"
 TEXTURES = ROOT / "scenes" / "textures"

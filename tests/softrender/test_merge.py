@@ -15,11 +15,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from softrender.scene.blend import EQUATIONS, FACTORS
 from softrender.pipeline.fragment import interpolate, interpolate_runs
 from softrender.pipeline.merge import blend_into, pixel_lists, resolve_abuffer, resolve_back_to_front, unorm8_colors
 from softrender.pipeline.rasterize import TooManyFragments, fragment_stream
-
+from softrender.scene.blend import EQUATIONS, FACTORS
 
 # -- the blend arithmetic, plainly -------------------------------------------
 
@@ -157,9 +156,10 @@ def test_pixel_lists_are_back_to_front_with_ties_in_stream_order():
 
 def clipped_batch():
     """A scene whose triangles cross the near plane (clip weights that are not the identity)."""
+    from support import SCENES
+
     from softrender.pipeline.draw import batch, vertex_stage
     from softrender.resolve import load_scene
-    from support import SCENES
 
     scene = load_scene(SCENES / "clip_near.toml").with_size(160, 120)
     draws = vertex_stage(scene)

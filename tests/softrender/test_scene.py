@@ -18,13 +18,23 @@ from hypothesis import strategies as st
 
 import softrender.image_io
 from softrender.errors import SceneError
-from softrender.scene.geometry import object_meshes
 from softrender.resolve import load_scene, loads_scene
-from softrender.scene.model import (CULL_MODES, LIGHT_KINDS, RENDER_MODES, Camera, Light, Object, RenderState, Scene,
-                                    Tolerance, default_lights)
+from softrender.scene.geometry import object_meshes
+from softrender.scene.model import (
+    CULL_MODES,
+    LIGHT_KINDS,
+    RENDER_MODES,
+    Camera,
+    Light,
+    Object,
+    RenderState,
+    Scene,
+    Tolerance,
+    default_lights,
+)
+from softrender.scene.shapes import SHAPES
 from softrender.scene.toml_io import dumps_scene, save_scene
 from softrender.shading.shaders import SHADERS
-from softrender.scene.shapes import SHAPES
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENE_FILES = sorted((ROOT / "scenes").glob("*.toml"))

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import softrender
-from softrender.shading.lighting import BLINN, LAMBERT
 from softrender.scene.model import Light, Object, Scene
+from softrender.shading.lighting import BLINN, LAMBERT
 from softrender.shading.shaders import SHADERS, Param, Shader, light, object_uniforms, reference_light, register_shader
 
 

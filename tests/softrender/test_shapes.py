@@ -8,8 +8,8 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from softrender.scene import shapes
 from softrender.errors import SceneError
+from softrender.scene import shapes
 from softrender.scene.mesh import Mesh
 from softrender.scene.shapes import SHAPES, make_shape
 

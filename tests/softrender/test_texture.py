@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 from PIL import Image
+from support import ROOT
 
 import softrender
 from softrender.errors import SceneError
@@ -15,10 +16,20 @@ from softrender.resolve import loads_scene
 from softrender.scene.model import Camera, Object, RenderState, Scene, TextureSpec
 from softrender.scene.toml_io import dumps_scene
 from softrender.shading.shaders import Shader, register_shader, unregister_shader
-from softrender.shading.texture import (BoundTexture, Sampler, Texture, downsample, fast_log2, load_texture, mip_sizes,
-                                quad_lod, reference_lod, reference_sample, sample, texture_from_image)
-
-from support import ROOT
+from softrender.shading.texture import (
+    BoundTexture,
+    Sampler,
+    Texture,
+    downsample,
+    fast_log2,
+    load_texture,
+    mip_sizes,
+    quad_lod,
+    reference_lod,
+    reference_sample,
+    sample,
+    texture_from_image,
+)
 
 TEXTURES = ROOT / "scenes" / "textures"
 

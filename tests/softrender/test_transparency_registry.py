@@ -12,12 +12,12 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from support import SCENES
 
 import softrender
 from softrender.transparency import registry
 from softrender.transparency.methods import METHODS
 from softrender.transparency.registry import BLEND_STATES, IN_ORDER, gl_of, register_method, software_of
-from support import SCENES
 
 ORDER = ["none", "ordered", "sorted", "abuffer", "bsp", "depth_peeling", "dual_depth_peeling", "linked_list",
          "weighted"]

@@ -27,9 +27,9 @@ from softrender.algorithms import variants
 from softrender.errors import SceneError
 from softrender.pipeline.draw import batch, vertex_stage
 from softrender.pipeline.rasterize import DEPTH_MAX, VisibilityBuffer
+from softrender.pipeline.viewport import FIXED_ONE, ScreenTriangles, signed_area2
 from softrender.resolve import load_scene
 from softrender.scene.model import Camera, Object, RenderState, Scene
-from softrender.pipeline.viewport import FIXED_ONE, ScreenTriangles, signed_area2
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENES = sorted((ROOT / "scenes").glob("*.toml"))
@@ -242,9 +242,9 @@ def test_cull_agrees_on_closed_meshes_from_outside(name, shape, seed):
 @pytest.mark.parametrize("shape", ["sphere", "torus"])
 def test_cull_keeps_the_faces_that_look_at_the_eye(name, shape):
     """Against world-space geometry: a face is front when its normal points to the eye (edge-on ones aside)."""
+    from softrender.pipeline.viewport import to_window
     from softrender.scene.geometry import object_meshes
     from softrender.transform import model_matrix
-    from softrender.pipeline.viewport import to_window
 
     scene = closed_mesh_scene(shape, 7)
     mesh = object_meshes(scene, scene.objects[0])[0]

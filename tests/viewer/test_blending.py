@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 import softrender
-from softrender.scene.blend import EQUATIONS, FACTORS, BlendState
-from softrender_tools.blendgrid import BORDER, HEADER, LABEL, describe
 from softrender.resolve import loads_scene
+from softrender.scene.blend import EQUATIONS, FACTORS, BlendState
 from softrender.scene.toml_io import dumps_scene
+from softrender_tools.blendgrid import BORDER, HEADER, LABEL, describe
 from viewer import blending
 from viewer import grid as bgrid
 from viewer.state import Session

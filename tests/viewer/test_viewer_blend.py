@@ -27,9 +27,9 @@ import numpy as np
 import pytest
 
 import softrender
-from softrender_tools.blendgrid import BORDER, HEADER, LABEL, cell_scene, describe
 from softrender.image_io import load_png
 from softrender.pipeline.inspect import pixel_fragments
+from softrender_tools.blendgrid import BORDER, HEADER, LABEL, cell_scene, describe
 from viewer.compositor import Rect, place
 from viewer.panels import SIDEBAR_W, STATUS_H
 
@@ -189,7 +189,6 @@ def test_blend_panel_edits_reach_both_paths(blend_run, gl_context):
 
 def test_blend_grid_cell_selects_the_pair(blend_run, gl_context):
     import glref
-
     from viewer import grid as bgrid
 
     d, _ = blend_run

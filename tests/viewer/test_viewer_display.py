@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 
 import softrender
-from softrender.pipeline.framebuffer import to_unorm8
 from softrender.image_io import load_png
+from softrender.pipeline.framebuffer import to_unorm8
 from viewer import camera as cam
 from viewer import motion
 from viewer.compositor import Rect, crop, place
