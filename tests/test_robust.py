@@ -284,6 +284,8 @@ def test_signals_at_several_moments_end_the_run_cleanly(tmp_path):
             out.unlink()
         elif p.returncode == -signum:  # too early: Python was still starting, before any of the project's code
             assert err == ""  # (killed by the signal: a shell reports 128 + signal too)
+        elif p.returncode == 1 and "init_import_site" in err:  # SIGINT while Python imports its site module
+            assert "Fatal Python error" in err  # Python's own report, before any of the project's code runs
         else:
             assert p.returncode == 128 + signum, (signum, delay, p.returncode, err)
             assert len(err.splitlines()) == 1 and "Traceback" not in err, err
