@@ -5,7 +5,5 @@ texture and reflectance shaders. Both register their shaders when imported, and 
 that importing anything of ``softrender.shading`` gives the full registry (like ``softrender.algorithms``).
 """
 
-from . import (
-    materials,  # noqa: F401  (textured, Oren-Nayar, Cook-Torrance)
-    shaders,  # noqa: F401  (the registry, and the colour, Lambert and Blinn shaders)
-)
+from . import shaders  # noqa: F401  (the registry, and the colour, Lambert and Blinn shaders)
+from . import materials  # noqa: F401  (textured, Oren-Nayar, Cook-Torrance)

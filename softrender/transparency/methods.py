@@ -13,15 +13,15 @@ registrations is the order the names are listed in (messages, menus,
 from __future__ import annotations
 
 from softrender.transparency import (
-                                     abuffer,
-                                     bsp,
-                                     depth_peeling,
-                                     dual_depth_peeling,
-                                     linked_list,
-                                     ordered,
-                                     registry,
-                                     sorting,
-                                     weighted,
+    abuffer,
+    bsp,
+    depth_peeling,
+    dual_depth_peeling,
+    linked_list,
+    ordered,
+    registry,
+    sorting,
+    weighted,
 )
 from softrender.transparency.registry import get_method, register_method
 
