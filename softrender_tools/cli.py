@@ -21,10 +21,9 @@ line on stderr and exit status 2, with nothing written.
 
 from __future__ import annotations
 
-import os
-import signal
+import os  # os, signal and sys only (the interpreter has loaded them already): the signal handlers go in
+import signal  # below, before anything slower is imported
 import sys
-import threading
 
 
 def _exit_on_signal(signum, frame):  # noqa: ARG001 - a signal handler's signature
@@ -47,9 +46,10 @@ def _exit_on_signal(signum, frame):  # noqa: ARG001 - a signal handler's signatu
 
 def _install_signal_handlers() -> dict:
     """Install :func:`_exit_on_signal` for SIGINT and SIGTERM; the handlers it replaced (to restore)."""
-    if threading.current_thread() is not threading.main_thread():
+    try:
+        return {s: signal.signal(s, _exit_on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    except ValueError:  # not the main thread (cli.main called from a thread): leave the handlers alone
         return {}
-    return {s: signal.signal(s, _exit_on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
 
 
 def _restore_signal_handlers(saved: dict) -> None:

@@ -284,8 +284,10 @@ def test_signals_at_several_moments_end_the_run_cleanly(tmp_path):
             out.unlink()
         elif p.returncode == -signum:  # too early: Python was still starting, before any of the project's code
             assert err == ""  # (killed by the signal: a shell reports 128 + signal too)
-        elif p.returncode == 1 and "init_import_site" in err:  # SIGINT while Python imports its site module
-            assert "Fatal Python error" in err  # Python's own report, before any of the project's code runs
+        elif p.returncode == 1 and "KeyboardInterrupt" in err and "/softrender" not in err:
+            # SIGINT while the interpreter starts (site import, runpy finding the module): Python's own report,
+            # raised before the first line of the project's code runs, so nothing of the project is in it
+            assert "softrender_tools" not in err and not out.exists()
         else:
             assert p.returncode == 128 + signum, (signum, delay, p.returncode, err)
             assert len(err.splitlines()) == 1 and "Traceback" not in err, err
