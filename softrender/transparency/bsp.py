@@ -146,19 +146,7 @@ def _plane_of(pos, tri, t, plane):
 @nb.njit(cache=True, nogil=True)
 def _score(pos, tri, sample, plane, eps):
     """8 x (triangles split) + |in front - behind|, over the sample: lower is better."""
-    n_front = n_back = n_split = 0
-    for k in range(sample.shape[0]):
-        pos_side = neg_side = False
-        for j in range(3):
-            d = _distance(pos, tri, sample[k], j, plane, eps)
-            pos_side |= d > 0.0
-            neg_side |= d < 0.0
-        if pos_side and neg_side:
-            n_split += 1
-        elif pos_side:
-            n_front += 1
-        elif neg_side:
-            n_back += 1
+    n_split, n_front, n_back = _sides(pos, tri, sample, plane, eps)
     return 8 * n_split + abs(n_front - n_back)
 
 
