@@ -55,7 +55,16 @@ from softrender.pipeline.rasterize import (
     TIE_LEFT_A_POSITIVE,
     _fill_band,
 )
-from softrender.shading.lighting import BLINN, FRAGMENT_LIT, FRAGMENT_UNLIT, LAMBERT, light_one, light_table
+from softrender.shading.lighting import (
+    BLINN,
+    FRAGMENT_LIT,
+    FRAGMENT_UNLIT,
+    LAMBERT,
+    _light_at,
+    _normalize3,
+    light_one,
+    light_table,
+)
 
 NOT_FUSED = -1  # a draw the kernel leaves to the array path
 VARYINGS = 9    # the widest built-in layout: world (3), normal (3), colour (3)
@@ -171,50 +180,156 @@ def _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, c):
     return np.float32(lam0 * varyings[v0, c] + lam1 * varyings[v1, c] + lam2 * varyings[v2, c])
 
 
+MIN_RUN = 4  # shorter runs of one triangle are shaded pixel by pixel (``_shade_pixel``), longer ones in stages
+SCRATCH = 18  # a band's scratch rows: world, unit normal, albedo, view direction, diffuse, specular (3 each)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _shade_pixel(kind, y, x, t, d, v0, v1, v2, vis_b1, vis_b2, inv_w, weights, varyings, params, ambient, eye,
+                 lights, light_start, color, alpha):
+    """Shade one pixel of triangle ``t`` (draw ``d``, source vertices ``v0, v1, v2``) into ``color``."""
+    lam0, lam1, lam2 = source_weights(np.float64(vis_b1[y, x]), np.float64(vis_b2[y, x]), inv_w, weights, t)
+    if kind == FRAGMENT_UNLIT:  # the interpolated colour, as interpolate() rounds it
+        r = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 0)
+        g = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 1)
+        b = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 2)
+    else:  # FRAGMENT_LIT: world, normal, colour interpolated and rounded to float32, then lit
+        rr, gg, bb = light_one(np.int64(params[d, 3]),
+                               _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 0),
+                               _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 1),
+                               _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 2),
+                               _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 3),
+                               _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 4),
+                               _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 5),
+                               _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 6),
+                               _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 7),
+                               _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 8),
+                               (ambient[d, 0], ambient[d, 1], ambient[d, 2]), lights, light_start[d],
+                               light_start[d + 1], (eye[d, 0], eye[d, 1], eye[d, 2]), params[d, 1], params[d, 2])
+        r, g, b = np.float32(rr), np.float32(gg), np.float32(bb)
+    # RGBA8 little-endian in one store
+    color[y, x] = _unorm8(r) | (_unorm8(g) << 8) | (_unorm8(b) << 16) | (_unorm8(alpha) << 24)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _shade_run_unlit(y, xa, xb, t, v0, v1, v2, vis_b1, vis_b2, inv_w, weights, varyings, color, alpha):
+    """:func:`_shade_pixel` of ``FRAGMENT_UNLIT`` for pixels ``xa..xb - 1`` of row y, all of triangle ``t``.
+
+    The triangle's values are loaded once for the run; every pixel's
+    arithmetic is :func:`_shade_pixel`'s.
+    """
+    r0, g0, b0 = varyings[v0, 0], varyings[v0, 1], varyings[v0, 2]
+    r1, g1, b1 = varyings[v1, 0], varyings[v1, 1], varyings[v1, 2]
+    r2, g2, b2 = varyings[v2, 0], varyings[v2, 1], varyings[v2, 2]
+    a = _unorm8(alpha) << 24
+    for x in range(xa, xb):
+        lam0, lam1, lam2 = source_weights(np.float64(vis_b1[y, x]), np.float64(vis_b2[y, x]), inv_w, weights, t)
+        r = np.float32(lam0 * r0 + lam1 * r1 + lam2 * r2)
+        g = np.float32(lam0 * g0 + lam1 * g1 + lam2 * g2)
+        b = np.float32(lam0 * b0 + lam1 * b1 + lam2 * b2)
+        color[y, x] = _unorm8(r) | (_unorm8(g) << 8) | (_unorm8(b) << 16) | a
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _shade_run_lit(y, xa, xb, t, d, v0, v1, v2, vis_b1, vis_b2, inv_w, weights, varyings, params, ambient, eye,
+                   lights, light_start, color, alpha, S):
+    """:func:`_shade_pixel` of ``FRAGMENT_LIT`` for pixels ``xa..xb - 1`` of row y, all of triangle ``t``.
+
+    ``lighting.light_one`` taken apart into stages over the run, each a
+    short loop over its pixels (the scratch ``S`` (SCRATCH, W) float64 holds
+    what one stage hands the next): the interpolated world position, unit
+    normal, albedo (and view direction for Blinn-Phong); then each light's
+    contribution, light by light; then the clamp and the store. A pixel sees
+    the very operations, types and order of ``light_one`` (its sums run over
+    the lights in the same order), so the result is the same to the bit;
+    what changes is that consecutive pixels' long chains of divisions and
+    square roots overlap in the processor instead of waiting on each other.
+    """
+    model = np.int64(params[d, 3])
+    shininess, specular = params[d, 1], params[d, 2]
+    ex, ey, ez = eye[d, 0], eye[d, 1], eye[d, 2]
+    # stage 1: the varyings, rounded to float32 as interpolate() stores them; the normal made unit length in
+    # light_one's precision (its float32 components squared and summed in float32, as there)
+    for x in range(xa, xb):
+        lam0, lam1, lam2 = source_weights(np.float64(vis_b1[y, x]), np.float64(vis_b2[y, x]), inv_w, weights, t)
+        px = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 0)
+        py = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 1)
+        pz = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 2)
+        nx, ny, nz = _normalize3(_lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 3),
+                                 _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 4),
+                                 _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 5))
+        S[0, x], S[1, x], S[2, x] = px, py, pz  # float32 values, exact in float64
+        S[3, x], S[4, x], S[5, x] = nx, ny, nz
+        S[6, x] = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 6)
+        S[7, x] = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 7)
+        S[8, x] = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 8)
+        if model == BLINN:  # the view direction matters only to the highlight
+            S[9, x], S[10, x], S[11, x] = _normalize3(ex - px, ey - py, ez - pz)
+    # stage 2: the diffuse sums start at the ambient light, the specular ones at zero, and each light adds to
+    # them in turn, as in light_one
+    for x in range(xa, xb):
+        S[12, x], S[13, x], S[14, x] = ambient[d, 0], ambient[d, 1], ambient[d, 2]
+        S[15, x] = S[16, x] = S[17, x] = 0.0
+    for i in range(light_start[d], light_start[d + 1]):
+        for x in range(xa, xb):
+            lx, ly, lz, cr, cg, cb = _light_at(lights, i, S[0, x], S[1, x], S[2, x])
+            nx, ny, nz = S[3, x], S[4, x], S[5, x]
+            ndl = nx * lx + ny * ly + nz * lz
+            k = max(ndl, 0.0)
+            S[12, x] += cr * k
+            S[13, x] += cg * k
+            S[14, x] += cb * k
+            if model == BLINN and ndl > 0.0:
+                hx, hy, hz = _normalize3(lx + S[9, x], ly + S[10, x], lz + S[11, x])
+                s = specular * max(nx * hx + ny * hy + nz * hz, 0.0) ** shininess
+                S[15, x] += cr * s
+                S[16, x] += cg * s
+                S[17, x] += cb * s
+    # stage 3: light_one's clamp of albedo * diffuse + specular (the albedo in float32, as there), the store
+    a = _unorm8(alpha) << 24
+    for x in range(xa, xb):
+        r = np.float32(min(max(np.float32(S[6, x]) * S[12, x] + S[15, x], 0.0), 1.0))
+        g = np.float32(min(max(np.float32(S[7, x]) * S[13, x] + S[16, x], 0.0), 1.0))
+        b = np.float32(min(max(np.float32(S[8, x]) * S[14, x] + S[17, x], 0.0), 1.0))
+        color[y, x] = _unorm8(r) | (_unorm8(g) << 8) | (_unorm8(b) << 16) | a
+
+
 @nb.njit(cache=True, nogil=True, inline="always")
 def _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source, tri_draw, kind, tri_base, indices,
-                varyings, params, ambient, eye, lights, light_start, color):
-    """Shade the covered pixels of rows ``row_lo..row_hi`` whose draw is fused, writing ``color`` (H, W) uint32."""
+                varyings, params, ambient, eye, lights, light_start, color, S):
+    """Shade the covered pixels of rows ``row_lo..row_hi`` whose draw is fused, writing ``color`` (H, W) uint32.
+
+    A row's pixels come in runs of one triangle; a run is shaded with the
+    triangle's values loaded once (``_shade_run_*``), a short run pixel by
+    pixel. ``S`` is the band's scratch, (SCRATCH, W) float64.
+    """
     width = vis_tri.shape[1]
-    last = -1  # the triangle whose draw, vertices and alpha are loaded (pixels come in runs of one triangle)
-    d = k = v0 = v1 = v2 = 0
-    alpha = np.float32(0.0)
     for y in range(row_lo, row_hi + 1):
-        for x in range(width):
+        x = 0
+        while x < width:
             t = vis_tri[y, x]
             if t < 0:
+                x += 1
                 continue
-            if t != last:
-                last = t
-                d = tri_draw[t]
-                k = kind[d]
+            end = x + 1
+            while end < width and vis_tri[y, end] == t:
+                end += 1
+            d = tri_draw[t]
+            k = kind[d]
+            if k != NOT_FUSED:
                 src = tri_base[d] + source[t]
                 v0, v1, v2 = indices[src, 0], indices[src, 1], indices[src, 2]
                 alpha = np.float32(params[d, 0])
-            if k == NOT_FUSED:
-                continue
-            lam0, lam1, lam2 = source_weights(np.float64(vis_b1[y, x]), np.float64(vis_b2[y, x]), inv_w, weights, t)
-            if k == FRAGMENT_UNLIT:  # the interpolated colour, as interpolate() rounds it
-                r = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 0)
-                g = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 1)
-                b = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 2)
-            else:  # FRAGMENT_LIT: world, normal, colour interpolated and rounded to float32, then lit
-                rr, gg, bb = light_one(np.int64(params[d, 3]),
-                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 0),
-                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 1),
-                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 2),
-                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 3),
-                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 4),
-                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 5),
-                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 6),
-                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 7),
-                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 8),
-                                       (ambient[d, 0], ambient[d, 1], ambient[d, 2]), lights, light_start[d],
-                                       light_start[d + 1], (eye[d, 0], eye[d, 1], eye[d, 2]), params[d, 1],
-                                       params[d, 2])
-                r, g, b = np.float32(rr), np.float32(gg), np.float32(bb)
-            # RGBA8 little-endian in one store
-            color[y, x] = _unorm8(r) | (_unorm8(g) << 8) | (_unorm8(b) << 16) | (_unorm8(alpha) << 24)
+                if k == FRAGMENT_UNLIT:
+                    _shade_run_unlit(y, x, end, t, v0, v1, v2, vis_b1, vis_b2, inv_w, weights, varyings, color, alpha)
+                elif end - x >= MIN_RUN:
+                    _shade_run_lit(y, x, end, t, d, v0, v1, v2, vis_b1, vis_b2, inv_w, weights, varyings, params,
+                                   ambient, eye, lights, light_start, color, alpha, S)
+                else:
+                    for xx in range(x, end):
+                        _shade_pixel(k, y, xx, t, d, v0, v1, v2, vis_b1, vis_b2, inv_w, weights, varyings, params,
+                                     ambient, eye, lights, light_start, color, alpha)
+            x = end
 
 
 @nb.njit(parallel=True, cache=True, nogil=True)
@@ -234,7 +349,7 @@ def _fused_kernel(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_tr
             _fill_band(X, Y, Z, area2, x0, x1, y0, y1, row_lo, row_hi, band_tris[band_start[band]:band_start[band + 1]],
                        tie_left_pos, tie_horiz_pos, vis_tri, vis_depth, vis_b1, vis_b2)
         _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source, tri_draw, kind, tri_base, indices,
-                    varyings, params, ambient, eye, lights, light_start, color)
+                    varyings, params, ambient, eye, lights, light_start, color, np.empty((SCRATCH, vis_tri.shape[1])))
 
 
 _EMPTY = np.zeros(0, np.int64)
