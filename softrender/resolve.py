@@ -27,6 +27,7 @@ from dataclasses import replace
 from softrender import budget
 from softrender.algorithms import variants
 from softrender.errors import SceneError
+from softrender.scene.collada_scene import read_scene as read_collada_scene
 from softrender.scene.geometry import object_meshes
 from softrender.scene.model import TEXTURE_FILTERS, TEXTURE_KEYS, TEXTURE_WRAPS, Object, Scene, TextureSpec
 from softrender.scene.shapes import SHAPES, make_shape
@@ -150,8 +151,20 @@ def parse_scene(data: dict, file: str | None = None, expand_parts: bool = True) 
 
 
 def load_scene(path: str | os.PathLike) -> Scene:
-    """Read a scene file (TOML, see ``scenes/README.md``) and resolve it: the scene, ready to render."""
+    """Read a scene file and resolve it: the scene, ready to render.
+
+    A path ending in ``.dae`` is a Collada scene (``softrender.scene.collada_scene.read_scene``: one that
+    ``softrender export`` wrote, or another tool's, its cameras and lights mapped); anything else is TOML
+    (see ``scenes/README.md``).
+    """
+    if is_collada(path):
+        return resolve_scene(read_collada_scene(path))
     return parse_scene(toml_of_file(path), str(path))
+
+
+def is_collada(path: str | os.PathLike) -> bool:
+    """Whether ``path`` names a Collada scene (its extension is ``.dae``, in any case)."""
+    return str(path).lower().endswith(".dae")
 
 
 def loads_scene(text: str, file: str | None = None) -> Scene:
