@@ -2,7 +2,7 @@
 
 ::
 
-    softrender render SCENE [-o OUT.png] [--backend soft|gl] [--size WxH]
+    softrender render SCENE [-o OUT.png] [--backend soft|gl] [--size WxH]     (SCENE: a .toml or .dae file, or a name)
     softrender compare SCENE [--out DIR] [--size WxH]
     softrender bench [--scenes cube,torus,helix,bunny] [--size 800x600,1920x1080] [--seconds S] [--rounds N] [--json]
     softrender warmup
@@ -436,7 +436,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--cell", type=_size, default=(96, 72), help="WIDTHxHEIGHT of each cell")
     g.set_defaults(func=cmd_blendgrid)
 
-    e = sub.add_parser("export", help="export the scene's geometry to Collada or glTF")
+    e = sub.add_parser("export", help="export the scene to Collada (all of it: camera, lights, materials, render "
+                                       "state) or glTF (its geometry)")
     e.add_argument("scene")
     e.add_argument("out", help="OUT.dae, OUT.gltf or OUT.glb")
     e.set_defaults(func=cmd_export)

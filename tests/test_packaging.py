@@ -25,7 +25,7 @@ DATA = ("shaders_glsl", "scenes")                            # the packages of d
 # a distribution's module where the two names differ
 MODULE_OF = {"pillow": "PIL", "pycollada": "collada", "imgui-bundle": "imgui_bundle"}
 # declared and not imported, each for the reason its comment in pyproject.toml gives
-NOT_IMPORTED = {"dependencies": {"lxml"}, "test": {"setuptools", "ruff"}}
+NOT_IMPORTED = {"dependencies": set(), "test": {"setuptools", "ruff"}}
 
 
 def _dist(requirement: str) -> str:

@@ -363,14 +363,19 @@ class Session:
         return self.reload()
 
     def save(self, path: str | None = None) -> bool:
-        """Write the scene to TOML (default: its own file)."""
+        """Write the scene to its file (default: its own): Collada for a ``.dae`` path, else TOML."""
         path = str(Path(path).expanduser()) if path else self.path
         if not path:
             self.report("error", "save: no file name given")
             return False
         try:
             scene = scene_for_file(self.scene, path)  # mesh paths stay valid from the new folder
-            softrender.save_scene(scene, path)
+            if path.lower().endswith(".dae"):  # a Collada scene stays one (TOML text would not read back)
+                from softrender.scene.collada_scene import write_scene
+
+                write_scene(scene, path)
+            else:
+                softrender.save_scene(scene, path)
         except (OSError, TypeError, ValueError) as e:
             self.report("error", f"save to {path} failed: {e}")
             return False

@@ -113,11 +113,25 @@ def write_scene(scene: Scene, path) -> int:
         A mesh that cannot be read, a string XML cannot hold, or a file that cannot be written (the target
         is then left as it was).
     """
+    path = Path(path)
+    try:
+        data, n_meshes = _collada_bytes(scene, Path(os.path.abspath(path)).parent)
+    except SceneError as e:  # a value that cannot be written: name the file it was for
+        raise SceneError(e.message, e.file or str(path), e.key) from None
+    try:
+        atomic_write_bytes(path, data)
+    except OSError as e:
+        raise SceneError(f"cannot be written ({e.strerror or e})", str(path)) from None
+    return n_meshes
+
+
+def _collada_bytes(scene: Scene, folder: Path) -> tuple[bytes, int]:
+    """The Collada document of ``scene``, to be written in ``folder`` (see the module docstring), and the
+    number of meshes it embeds."""
     from lxml import etree
 
-    path = Path(path)
     doc = tomllib.loads(toml_io.dumps_scene(scene))  # the scene's tables, every value written out
-    _rebase_paths(doc.get("objects", []), scene.base_dir, Path(os.path.abspath(path)).parent)
+    _rebase_paths(doc.get("objects", []), scene.base_dir, folder)
 
     root = etree.Element(f"{{{_NS}}}COLLADA", nsmap={None: _NS}, version="1.4.1")
     asset = _sub(root, "asset")
@@ -177,20 +191,15 @@ def write_scene(scene: Scene, path) -> int:
     for library in (lights, effects, materials, geometries):
         if len(library) == 0:  # Collada wants at least one entry in a library
             root.remove(library)
-    data = etree.tostring(root, xml_declaration=True, encoding="utf-8", pretty_print=True)
-    try:
-        atomic_write_bytes(path, data)
-    except OSError as e:
-        raise SceneError(f"cannot be written ({e.strerror or e})", str(path)) from None
-    return n_meshes
+    return etree.tostring(root, xml_declaration=True, encoding="utf-8", pretty_print=True), n_meshes
 
 
 def _sub(parent, tag: str, text: str | None = None, **attrs):
     from lxml import etree
 
-    element = etree.SubElement(parent, f"{{{_NS}}}{tag}", {k: str(v) for k, v in attrs.items()})
+    element = etree.SubElement(parent, f"{{{_NS}}}{tag}", {k: _xml_text(str(v)) for k, v in attrs.items()})
     if text is not None:
-        element.text = text
+        element.text = _xml_text(text)
     return element
 
 
@@ -213,7 +222,7 @@ def _technique(parent, values: dict) -> None:
 
 
 def _encode(parent, name: str | None, value) -> None:
-    attrs = {} if name is None else {"name": _xml_text(name)}
+    attrs = {} if name is None else {"name": name}
     if isinstance(value, dict):
         table = _sub(parent, "table", **attrs)
         for k, v in value.items():
@@ -233,7 +242,7 @@ def _encode(parent, name: str | None, value) -> None:
     elif isinstance(value, float):
         _sub(parent, "param", repr(value), **attrs, type="float")
     elif isinstance(value, str):
-        _sub(parent, "param", _xml_text(value), **attrs, type="string")
+        _sub(parent, "param", value, **attrs, type="string")
     else:  # a TOML document holds nothing else (dates are no scene value)
         raise SceneError(f"cannot be written to Collada: {name!r} is a {type(value).__name__}")
 
@@ -373,7 +382,10 @@ def read_scene(path) -> Scene:
         data = read_bytes(path)
     except OSError as e:
         raise SceneError(f"cannot be read ({e.strerror or e})", file) from None
-    root = parse_collada(data, file)
+    try:
+        root = parse_collada(data)
+    except SceneError as e:
+        raise SceneError(f"cannot be read as a Collada scene: {e.message}", file) from None
     top = _own_technique(root)
     doc = _softrender_doc(root, top, file) if top is not None else _foreign_doc(root, data, file)
     return toml_io.read_scene(doc, file)

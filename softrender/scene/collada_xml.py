@@ -9,7 +9,8 @@ another file into the document (XXE). A Collada file needs neither, so :func:`pa
 - refuses a document whose internal DTD declares any entity, so that no later parser (pycollada's, which
   turns ``huge_tree`` on) ever sees one.
 
-Every failure is one :class:`~softrender.errors.SceneError` naming the file.
+Every failure is one :class:`~softrender.errors.SceneError` whose message is a phrase the caller puts after
+the file's name (``cannot be read: ...``).
 """
 
 from __future__ import annotations
@@ -25,13 +26,13 @@ def local(tag) -> str:
     return tag.rpartition("}")[2] if isinstance(tag, str) else ""
 
 
-def parse_collada(data: bytes, file: str):
+def parse_collada(data: bytes):
     """The root ``<COLLADA>`` element of ``data``, parsed safely (see the module docstring).
 
     Raises
     ------
     SceneError
-        Not well-formed XML, an entity declaration, or a root that is not ``<COLLADA>``; ``file`` is named.
+        Not well-formed XML, an entity declaration, or a root that is not ``<COLLADA>`` (no file named).
     """
     from lxml import etree
 
@@ -40,12 +41,11 @@ def parse_collada(data: bytes, file: str):
     try:
         root = etree.fromstring(data, parser)
     except etree.XMLSyntaxError as e:
-        raise SceneError(f"is not a Collada file: not well-formed XML ({e.msg})", file) from None
+        raise SceneError(f"it is not well-formed XML ({e.msg})") from None
     dtd = root.getroottree().docinfo.internalDTD
     if dtd is not None and any(True for _ in dtd.iterentities()):
-        raise SceneError("declares XML entities, which a Collada file does not need (refused: an entity can "
-                         "expand without bound or read other files)", file)
+        raise SceneError("it declares XML entities, which a Collada file does not need (refused: an entity "
+                         "can expand without bound or read other files)")
     if local(root.tag) != "COLLADA" or (etree.QName(root).namespace not in (None, *NAMESPACES)):
-        raise SceneError(f"is not a Collada file: its root element is <{local(root.tag) or root.tag}>, "
-                         f"not <COLLADA>", file)
+        raise SceneError(f"its root element is <{local(root.tag) or root.tag}>, not <COLLADA>")
     return root

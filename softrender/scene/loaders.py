@@ -51,6 +51,8 @@ Quirks of trimesh this module works around
 * ``process=False`` does not reach the meshes of a COLLADA file (they get
   merged, losing the file's normals), so COLLADA is parsed to keyword arguments
   with ``trimesh.exchange.dae.load_collada`` and ``process=False`` set on each.
+* COLLADA is XML, which pycollada parses with ``huge_tree`` on and entities expanded: the file is first
+  parsed safely (``softrender.scene.collada_xml``), and one that declares an entity is refused.
 * Broken files raise anything (IndexError, KeyError, ValueError, even
   ModuleNotFoundError for binary junk in an OBJ); empty or broken STL files
   load as an empty scene instead of failing.
@@ -59,6 +61,7 @@ Quirks of trimesh this module works around
 from __future__ import annotations
 
 import base64
+import io
 import json
 import os
 import struct
@@ -69,6 +72,7 @@ from pathlib import Path
 import numpy as np
 
 from softrender.errors import SceneError
+from softrender.scene.collada_xml import parse_collada
 from softrender.scene.files import file_problem, read_bytes
 from softrender.scene.images import texture_from_image
 from softrender.scene.mesh import Mesh, make_mesh
@@ -184,8 +188,12 @@ def _trimesh_scene(abspath: str):
         # the file into keyword arguments first and set it on every mesh
         from trimesh.exchange.dae import load_collada
 
-        with open(abspath, "rb") as stream:
-            kwargs = load_collada(stream, resolver=_regular_files_resolver(abspath))
+        data = read_bytes(abspath)
+        try:  # safely first: pycollada's own parser allows huge trees and expands entities
+            parse_collada(data)
+        except SceneError as e:
+            raise _FileProblem(f"cannot be read: {e.message}") from None
+        kwargs = load_collada(io.BytesIO(data), resolver=_regular_files_resolver(abspath))
         for mesh_kwargs in kwargs["geometry"].values():
             mesh_kwargs["process"] = False
         return load_scene(kwargs)
