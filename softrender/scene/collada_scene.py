@@ -81,7 +81,7 @@ from softrender.scene import toml_io
 from softrender.scene.collada_xml import NAMESPACES, local, parse_collada
 from softrender.scene.files import file_problem, read_bytes
 from softrender.scene.framing import frame_bounds
-from softrender.scene.geometry import object_meshes
+from softrender.scene.geometry import mesh_path, object_meshes
 from softrender.scene.loaders import load_mesh_file
 from softrender.scene.model import RenderState, Scene
 from softrender.transform import look_at, model_matrix
@@ -110,10 +110,16 @@ def write_scene(scene: Scene, path) -> int:
     Raises
     ------
     SceneError
-        A mesh that cannot be read, a string XML cannot hold, or a file that cannot be written (the target
-        is then left as it was).
+        A mesh that cannot be read, a string XML cannot hold, a target the scene's meshes are read from (a
+        .dae of another tool, opened as a scene), or a file that cannot be written. The target is then left
+        as it was.
     """
     path = Path(path)
+    for i, obj in enumerate(scene.objects):
+        # another tool's .dae read as a scene draws its meshes from itself: writing over it would lose them
+        if obj.mesh is not None and _same_file(mesh_path(scene, obj), path):
+            raise SceneError(f"the scene's meshes come from this file (objects[{i}].mesh); write the scene to "
+                             f"another file", str(path))
     try:
         data, n_meshes = _collada_bytes(scene, Path(os.path.abspath(path)).parent)
     except SceneError as e:  # a value that cannot be written: name the file it was for
@@ -123,6 +129,13 @@ def write_scene(scene: Scene, path) -> int:
     except OSError as e:
         raise SceneError(f"cannot be written ({e.strerror or e})", str(path)) from None
     return n_meshes
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:  # one of them does not exist (yet)
+        return os.path.abspath(a) == os.path.abspath(b)
 
 
 def _collada_bytes(scene: Scene, folder: Path) -> tuple[bytes, int]:

@@ -586,3 +586,28 @@ def test_compare_a_dae(tmp_path, gl_context, capsys):
     assert cli.main(["export", "default", str(out)]) == 0
     assert cli.main(["compare", str(out), "--out", str(tmp_path / "cmp"), "--size", "160x120"]) == 0
     assert "d.dae" in capsys.readouterr().out
+
+
+def test_a_scene_read_from_another_tools_file_is_not_written_over_it(tmp_path):
+    path = tmp_path / "blender.dae"
+    path.write_text(blender_file())
+    scene = softrender.load_scene(path)
+    with pytest.raises(SceneError, match="meshes come from this file"):
+        export_scene(scene, path)
+    assert path.read_text() == blender_file()
+    export_scene(scene, tmp_path / "copy.dae")  # elsewhere it is a scene whose objects name blender.dae
+    again = softrender.load_scene(tmp_path / "copy.dae")
+    assert [o.mesh for o in again.objects] == ["blender.dae", "blender.dae"]
+    assert render(again.with_size(32, 18)).tobytes() == render(scene.with_size(32, 18)).tobytes()
+
+
+def test_large_documents_parse_beyond_the_xml_limits_only_without_entities():
+    from softrender.scene.collada_xml import parse_collada
+
+    body = b'<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema"><a>' + b"1.0 " * 2_600_000 + b"</a></COLLADA>"
+    assert len(body) > 10_000_000  # one text node over libxml2's 10 MB: a mesh of about a million vertices
+    assert len(parse_collada(body)[0].text) == 4 * 2_600_000
+    with pytest.raises(SceneError, match="too large"):
+        parse_collada(b'<!DOCTYPE COLLADA [<!ENTITY n "x">]>' + body)
+    with pytest.raises(SceneError, match="too large"):
+        parse_collada(body.decode().encode("utf-16"))
