@@ -366,3 +366,32 @@ time.sleep(60)
     p.send_signal(signal.SIGTERM)
     p.communicate(timeout=60)
     assert p.returncode == 143 and list(tmp_path.iterdir()) == []
+
+
+def test_junk_gltf_names_the_users_file(tmp_path, capsys):
+    """A .gltf that is not JSON made trimesh look for a file it invented and report "FileNotFoundError:
+    model.gltf"; the error is the file's own."""
+    (tmp_path / "junk.gltf").write_bytes(bytes(range(256)) * 4)
+    rc, lines = run_cli(["render", scene(tmp_path, BASE + "[[objects]]\nmesh = 'junk.gltf'\n"), "-o",
+                         tmp_path / "o.png"], capsys)
+    assert_one_line_error(rc, lines, "junk.gltf' cannot be read: it is not a glTF file")
+    assert "model.gltf" not in lines[0]
+
+
+def test_export_error_names_the_users_path_not_the_temporary_file(tmp_path, monkeypatch):
+    """A failed rename's OSError names both the temporary file and the target; the error names the target only."""
+    import errno
+
+    from softrender.errors import SceneError
+    from softrender.scene import export
+    from softrender.scene.shapes import make_shape
+
+    def failing_replace(src, dst):
+        raise OSError(errno.ENOSPC, "No space left on device", src, None, dst)
+
+    monkeypatch.setattr(export.os, "replace", failing_replace)
+    with pytest.raises(SceneError) as e:
+        export.export_meshes([(make_shape("cube", {}), np.eye(4), (1, 1, 1, 1), "cube")], tmp_path / "out.glb")
+    assert "out.glb" in str(e.value) and "No space left" in str(e.value)
+    assert ".tmp" not in str(e.value), e.value
+    assert list(tmp_path.iterdir()) == []

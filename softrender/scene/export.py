@@ -115,7 +115,8 @@ def _write_atomically(path: Path, data: bytes) -> None:
     except BaseException as exc:
         os.unlink(tmp)
         if isinstance(exc, OSError):
-            raise SceneError(f"export file {str(path)!r} cannot be written: {exc}") from None
+            # the reason only: the OSError's own text names the temporary file, which is not the user's
+            raise SceneError(f"export file {str(path)!r} cannot be written: {exc.strerror or exc}") from None
         raise
 
 

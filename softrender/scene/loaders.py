@@ -189,6 +189,12 @@ def _trimesh_scene(abspath: str):
         for mesh_kwargs in kwargs["geometry"].values():
             mesh_kwargs["process"] = False
         return load_scene(kwargs)
+    if abspath.lower().endswith(".gltf"):
+        # a .gltf that is not JSON would make trimesh look for a file it invents ("model.gltf") and report that
+        try:
+            json.loads(read_bytes(abspath))
+        except (UnicodeDecodeError, ValueError) as exc:
+            raise _FileProblem(f"cannot be read: it is not a glTF file (not JSON text: {exc})") from None
     return load_scene(abspath, process=False, resolver=_regular_files_resolver(abspath))
 
 

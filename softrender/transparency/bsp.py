@@ -390,8 +390,9 @@ def build(mesh: Mesh, progress: bool = True, seed: int = 0) -> BSPTree:
         now = time.perf_counter()
         if progress and not tty and worker.is_alive() and now > next_line:
             next_line = now + PROGRESS_EVERY
-            sys.stderr.write(f"building the BSP tree of {mesh.name}: {int(counter[0])} of {total} triangles placed "
-                             f"({now - start:.0f} s)\n")
+            # the count passes the mesh's own once triangles are split: each piece is placed
+            sys.stderr.write(f"building the BSP tree of {mesh.name}: {int(counter[0])} triangles placed (the mesh "
+                             f"has {total}, split pieces count too; {now - start:.0f} s)\n")
             sys.stderr.flush()
         if tty and worker.is_alive() and time.perf_counter() - start > PROGRESS_AFTER:
             shown = True

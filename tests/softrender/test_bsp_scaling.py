@@ -4,6 +4,7 @@ per node), the tree stays a valid BSP tree, and a build without a terminal repor
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from softrender.scene.shapes import make_shape
 from softrender.transparency import bsp
@@ -57,3 +58,19 @@ def test_progress_lines_without_a_terminal(capsys, monkeypatch):
     bsp.build(make_shape("sphere", {"segments": 512, "rings": 256}), progress=True)
     err = capsys.readouterr().err
     assert "building the BSP tree of" in err and "triangles placed" in err, err
+
+
+@pytest.mark.slow
+def test_a_million_triangle_sphere_builds_in_under_25_cpu_seconds():
+    """Issue 15: the 1M-triangle sphere builds in under 30 s. Timed in CPU seconds of this process (the build's
+    thread included), not wall-clock, which the shared machine's load stretches; the build was 5.3 s of CPU."""
+    import time
+
+    bsp.build(make_shape("sphere", {"segments": 8, "rings": 4}), progress=False)  # loads the builder
+    mesh = make_shape("sphere", {"segments": 1024, "rings": 512})
+    assert len(mesh.indices) > 1_000_000
+    start = time.process_time()
+    tree = bsp.build(mesh, progress=False)
+    seconds = time.process_time() - start
+    assert seconds < 25, seconds
+    assert len(tree.back_to_front(np.array([0.0, -5.0, 0.5]))) >= len(mesh.indices)
