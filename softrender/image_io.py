@@ -29,6 +29,15 @@ def _umask() -> int:
     return mask
 
 
+def umask_mode(mode: int = 0o666) -> int:
+    """``mode`` less the umask: what ``open`` (``0o666``) or ``mkdir`` (``0o777``) would give a new file or folder.
+
+    ``mkstemp`` and ``mkdtemp`` make theirs private (0600, 0700); what they make becomes an output through a
+    rename, so it gets this mode first.
+    """
+    return mode & ~_umask()
+
+
 def remove_pending() -> None:
     """Delete every temporary file (or folder) still being written (a signal handler's cleanup; safe any time)."""
     import shutil
@@ -76,7 +85,7 @@ def atomic_write_bytes(path, data: bytes) -> None:
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
-        os.chmod(tmp, 0o666 & ~_umask())
+        os.chmod(tmp, umask_mode(0o666))
         os.replace(tmp, path)
     except BaseException as e:
         try:

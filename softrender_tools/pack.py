@@ -71,7 +71,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from softrender.errors import SceneError
-from softrender.image_io import forget_temporary, register_temporary
+from softrender.image_io import forget_temporary, register_temporary, umask_mode
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 TASKS_FILE = REPO_ROOT / "tasks.toml"
@@ -321,6 +321,7 @@ def build_handout(task: int, choices, out, root: Path = REPO_ROOT, student: str 
         if problems:
             raise PackError("left-out algorithms are still named in the handout: " + "; ".join(problems[:8]))
         stamp_files(staging)
+        os.chmod(staging, umask_mode(0o777))  # mkdtemp's folder is private (0700); the handout is a plain folder
         if out.exists():
             out.rmdir()
         staging.rename(out)

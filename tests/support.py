@@ -26,6 +26,17 @@ def dump_images(name: str, soft, gl_image, scene) -> Path:
     return out
 
 
+def wrong_modes(folder: Path) -> list[str]:
+    """The folders not 0755 and the files not 0644 (or 0755, executable) in ``folder``, itself included, as
+    made under umask 022: what ``mkdir`` and ``open`` give, not ``mkdtemp``'s 0700 or ``mkstemp``'s 0600."""
+    wrong = []
+    for p in [folder, *folder.rglob("*")]:
+        mode = p.stat().st_mode & 0o777
+        if mode not in ((0o755,) if p.is_dir() else (0o644, 0o755)):
+            wrong.append(f"{p.relative_to(folder.parent)}: {mode:o}")
+    return wrong
+
+
 def assert_matches_gl(scene, name: str, soft=None):
     """Render ``scene`` both ways and assert the comparison passes its tolerance; returns the Comparison."""
     import glref

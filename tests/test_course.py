@@ -38,8 +38,9 @@ IDS = [f"s{i:02d}" for i in range(1, 13)]
 
 
 def cli(*args, env=None):
+    # under umask 022, whatever the caller's: the modes of what is written are tested against it
     return subprocess.run([sys.executable, "-m", "softrender_tools.cli", *args], capture_output=True, text=True,
-                          cwd=ROOT, env={**os.environ, **(env or {})})
+                          cwd=ROOT, env={**os.environ, **(env or {})}, umask=0o022)
 
 
 def write_roster(path: Path, ids) -> Path:
@@ -84,6 +85,12 @@ def test_assignment_is_deterministic_balanced_and_stable():
         assert max(counts.values()) - min(counts.values()) <= 1, counts
     other = next(n for n in variants.names("line") if n != first["s01"]["line"])
     assert roster.assign(students, "salt", first, {"s01": {"line": other}})["s01"]["line"] == other
+
+
+def test_the_course_folder_s_modes_follow_the_umask(klass):
+    from support import wrong_modes
+
+    assert wrong_modes(klass) == []
 
 
 def test_the_class_gets_balanced_handouts_and_a_manifest(klass):

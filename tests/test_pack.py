@@ -26,8 +26,9 @@ OTHER_TESTS = ["tests/softrender/test_transform.py", "tests/softrender/test_proj
                "tests/softrender/test_clippers.py::test_every_case_by_hand"]
 
 
-def cli(*args, cwd=ROOT):
-    return subprocess.run([sys.executable, "-m", "softrender_tools.cli", *args], capture_output=True, text=True, cwd=cwd)
+def cli(*args, cwd=ROOT, umask=-1):
+    return subprocess.run([sys.executable, "-m", "softrender_tools.cli", *args], capture_output=True, text=True, cwd=cwd,
+                          umask=umask)
 
 
 def cli_here(capsys, *args) -> tuple[int, str]:
@@ -45,9 +46,15 @@ def env_for(folder: Path) -> dict:
 @pytest.fixture(scope="module")
 def handout(tmp_path_factory):
     out = tmp_path_factory.mktemp("pack") / "handout"
-    r = cli("pack", "--task", "1", "--variant", f"line={LINE}", "-o", str(out))
+    r = cli("pack", "--task", "1", "--variant", f"line={LINE}", "-o", str(out), umask=0o022)
     assert r.returncode == 0, r.stderr
     return out
+
+
+def test_the_handout_s_modes_follow_the_umask(handout):
+    from support import wrong_modes
+
+    assert wrong_modes(handout) == []
 
 
 def test_the_task_s_code_is_a_stub_and_later_tasks_ship_compiled(handout):

@@ -395,3 +395,20 @@ def test_export_error_names_the_users_path_not_the_temporary_file(tmp_path, monk
     assert "out.glb" in str(e.value) and "No space left" in str(e.value)
     assert ".tmp" not in str(e.value), e.value
     assert list(tmp_path.iterdir()) == []
+
+
+def test_every_output_follows_the_umask(tmp_path, capsys):
+    """render, compare (its three PNGs) and export under umask 022: 0644 each (not mkstemp's 0600). (blendgrid and
+    the viewer's screenshots write through the same ``save_png``.)"""
+    s = scene(tmp_path, BASE + CUBE)
+    old = os.umask(0o022)
+    try:
+        for args in (["render", s, "-o", tmp_path / "r.png"], ["compare", s, "--out", tmp_path / "cmp"],
+                     ["export", s, tmp_path / "e.glb"]):
+            rc, lines = run_cli(args, capsys)
+            assert rc in (0, 1), (args, lines)  # compare may fail its tolerance: its images are written all the same
+    finally:
+        os.umask(old)
+    outputs = [tmp_path / "r.png", tmp_path / "e.glb", *sorted((tmp_path / "cmp").iterdir())]
+    assert {p.name for p in outputs} >= {"r.png", "e.glb", "soft.png", "gl.png", "diff.png"}
+    assert {p.name: stat.S_IMODE(p.stat().st_mode) for p in outputs} == {p.name: 0o644 for p in outputs}

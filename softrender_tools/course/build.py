@@ -8,11 +8,13 @@ into place only when all of them are built.
 from __future__ import annotations
 
 import hashlib
+import os
 import secrets
 import shutil
 import tempfile
 from pathlib import Path
 
+from softrender.image_io import umask_mode
 from softrender_tools import pack
 from softrender_tools.course.roster import (
     ASSIGNMENTS_FILE,
@@ -59,6 +61,7 @@ def init_course(folder, roster, salt: str | None = None) -> dict:
         shutil.copyfile(roster, staging / ROSTER_FILE)
         (staging / ASSIGNMENTS_FILE).write_text(assignments_csv(assigned))
         (staging / MANIFEST_FILE).write_text(manifest_csv([]))
+        os.chmod(staging, umask_mode(0o777))  # mkdtemp's folder is private (0700); the course is a plain folder
         if folder.exists():
             folder.rmdir()
         staging.rename(folder)
