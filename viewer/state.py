@@ -24,6 +24,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import os
+import stat
 import time
 from collections import deque
 from dataclasses import dataclass, replace
@@ -299,13 +300,20 @@ class Session:
     # -- files -------------------------------------------------------------
 
     def _file_stamp(self):
+        """What is watched: the file the path resolves to (symlinks followed) and its kind, time and size.
+
+        A symlink pointed elsewhere is a change even when the new target has the old one's time and size;
+        the reload then reads through the scene reader, which takes regular files only (a FIFO or a device
+        behind the link is an error on the status line, never a read that blocks).
+        """
         if not self.path:
             return None
         try:
-            st = os.stat(self.path)
-        except OSError:
+            st = os.stat(self.path)  # follows the symlinks
+            resolved = os.path.realpath(self.path)
+        except (OSError, ValueError):
             return None
-        return (st.st_mtime_ns, st.st_size)
+        return (resolved, st.st_dev, st.st_ino, stat.S_IFMT(st.st_mode), st.st_mtime_ns, st.st_size)
 
     def open(self, path: str) -> bool:
         """Load ``path``; on failure report it and keep the current scene."""

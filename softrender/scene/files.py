@@ -10,6 +10,7 @@ system call, with the same kind of message.
 
 from __future__ import annotations
 
+import errno
 import os
 import stat as st
 
@@ -55,10 +56,36 @@ def file_problem(path, limit: int = MAX_FILE_BYTES) -> tuple[str | None, os.stat
     return None, info
 
 
+class NotARegularFile(OSError):
+    """An input that is no regular file of a bounded size; ``strerror`` is a phrase to follow the path."""
+
+
 def read_bytes(path, limit: int = MAX_FILE_BYTES) -> bytes:
     """The bytes of a regular input file; ``OSError`` (with ``filename``) for anything else."""
     problem, _ = file_problem(path, limit)
     if problem:
-        raise OSError(0, problem, os.fspath(path))
-    with open(path, "rb") as f:
+        raise NotARegularFile(0, problem, os.fspath(path))
+    return read_regular(path, limit)
+
+
+def read_regular(path, limit: int = MAX_FILE_BYTES) -> bytes:
+    """The bytes of ``path`` if what it opens is a regular file of at most ``limit`` bytes.
+
+    The check is on the open file, not on the name (which may be swapped for a FIFO between a check and the
+    open: an editor saving, a symlink changed while the viewer reloads), and the open does not block
+    (``O_NONBLOCK``: opening a FIFO for reading would wait for a writer). A missing file is the usual
+    ``FileNotFoundError``, a directory ``IsADirectoryError``, anything else not regular
+    :class:`NotARegularFile`.
+    """
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    with open(fd, "rb") as f:
+        info = os.fstat(fd)
+        kind = special_kind(info.st_mode)
+        if kind == "a directory":
+            raise IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR), os.fspath(path))
+        if kind is not None:
+            raise NotARegularFile(0, f"is not a regular file ({kind})", os.fspath(path))
+        if info.st_size > limit:
+            raise NotARegularFile(0, f"is {info.st_size / 1e9:.1f} GB, more than the {limit / 1e9:.1f} GB an "
+                                     "input file may have", os.fspath(path))
         return f.read(limit + 1)

@@ -184,3 +184,76 @@ def test_scene_for_another_folder_keeps_file_paths_valid(tmp_path):
         scene.objects[0].textures = {"base": tex}
         out = scene_for_file(scene, tmp_path / "b" / "copy.toml")
         assert out.objects[0].textures["base"].path == "../a/tex/t.png"
+
+
+def _without_blocking(call, fifo):
+    """``call()`` on a thread; fails (after unblocking it: a reader of a FIFO waits for a writer) if it is still
+    running after 20 s."""
+    import threading
+
+    result = []
+    worker = threading.Thread(target=lambda: result.append(call()), daemon=True)
+    worker.start()
+    worker.join(20)
+    if worker.is_alive():
+        os.close(os.open(fifo, os.O_WRONLY | os.O_NONBLOCK))
+        worker.join(5)
+        raise AssertionError(f"blocked reading the FIFO {fifo}")
+    return result[0]
+
+
+def test_a_symlink_swapped_to_a_fifo_is_an_error_not_a_hang(small_scene, tmp_path):
+    link = tmp_path / "link.toml"
+    link.symlink_to(small_scene)
+    s = Session.open_initial(str(link))
+    good = s.snapshot()
+    os.mkfifo(tmp_path / "pipe.toml")
+    link.unlink()
+    link.symlink_to(tmp_path / "pipe.toml")
+    assert _without_blocking(lambda: s.poll_file(now=1e9), tmp_path / "pipe.toml") is False
+    assert s.scene == good
+    assert s.error is not None and str(link) in s.error and "FIFO" in s.error, s.error
+    # pointed back at a regular scene: loaded again
+    other = tmp_path / "other.toml"
+    other.write_text(small_scene.read_text().replace("0.85, 0.55, 0.3", "0.1, 0.2, 0.3"))
+    link.unlink()
+    link.symlink_to(other)
+    assert s.poll_file(now=2e9) is True
+    assert s.scene.objects[0].color == (0.1, 0.2, 0.3) and s.error is None
+
+
+def test_a_symlink_pointed_at_a_file_of_the_same_time_and_size_reloads(small_scene, tmp_path):
+    """The watch is on the file the path resolves to, not on the time and size seen through the name."""
+    a, b = tmp_path / "a.toml", tmp_path / "b.toml"
+    a.write_text(small_scene.read_text())
+    b.write_text(small_scene.read_text().replace("0.85, 0.55, 0.3", "0.15, 0.25, 0.3"))  # same length
+    assert a.stat().st_size == b.stat().st_size
+    st = a.stat()
+    os.utime(b, ns=(st.st_atime_ns, st.st_mtime_ns))
+    link = tmp_path / "link.toml"
+    link.symlink_to(a)
+    s = Session.open_initial(str(link))
+    link.unlink()
+    link.symlink_to(b)
+    assert s.poll_file(now=1e9) is True
+    assert s.scene.objects[0].color == (0.15, 0.25, 0.3)
+
+
+def test_the_scene_reader_checks_the_open_file_not_only_its_name(tmp_path, monkeypatch):
+    """A name swapped for a FIFO between the check by name and the open: the open file is checked too, and
+    the open does not wait for a writer."""
+    from softrender.errors import SceneError
+    from softrender.scene import files, toml_io
+
+    os.mkfifo(tmp_path / "pipe.toml")
+    monkeypatch.setattr(files, "file_problem", lambda path, limit=0: (None, None))  # the check by name missed it
+
+    def read():
+        try:
+            toml_io.toml_of_file(tmp_path / "pipe.toml")
+        except SceneError as e:
+            return str(e)
+        return "read as a scene"
+
+    message = _without_blocking(read, tmp_path / "pipe.toml")
+    assert "is not a regular file (a FIFO" in message and "pipe.toml" in message, message
