@@ -164,6 +164,34 @@ def approximation_error(image: np.ndarray, exact: np.ndarray, scene: Scene, with
     return float((diff[covered] <= within).sum() / max(n, 1)), int(diff.max())
 
 
+def is_approximate(scene: Scene) -> bool:
+    """The scene's transparency method is approximate (``exact = False`` in its registry entry): its image is
+    to be judged against the exact A-buffer's, not only against the other path's."""
+    from softrender.transparency.methods import get_method
+
+    method = scene.render.transparency
+    return method not in ("none", "ordered") and not get_method(method).exact
+
+
+def exact_reference(scene: Scene) -> np.ndarray:
+    """The exact image of ``scene``: the software A-buffer with the scene's blend states."""
+    from dataclasses import replace
+
+    from softrender.pipeline.draw import render
+
+    return render(replace(scene, render=replace(scene.render, transparency="abuffer")))
+
+
+def approximation_summary(scene: Scene, images: dict, exact: np.ndarray) -> str:
+    """One line of figures for an approximate method: for each named image (``{"soft": ..., "gl": ...}``) the
+    fraction of covered pixels within 2/255 of ``exact`` (:func:`exact_reference`) and the largest difference."""
+    figures = []
+    for name, image in images.items():
+        within, largest = approximation_error(image, exact, scene)
+        figures.append(f"{name} {100 * within:.2f}% of covered pixels within 2/255, largest difference {largest}/255")
+    return f"{scene.render.transparency} is approximate; against the exact abuffer: {'; '.join(figures)}"
+
+
 def diff_image(soft: np.ndarray, gl: np.ndarray, clear_rgba8) -> np.ndarray:
     """A heat map of the per-pixel error, ``(H, W, 4) uint8``.
 

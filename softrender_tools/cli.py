@@ -264,21 +264,10 @@ def cmd_compare(args) -> int:
 def print_approximation(scene, soft, gl) -> None:
     """For an approximate transparency method (``exact = False`` in its registry entry): its error on both paths
     against the exact software A-buffer, as figures; the two paths agreeing is not the method being right."""
-    from dataclasses import replace
+    from softrender.compare import approximation_summary, exact_reference, is_approximate
 
-    from softrender.compare import approximation_error
-    from softrender.pipeline.draw import render
-    from softrender.transparency.methods import get_method
-
-    method = scene.render.transparency
-    if method in ("none", "ordered") or get_method(method).exact:
-        return
-    exact = render(replace(scene, render=replace(scene.render, transparency="abuffer")))
-    figures = []
-    for name, image in (("soft", soft), ("gl", gl)):
-        within, largest = approximation_error(image, exact, scene)
-        figures.append(f"{name} {100 * within:.2f}% of covered pixels within 2/255, largest difference {largest}/255")
-    print(f"  {method} is approximate; against the exact abuffer: {'; '.join(figures)}")
+    if is_approximate(scene):
+        print(f"  {approximation_summary(scene, {'soft': soft, 'gl': gl}, exact_reference(scene))}")
 
 
 def cmd_bench(args) -> int:

@@ -164,6 +164,29 @@ def test_compare_fails_outside_a_strict_tolerance(capsys, tmp_path, gl_context):
     assert (out / "diff.png").is_file()
 
 
+@pytest.mark.gl
+def test_compare_gives_an_approximate_method_s_figures_against_the_exact_abuffer(capsys, tmp_path, gl_context):
+    """``weighted`` is approximate: besides the two paths' agreement, compare prints both images' figures against
+    the exact A-buffer, computed here again from the PNGs it wrote."""
+    from softrender.compare import approximation_error, exact_reference
+    from softrender.resolve import load_scene
+
+    scene = tmp_path / "w.toml"
+    scene.write_text((ROOT / "scenes" / "transparency_intersecting.toml").read_text()
+                     .replace('transparency = "abuffer"', 'transparency = "weighted"'))
+    loaded = load_scene(scene)
+    assert loaded.render.transparency == "weighted"
+    rc, stdout, _ = main(capsys, "compare", scene, "--out", tmp_path / "cmp")
+    lines = stdout.strip().splitlines()
+    assert len(lines) == 2 and lines[1].startswith("  weighted is approximate; against the exact abuffer: "), stdout
+    exact = exact_reference(loaded)
+    for name in ("soft", "gl"):
+        within, largest = approximation_error(load_png(tmp_path / "cmp" / f"{name}.png"), exact, loaded)
+        assert f"{name} {100 * within:.2f}% of covered pixels within 2/255, largest difference {largest}/255" \
+            in lines[1]
+    assert "largest difference 0/255" not in lines[1]  # weighted is not the exact image here
+
+
 # --------------------------------------------------------------------------- bad input
 
 BAD_SCENES = {

@@ -3,8 +3,11 @@
 
 What must hold for every input: loading and rendering either succeed or raise the one
 :class:`~softrender.errors.SceneError`; the command line exits 0 or 2 with one line on stderr and no traceback;
-nothing but the requested image is left in the output folder, and nothing at all on failure. (That memory
-stays within the budget is ``tests/test_robust.py``'s, under an address-space limit.)
+nothing but the requested image is left in the output folder, and nothing at all on failure; and the memory an
+example takes stays within the budget. The fuzz runs under a small budget (:data:`FUZZ_BUDGET`), and each
+example's peak resident memory above what the process held when it began is measured (Linux's high-water mark,
+reset per example through ``/proc/self/clear_refs``) and must stay below it. (The listed large cases of the
+issue, under an address-space limit, are ``tests/test_robust.py``'s.)
 
 Two profiles (``SOFTRENDER_FUZZ``): ``short`` (the default, part of ``make test``: a few dozen examples per
 test, about half a minute in all) and ``long`` (``make fuzz``: ``SOFTRENDER_FUZZ_EXAMPLES`` examples per test,
@@ -13,6 +16,7 @@ its failing examples kept in the database folder ``.hypothesis-fuzz/``, replayed
 
 from __future__ import annotations
 
+import contextlib
 import io
 import math
 import os
@@ -21,10 +25,12 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.database import DirectoryBasedExampleDatabase
 
+import softrender.budget as budget
 from softrender.errors import SceneError
 
 PROFILE = os.environ.get("SOFTRENDER_FUZZ", "short")
@@ -35,6 +41,57 @@ if PROFILE == "long":
                      suppress_health_check=list(HealthCheck))
 else:
     _fuzz = settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck), database=None)
+
+# --- memory ---------------------------------------------------------------------------------------------------
+
+FUZZ_BUDGET = 256 << 20  # SOFTRENDER_MEMORY_BUDGET during the fuzz: the examples are small, their limits are not
+
+
+def _status_kb(field: str) -> int | None:
+    try:
+        with open("/proc/self/status") as f:
+            return next(int(line.split()[1]) for line in f if line.startswith(field + ":"))
+    except (OSError, StopIteration, ValueError):
+        return None
+
+
+def _reset_peak() -> bool:
+    """Reset the process's resident high-water mark to its current resident size (Linux 4.0 and later)."""
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+        return True
+    except OSError:
+        return False
+
+
+@contextlib.contextmanager
+def within_budget():
+    """Run the block under :data:`FUZZ_BUDGET` and assert that its peak memory stayed below it.
+
+    The peak is the resident high-water mark (``VmHWM``) above the resident size (``VmRSS``) when the block
+    began, the mark reset first; where the mark cannot be reset (not Linux), ``ru_maxrss`` above the resident size
+    is used, which sees only what passes the process's earlier peak.
+    """
+    import resource
+
+    old = os.environ.get(budget.ENV)
+    os.environ[budget.ENV] = str(FUZZ_BUDGET)
+    reset = _reset_peak()
+    start = _status_kb("VmRSS")
+    measured = {}
+    try:
+        yield measured
+    finally:
+        if old is None:
+            del os.environ[budget.ENV]
+        else:
+            os.environ[budget.ENV] = old
+    peak = _status_kb("VmHWM") if reset else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    if start is not None and peak is not None:
+        measured["bytes"] = (peak - start) << 10
+        assert measured["bytes"] < FUZZ_BUDGET, f"{budget.size_text(measured['bytes'])} above the start"
+
 
 # --- values --------------------------------------------------------------------------------------------------
 
@@ -241,6 +298,28 @@ def load_and_render(path: Path):
     return image
 
 
+@pytest.fixture(scope="module", autouse=True)
+def warm(tmp_path_factory):
+    """Load the kernels and modules a render uses once, before any example: what each example is measured
+    taking is then its own (the first render of a process loads some hundred MB of compiled code)."""
+    from softrender_tools.cli import main
+
+    folder = tmp_path_factory.mktemp("warm")
+    path = write_inputs(folder, scene_text(VALID), (".obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"),
+                        _png(2, 2))
+    load_and_render(path)
+    with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
+        main(["render", str(path), "-o", str(folder / "o.png"), "--size", "24x16"])
+
+
+def _png(w: int, h: int) -> bytes:
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.new("RGB", (w, h)).save(buf, format="PNG")
+    return buf.getvalue()
+
+
 inputs = st.tuples(st.one_of(scene_documents().map(scene_text),
                              scene_documents().map(scene_text).flatmap(mutated_text)),
                    mesh_file(), texture_file())
@@ -250,7 +329,9 @@ inputs = st.tuples(st.one_of(scene_documents().map(scene_text),
 @given(inputs)
 def test_load_and_render_give_an_image_or_a_scene_error(tmp_path_factory, case):
     folder = tmp_path_factory.mktemp("fuzz")
-    load_and_render(write_inputs(folder, *case))
+    path = write_inputs(folder, *case)
+    with within_budget():
+        load_and_render(path)
 
 
 @_fuzz
@@ -262,10 +343,8 @@ def test_command_line_exits_0_or_2_in_one_line(tmp_path_factory, case):
     path = write_inputs(folder, *case)
     before = sorted(p.name for p in folder.iterdir())
     out = folder / "out" / "o.png"
-    import contextlib
-
     err = io.StringIO()
-    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+    with within_budget(), contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
         rc = main(["render", str(path), "-o", str(out), "--size", "24x16"])
     lines = err.getvalue().splitlines()
     after = sorted(p.name for p in folder.iterdir())
@@ -275,3 +354,15 @@ def test_command_line_exits_0_or_2_in_one_line(tmp_path_factory, case):
     else:
         assert rc == 2 and len(lines) == 1 and lines[0].startswith("softrender: error: "), lines
         assert after == before or (after == sorted(before + ["out"]) and not any(out.parent.iterdir()))
+
+
+def test_the_memory_measure_sees_an_allocation():
+    """The peak is measured (a block that touches 64 MB is seen taking them), and past the budget it fails."""
+    with within_budget() as measured:
+        block = np.ones(8 << 20)  # 64 MB, written
+        del block
+    assert 60 << 20 <= measured["bytes"] < 96 << 20, measured  # (less a few pages the process held free)
+    with pytest.raises(AssertionError, match="above the start"):
+        with within_budget():
+            block = np.ones(FUZZ_BUDGET // 8 + (1 << 20))
+            del block

@@ -822,6 +822,19 @@ def soft_time_text(shown) -> str:
     return f"software {_ms(shown.soft_times[-1] if shown.soft_times else None)}"
 
 
+def figures_line(shown) -> str:
+    """The status bar's second line: frame times, the comparison of the two paths and, for an approximate
+    transparency method, both paths' figures against the exact A-buffer."""
+    ui_avg = _avg(shown.ui_times)
+    line = f"{soft_time_text(shown)} | OpenGL {_ms(shown.gl_seconds)} | interface {_ms(ui_avg)}/frame" + \
+        (f" (up to {1 / ui_avg:.0f} fps)" if ui_avg else "")
+    if shown.comparison is not None:
+        line += " | " + shown.comparison.summary()
+    if shown.approximation is not None and shown.approximation_generation == shown.comparison_generation:
+        line += " | " + shown.approximation
+    return line
+
+
 def status_bar(session, view, w: float, h: float, status_h: float) -> None:
     """Three lines under the images: state and the latest message; frame times and the comparison; the pixel."""
     imgui.set_next_window_pos(imgui.ImVec2(0, h - status_h))
@@ -843,13 +856,7 @@ def status_bar(session, view, w: float, h: float, status_h: float) -> None:
         imgui.push_style_color(imgui.Col_.text, imgui.color_convert_float4_to_u32(imgui.ImVec4(*LEVEL_COLORS[m.level])))
         imgui.text(m.text)
         imgui.pop_style_color()
-    ui_avg = _avg(view.shown.ui_times)
-    line = f"{soft_time_text(view.shown)} | OpenGL {_ms(view.shown.gl_seconds)} | interface {_ms(ui_avg)}/frame" + \
-        (f" (up to {1 / ui_avg:.0f} fps)" if ui_avg else "")
-    c = view.shown.comparison
-    if c is not None:
-        line += " | " + c.summary()
-    imgui.text(line)
+    imgui.text(figures_line(view.shown))
     p = view.inspector.pixel
     if p is None:
         imgui.text_disabled("pixel inspector: move the cursor over an image")

@@ -40,6 +40,8 @@ class Shown:
     gl_seconds, gl_times : the last and recent GL frame times
     gl_error : str or None, why the last GL render failed
     comparison : Comparison or None; comparison_generation its generation
+    approximation : str or None, for an approximate transparency method the figures of both paths against the
+        exact A-buffer (:func:`softrender.compare.approximation_summary`); approximation_generation its generation
     can_compare : bool, softrender.compare is there
     ui_times : seconds of work per interface frame; ui_intervals: seconds between frames
     """
@@ -54,6 +56,8 @@ class Shown:
     gl_error: str | None = None
     comparison: object = None
     comparison_generation: int = -1
+    approximation: str | None = None
+    approximation_generation: int = -1
     can_compare: bool = True
     ui_times: deque = _times(120)
     ui_intervals: deque = _times(120)

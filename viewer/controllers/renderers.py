@@ -16,6 +16,10 @@ proportion to the time over budget, at least ``MIN_SCALE`` of each side),
 shown stretched over the pane and marked on it; once the drag stops, the same
 scene is rendered at full size (progressive refinement).
 
+An approximate transparency method (``weighted``): once both paths have shown a generation, the exact
+A-buffer of the same scene is rendered as a worker job (after any frame, so it never delays one), and both
+images' figures against it go to ``view.shown.approximation`` for the status line, as ``compare`` prints them.
+
 Compile waits: a frame that is the first of its kernel configuration
 (``SoftFrame.first``) is kept out of the frame times; while a frame takes
 over ``BUSY_AFTER`` seconds, ``view.shown.soft_busy`` says so for the pane
@@ -77,6 +81,7 @@ class Renderers:
         self.reported = None            # the last failed SoftFrame whose error was reported
         self._gl_next = 0.0             # earliest time for the next GL redraw (interactive throttle)
         self.compare_images, self.diff_image = compare_functions()
+        self._approximated = None       # (generation, scene, {"soft": image, "gl": image}) the exact job is for
         view.shown.can_compare = self.compare_images is not None
 
     # -- state -----------------------------------------------------------------
@@ -194,6 +199,7 @@ class Renderers:
                     self.full_seconds = frame.seconds / frame.scale ** 2
         shown.soft_busy = self.busy_status()
         self._update_comparison()
+        self._take_exact_reference()
 
     def submit(self, urgent: bool = False, dragging: bool = False) -> None:
         """Hand the scene to the software worker if it changed (or needs refining); see :meth:`update`."""
@@ -234,4 +240,40 @@ class Renderers:
             except Exception as e:
                 shown.comparison = None
                 self.session.report("error", f"compare failed: {e}")
+            self._request_exact_reference(shown.gl_generation, soft.scene, soft.image, gl)
         self.compositor.upload("diff", self.diff_image(soft.image, gl, to_unorm8(soft.scene.render.clear_color)))
+
+    def _request_exact_reference(self, generation: int, scene, soft: np.ndarray, gl: np.ndarray) -> None:
+        """For an approximate method: queue the exact A-buffer of ``scene`` as a worker job (see the module)."""
+        from softrender.compare import exact_reference, is_approximate
+
+        shown = self.view.shown
+        try:
+            approximate = is_approximate(scene)
+        except Exception:  # an unknown method: the frame itself reports it
+            approximate = False
+        if not approximate:
+            shown.approximation, shown.approximation_generation, self._approximated = None, generation, None
+            return
+        shown.approximation = f"{scene.render.transparency} is approximate; the exact abuffer is rendering..."
+        shown.approximation_generation = generation
+        self._approximated = (generation, scene, {"soft": soft, "gl": gl})
+        self.worker.submit_job("exact", generation, lambda: exact_reference(scene))
+
+    def _take_exact_reference(self) -> None:
+        """The exact job of the generation compared has finished: its figures to ``view.shown.approximation``."""
+        from softrender.compare import approximation_summary
+
+        r, pending = self.worker.result("exact"), self._approximated
+        if r is None or pending is None or r.token != pending[0]:
+            return
+        generation, scene, images = pending
+        self._approximated = None
+        shown = self.view.shown
+        shown.approximation_generation = generation
+        if r.error is not None:
+            shown.approximation = None
+            self.session.report("error", f"the exact abuffer for {scene.render.transparency}'s figures failed: "
+                                         f"{r.error}")
+        else:
+            shown.approximation = approximation_summary(scene, images, r.value)
