@@ -17,6 +17,7 @@ its failing examples kept in the database folder ``.hypothesis-fuzz/``, replayed
 from __future__ import annotations
 
 import contextlib
+import functools
 import io
 import math
 import os
@@ -55,8 +56,25 @@ def _status_kb(field: str) -> int | None:
         return None
 
 
+@functools.cache
+def _malloc_trim():
+    import ctypes
+
+    try:
+        return ctypes.CDLL("libc.so.6").malloc_trim
+    except (OSError, AttributeError):  # not glibc
+        return None
+
+
 def _reset_peak() -> bool:
-    """Reset the process's resident high-water mark to its current resident size (Linux 4.0 and later)."""
+    """Reset the process's resident high-water mark to its current resident size (Linux 4.0 and later).
+
+    The C heap's free memory goes back to the system first (glibc's ``malloc_trim``): what an example allocates
+    would otherwise partly land on pages the process already holds, and go unseen.
+    """
+    trim = _malloc_trim()
+    if trim is not None:
+        trim(0)
     try:
         with open("/proc/self/clear_refs", "w") as f:
             f.write("5")
