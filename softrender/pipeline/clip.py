@@ -248,19 +248,20 @@ def clip_with(kernel, clip: np.ndarray, indices: np.ndarray) -> ClippedTriangles
     indexes the input). Every clipper shares this part.
     """
     clip = np.asarray(clip, np.float64)
-    code = outcodes(clip)[indices]                            # (m, 3)
+    # np.take gathers rows several times faster than fancy indexing, with the same result
+    code = np.take(outcodes(clip), indices)                   # (m, 3)
     accept = (code[:, 0] | code[:, 1] | code[:, 2]) == 0      # case 1: no vertex outside any plane
     reject = (code[:, 0] & code[:, 1] & code[:, 2]) != 0      # case 2: every vertex outside one plane
     todo = np.flatnonzero(~accept & ~reject)                  # case 3
 
     acc = np.flatnonzero(accept)
-    acc_clip = clip[indices[acc]]
+    acc_clip = np.take(clip, indices if len(acc) == len(indices) else np.take(indices, acc, axis=0), axis=0)
     acc_w = np.broadcast_to(np.eye(3), (len(acc), 3, 3))
     acc_edges = np.ones((len(acc), 3), np.bool_)
     if len(todo) == 0:
         return ClippedTriangles(acc_clip, np.ascontiguousarray(acc_w), acc.astype(np.int64), acc_edges)
 
-    c_clip, c_w, c_src, c_edges = kernel(np.ascontiguousarray(clip[indices[todo]]))
+    c_clip, c_w, c_src, c_edges = kernel(np.take(clip, np.take(indices, todo, axis=0), axis=0))
     src = np.concatenate([acc, todo[c_src]])
     order = np.argsort(src, kind="stable")  # back into submission order
     return ClippedTriangles(

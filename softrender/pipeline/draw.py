@@ -130,15 +130,22 @@ def batch(draws: list[Draw], order) -> Batch:
         z = np.zeros(0, np.int64)
         return Batch(ScreenTriangles(np.zeros((0, 3), np.int64), np.zeros((0, 3), np.int64), np.zeros((0, 3)),
                                      np.zeros((0, 3)), z, z), z, np.zeros((0, 3, 3)), z, np.zeros((0, 3), bool))
-    cat = lambda f: np.concatenate([f(d) for d in parts])
+    # one draw's arrays are used as they are (no copy); the batch only reads them
+    cat = lambda f: f(parts[0]) if len(parts) == 1 else np.concatenate([f(d) for d in parts])
     screen = ScreenTriangles(cat(lambda d: d.screen.x), cat(lambda d: d.screen.y), cat(lambda d: d.screen.z),
                              cat(lambda d: d.screen.inv_w), cat(lambda d: d.screen.prim),
                              cat(lambda d: d.screen.area2),
                              cat(lambda d: d.screen.window) if all(d.screen.window is not None for d in parts)
                              else None)
     return Batch(screen, np.concatenate([np.full(len(draws[i].screen), i, np.int64) for i in order]),
-                 cat(lambda d: d.triangles.weights[d.screen.prim]), cat(lambda d: d.triangles.source[d.screen.prim]),
-                 cat(lambda d: d.triangles.edges[d.screen.prim]))
+                 cat(lambda d: _kept(d.triangles.weights, d.screen.prim)),
+                 cat(lambda d: _kept(d.triangles.source, d.screen.prim)),
+                 cat(lambda d: _kept(d.triangles.edges, d.screen.prim)))
+
+
+def _kept(a: np.ndarray, prim: np.ndarray) -> np.ndarray:
+    """``a[prim]`` for the increasing indices ``prim`` of culling's survivors: ``a`` itself when all survived."""
+    return a if len(prim) == len(a) else np.take(a, prim, axis=0)
 
 
 def shade(draws: list[Draw], b: Batch, index, tri, b1, b2, pixel=None, width: int = 0, coverage=None):
