@@ -64,13 +64,39 @@ def _shared_model(name: str) -> Path:
 
 
 BUNNY = _shared_model("stanford-bunny.obj")
-BUILT_IN = ("bunny",)  # scenes built in code (a mesh outside the project)
+BUILT_IN = ("bunny",)  # scenes built in code (a mesh outside the project); and ``sphere-SxR`` (:func:`sphere_name`)
+
+# ``--scaling``: time per frame against pixels (one mesh, three sizes) and against triangles (UV spheres of
+# 12 to about a million triangles, the same on screen, at 800 x 600); SEGMENTS x RINGS make
+# 2 * SEGMENTS * (RINGS - 1) triangles
+SCALING_SIZES = ((320, 240), (800, 600), (1920, 1080))
+SCALING_PIXELS_MESH = (64, 32)
+SCALING_SPHERES = ((6, 2), (64, 32), (256, 136), (1024, 512))
+SCALING_SIZE = (800, 600)
+
+
+def sphere_name(segments: int, rings: int) -> str:
+    """The built-in scene name of a UV sphere with ``segments`` x ``rings`` under the bunny scene's lights."""
+    return f"sphere-{segments}x{rings}"
+
+
+def _sphere_params(name: str):
+    """``(segments, rings)`` of a :func:`sphere_name`, or None."""
+    if not name.startswith("sphere-"):
+        return None
+    try:
+        segments, rings = (int(v) for v in name[len("sphere-"):].split("x"))
+    except ValueError:
+        return None
+    return segments, rings
 
 
 def scene_path(name: str) -> Path:
     """A built-in scene's name (``torus``) or a path to a scene file (``cli.scene_file``); ``bunny`` as is."""
     from softrender_tools.cli import SCENES_DIR, scene_file
 
+    if _sphere_params(name) is not None:
+        return Path(name)
     if name in BUILT_IN:
         if not BUNNY.exists():
             raise SceneError(f"the bunny scene needs {BUNNY}, which is missing", key="--scenes")
@@ -87,9 +113,19 @@ def bench_scene(path: str):
     """The scene of a row: a scene file, or ``bunny`` (the Stanford bunny under the benchmark scenes' lights)."""
     from softrender.resolve import load_scene
 
-    if str(path) != "bunny":
+    sphere = _sphere_params(str(path))
+    if str(path) != "bunny" and sphere is None:
         return load_scene(path)
     from softrender.scene.model import Camera, Light, Object, RenderState, Scene
+
+    if sphere is not None:  # the bunny scene's lights and colour; the unit sphere about half the window's height
+        return Scene(render=RenderState(size=(800, 600), clear_color=(0.95, 0.95, 0.95, 1.0), cull="none"),
+                     camera=Camera(eye=(0.0, -1.2, 4.0), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0),
+                                   near=0.1, far=20.0),
+                     lights=[Light("ambient", (0.15, 0.15, 0.15)),
+                             Light("directional", (0.85, 0.85, 0.85), 1.0, (-0.3, -0.5, -0.8))],
+                     objects=[Object(shape="sphere", shape_params={"segments": sphere[0], "rings": sphere[1]},
+                                     shader="lambert_phong", color=(0.85, 0.55, 0.3))])
 
     # the cube scene's lights and colour, the camera of tests/test_models.py; culling off, as in the others
     return Scene(render=RenderState(size=(800, 600), clear_color=(0.95, 0.95, 0.95, 1.0), cull="none"),
@@ -368,6 +404,49 @@ def run_bench(names: list[str], sizes, seconds: float, see_through: bool = False
             print(f"{name:<16} {n:>10} {split:>13} {secs:8.2f}", flush=True)
         for size in sizes:
             run_method_table(names, size, seconds)
+    return 0
+
+
+def run_scaling(seconds: float, rounds: int = 1, as_json: bool = False) -> int:
+    """``--scaling``: time per frame against pixels and against triangles, software and OpenGL.
+
+    Pixels: the sphere of :data:`SCALING_PIXELS_MESH` at each size of
+    :data:`SCALING_SIZES`. Triangles: each sphere of :data:`SCALING_SPHERES`
+    at :data:`SCALING_SIZE`, the same disc on screen, so only the triangle
+    count changes. Each figure as in the other rows (a process of its own,
+    medians of the rounds); the last columns are the software time per unit
+    (per megapixel, per thousand triangles), flat where the cost is linear.
+    """
+    from softrender.scene.geometry import object_meshes
+
+    def triangles(name):
+        scene = bench_scene(Path(name))
+        return sum(len(m.indices) for o in scene.objects for m in object_meshes(scene, o))
+
+    rows = []
+    pixel_mesh = sphere_name(*SCALING_PIXELS_MESH)
+    for row in bench_rows([pixel_mesh], SCALING_SIZES, seconds, rounds=rounds, backends=("soft", "gl")):
+        w, h = (int(v) for v in row["size"].split("x"))
+        rows.append({"axis": "pixels", **row, "pixels": w * h, "triangles": triangles(pixel_mesh)})
+    names = [sphere_name(*s) for s in SCALING_SPHERES]
+    for row in bench_rows(names, [SCALING_SIZE], seconds, rounds=rounds, backends=("soft", "gl")):
+        rows.append({"axis": "triangles", **row, "pixels": SCALING_SIZE[0] * SCALING_SIZE[1],
+                     "triangles": triangles(row["scene"])})
+    ms = lambda fps: 1e3 / fps if fps else None
+    for r in rows:
+        r["soft_ms"], r["gl_ms"] = ms(r["soft_fps"]), ms(r["gl_fps"])
+    if as_json:
+        print(json.dumps({"seconds": seconds, "rounds": rounds, "rows": rows}, indent=1))
+        return 0
+    show = lambda v, w, f: f"{v:{w}.{f}f}" if v is not None else f"{'-':>{w}}"
+    print(f"time per frame (ms), {seconds:g} s per measurement, {rounds} round(s); each back end in its own process")
+    print(f"{'axis':<10} {'scene':<18} {'size':>9} {'triangles':>10} {'soft ms':>9} {'gl ms':>9} {'soft/gl':>8} "
+          f"{'soft per unit':>16} {'gl per unit':>16}")
+    for r in rows:
+        unit, per = ("ms/Mpx", r["pixels"] / 1e6) if r["axis"] == "pixels" else ("ms/1k tri", r["triangles"] / 1e3)
+        cells = [show(None if r[k] is None else r[k] / per, 8, 3) + f" {unit:<7}" for k in ("soft_ms", "gl_ms")]
+        print(f"{r['axis']:<10} {r['scene']:<18} {r['size']:>9} {r['triangles']:>10} {show(r['soft_ms'], 9, 2)} "
+              f"{show(r['gl_ms'], 9, 2)} {show(r['soft/gl'], 8, 2)} {cells[0]:>16} {cells[1]:>16}", flush=True)
     return 0
 
 

@@ -5,6 +5,7 @@
     softrender render SCENE [-o OUT.png] [--backend soft|gl] [--size WxH]     (SCENE: a .toml or .dae file, or a name)
     softrender compare SCENE [--out DIR] [--size WxH]
     softrender bench [--scenes cube,torus,helix,bunny] [--size 800x600,1920x1080] [--seconds S] [--rounds N] [--json]
+    softrender bench --scaling [--seconds S] [--rounds N] [--json]
     softrender warmup
     softrender export SCENE OUT.(dae|gltf|glb)
     softrender view [SCENE] [--frames N] [--screenshot OUT.png] [--bench SECONDS]
@@ -272,8 +273,10 @@ def print_approximation(scene, soft, gl) -> None:
 
 def cmd_bench(args) -> int:
     from softrender.resolve import load_scene
-    from softrender_tools.bench import run_bench, scene_path
+    from softrender_tools.bench import run_bench, run_scaling, scene_path
 
+    if args.scaling:
+        return run_scaling(args.seconds, args.rounds, args.json)
     names = [s.strip() for s in args.scenes.split(",") if s.strip()]
     if not names:
         raise SceneError("must name at least one scene, e.g. cube,torus,helix", key="--scenes")
@@ -287,15 +290,21 @@ def cmd_bench(args) -> int:
 def cmd_warmup(args) -> int:
     import time
 
-    from softrender_tools.warmup import warmup
+    from softrender_tools.warmup import specializations, warmup
 
     start = time.perf_counter()
     print("softrender warmup: compiling the kernels every scene, method and variant needs (once, into the cache)")
     n = warmup(progress=print if args.verbose else None)
     import numba
 
+    counts = specializations()
     print(f"softrender warmup: {n} frames drawn in {time.perf_counter() - start:.1f} s; "
+          f"{len(counts)} kernels, {sum(counts.values())} specializations; "
           f"kernel cache: {numba.config.CACHE_DIR or 'beside the sources'}")
+    if args.verbose:
+        for name, k in sorted(counts.items(), key=lambda kv: (-kv[1], kv[0])):
+            if k > 1:
+                print(f"  {k} specializations: {name}")
     return 0
 
 
@@ -412,6 +421,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="print one JSON document instead of the table")
     b.add_argument("--transparent", action="store_true",
                    help="alpha 0.5 everywhere: software abuffer against GL depth peeling (8 layers); BSP build times")
+    b.add_argument("--scaling", action="store_true",
+                   help="time per frame against pixels (320x240 to 1920x1080) and triangles (12 to 1M), both back ends")
     b.set_defaults(func=cmd_bench)
 
     w = sub.add_parser("warmup", help="compile every kernel into the cache (the install step runs it)")

@@ -76,3 +76,33 @@ def warmup(progress=print) -> int:
         else:
             os.environ["SOFTRENDER_FUSED"] = saved
     return count
+
+
+def specializations() -> dict[str, int]:
+    """How many specializations (compiled argument-type combinations) each kernel of ``softrender`` has in this
+    process, by ``module.name``: after :func:`warmup`, what the cache holds.
+
+    A kernel compiled for argument types that differ only in layout or
+    read-only-ness is compiled (and waited for) once per variant: callers
+    hand the kernels contiguous arrays of one dtype (``fragment.frozen`` for
+    mesh arrays) so that each kernel needs one. Only the kernels that take a
+    compiled function as an argument (``algorithms.lines``) have one per
+    function, by design.
+    """
+    import importlib
+    import pkgutil
+
+    from numba.core.registry import CPUDispatcher
+
+    import softrender
+
+    out = {}
+    for info in pkgutil.walk_packages(softrender.__path__, "softrender."):
+        try:
+            module = importlib.import_module(info.name)
+        except ImportError:  # an optional dependency (the others are imported by the frames drawn)
+            continue
+        for name, value in vars(module).items():
+            if isinstance(value, CPUDispatcher) and value.__module__ == module.__name__ and value.signatures:
+                out[f"{module.__name__}.{name}"] = len(value.signatures)
+    return out

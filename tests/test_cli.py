@@ -349,6 +349,24 @@ def test_bench_json_has_a_row_per_scene_and_size(capsys, gl_context):
         assert r["soft_fps"] > 0 and r["gl_fps"] > 0 and r["soft/gl"] == pytest.approx(r["soft_fps"] / r["gl_fps"])
 
 
+@pytest.mark.gl
+def test_bench_scaling_times_frames_against_pixels_and_triangles(capsys, gl_context, monkeypatch):
+    from softrender_tools import bench
+
+    monkeypatch.setattr(bench, "SCALING_SIZES", ((32, 24), (64, 48)))
+    monkeypatch.setattr(bench, "SCALING_SPHERES", ((6, 2), (16, 8)))
+    monkeypatch.setattr(bench, "SCALING_SIZE", (64, 48))
+    rc, stdout, stderr = main(capsys, "bench", "--scaling", "--seconds", "0", "--json")
+    assert rc == 0, stderr
+    rows = json.loads(stdout)["rows"]
+    assert [(r["axis"], r["size"]) for r in rows] == [("pixels", "32x24"), ("pixels", "64x48")] + [
+        ("triangles", "64x48")] * 2
+    assert [r["pixels"] for r in rows] == [768, 3072, 3072, 3072]
+    assert [r["triangles"] for r in rows[2:]] == [12, 2 * 16 * 7]  # 2 * segments * (rings - 1)
+    for r in rows:
+        assert r["soft_ms"] == pytest.approx(1e3 / r["soft_fps"]) and r["gl_ms"] > 0
+
+
 def test_bench_transparent_draws_each_path_with_its_own_exact_method():
     """``--transparent``: the registry's first exact order-independent method that each path implements itself."""
     from softrender.transparency.methods import METHODS

@@ -21,3 +21,31 @@ def test_warmup_draws_every_scene_variant_and_method_in_both_modes():
             assert any(s.render.variants.get(point) == name for _, s in drawn), f"{point}={name}"
     assert {s.render.transparency for _, s in drawn} >= set(methods())
     assert all(s.render.size == (64, 48) for _, s in drawn)
+
+
+ONE_EACH = """
+import os
+from dataclasses import replace
+from softrender import load_scene, render
+from softrender_tools.warmup import specializations
+for name in ("cube", "default", "shader_lambert_gouraud", "shader_texture", "texture_normal_map",
+             "transparency_layers", "shared_edges"):
+    scene = load_scene(f"scenes/{name}.toml").with_size(32, 24)
+    for fused in ("1", "0"):
+        os.environ["SOFTRENDER_FUSED"] = fused
+        render(scene)
+counts = specializations()
+print(" ".join(f"{k}={counts.get(k, 0)}" for k in (
+    "softrender.shading.lighting.light_points", "softrender.pipeline.fragment.interpolate",
+    "softrender.pipeline.fragment.interpolate_runs", "softrender.pipeline.fused._fused_kernel")))
+"""
+
+
+def test_kernels_fed_arrays_of_one_layout_are_compiled_once():
+    """Read-only or writable mesh arrays, column views or broadcast colours: one specialization each."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", ONE_EACH], cwd=ROOT, capture_output=True, text=True, check=True)
+    counts = dict(item.split("=") for item in done.stdout.split())
+    assert counts == {k: "1" for k in counts}, counts

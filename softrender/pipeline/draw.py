@@ -37,6 +37,7 @@ from softrender.pipeline.drawlist import draw_list, drawing_order
 from softrender.pipeline.fragment import (
     barycentric_gradients,
     covered_pixels,
+    frozen,
     group_by_draw,
     interpolate,
     interpolate_runs,
@@ -115,6 +116,7 @@ def vertex_stage(scene: Scene) -> list[Draw]:
     draws = []
     for item in draw_list(scene):
         clip, varyings = item.shader.vertex(item.uniforms, item.mesh)
+        varyings = np.ascontiguousarray(varyings)  # one layout for the kernels that read them (one specialization)
         tris = clipper.clip(clip, item.mesh.indices, width, height)
         screen = to_window(tris.clip, width, height)
         screen = screen.take(culler.mask(screen, tris.clip, scene.render.cull))
@@ -170,7 +172,7 @@ def shade(draws: list[Draw], b: Batch, index, tri, b1, b2, pixel=None, width: in
             continue
         draw = draws[d]
         at = lambda which, t, l1, l2: draw.shader.split(interp(
-            which, t, l1, l2, b.screen.inv_w, b.weights, b.source, draw.mesh.indices, draw.varyings))
+            which, t, l1, l2, b.screen.inv_w, b.weights, b.source, frozen(draw.mesh.indices), draw.varyings))
         v = at(rows, tri, b1, b2)
         if getattr(draw.shader, "quad", False):
             if grad is None:

@@ -18,6 +18,19 @@ import numba as nb
 import numpy as np
 
 
+def frozen(a: np.ndarray) -> np.ndarray:
+    """A read-only view of ``a`` (no copy).
+
+    numba compiles a kernel once per argument type, and read-only is part of
+    an array's type: the meshes of built-in shapes come read-only (cached),
+    others do not. Kernels that take mesh arrays are handed this view, so
+    they see one type and are compiled once.
+    """
+    v = a.view()
+    v.flags.writeable = False
+    return v
+
+
 @nb.njit(cache=True, nogil=True, inline="always")
 def source_weights(l1, l2, inv_w, weights, t):
     """Perspective-correct weights ``(lam0, lam1, lam2)`` on triangle ``t``'s source vertices, float64.

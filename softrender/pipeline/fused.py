@@ -47,7 +47,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from softrender.pipeline.fragment import source_weights
+from softrender.pipeline.fragment import frozen, source_weights
 from softrender.pipeline.rasterize import (
     BAND_ROWS,
     DEPTH_MAX,
@@ -138,15 +138,15 @@ def draw_table(draws, order) -> DrawTable | None:
         return None
     widths = {d.varyings.shape[1] for d, k in zip(draws, kinds) if k != NOT_FUSED}
     if len(draws) == 1:
-        indices = np.ascontiguousarray(draws[0].mesh.indices, np.int32)
+        indices = frozen(np.ascontiguousarray(draws[0].mesh.indices, np.int32))  # read-only either way: one type
         varyings = np.ascontiguousarray(draws[0].varyings, np.float32)
         tri_base = np.zeros(1, np.int64)
     else:
         c = widths.pop() if len(widths) == 1 else VARYINGS
         vbase = np.cumsum([0] + [len(d.varyings) for d in draws])
         tri_base = np.cumsum([0] + [len(d.mesh.indices) for d in draws])[:-1].astype(np.int64)
-        indices = np.concatenate([np.asarray(d.mesh.indices, np.int32) + np.int32(vbase[i])
-                                  for i, d in enumerate(draws)])
+        indices = frozen(np.concatenate([np.asarray(d.mesh.indices, np.int32) + np.int32(vbase[i])
+                                         for i, d in enumerate(draws)]))
         varyings = np.zeros((vbase[-1], c), np.float32)
         for i, (d, k) in enumerate(zip(draws, kinds)):
             if k != NOT_FUSED:

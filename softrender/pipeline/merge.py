@@ -428,4 +428,4 @@ def weighted_resolve(band_start, pixel, depth, rgba, near, far, color):
             for c in range(3):
                 s[c] = accum[p, c] / max(accum[p, 3], 1e-5)
             s[3] = reveal[p]
-            blend_into(color, p, s, _WEIGHTED_FINAL, _NO_CONSTANT)
+            blend_into(color, np.int64(p), s, _WEIGHTED_FINAL, _NO_CONSTANT)  # int64 as the other callers (one specialization)
