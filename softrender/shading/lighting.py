@@ -84,7 +84,13 @@ def light_one(model, px, py, pz, nx, ny, nz, ar, ag, ab, ambient, lights, first,
     ### END SOLUTION
 
 
-@nb.njit(parallel=True, cache=True, nogil=True)
+# One explicit signature, any layout of the points' arrays: callers pass columns of the interpolated varyings
+# (strided), vertex arrays (contiguous) and broadcast colours, which would otherwise each compile a variant.
+_POINTS = nb.float32[:, :]  # layout 'A'
+
+
+@nb.njit((nb.int64, _POINTS, _POINTS, _POINTS, nb.float64[::1], nb.float64[:, ::1], nb.float64[::1], nb.float64,
+          nb.float64, nb.float64), parallel=True, cache=True, nogil=True)
 def light_points(model, world, normal, color, ambient, lights, eye, shininess, specular, alpha):
     """Lit, clamped colour (P, 4) float32 of P points, with ``alpha`` in the last channel.
 

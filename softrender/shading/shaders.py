@@ -350,9 +350,6 @@ class ColorShader(Shader):
 def light(model: int, u: dict, world, normal, color) -> np.ndarray:
     """Lit, clamped colour with the shader's alpha, (P, 4) float32; ``model`` is ``LAMBERT`` or ``BLINN``."""
     blinn_ = model == BLINN
-    # one layout and dtype whatever the caller's (columns of the interpolated varyings, broadcast colours):
-    # light_points is compiled once
-    world, normal, color = (np.ascontiguousarray(a, np.float32) for a in (world, normal, color))
     return light_points(model, world, normal, color, u["ambient"].astype(np.float64), light_table(u),
                         u["eye"].astype(np.float64), float(u["shininess"]) if blinn_ else 1.0,
                         float(u["specular"]) if blinn_ else 0.0, float(u["alpha"]))
