@@ -414,8 +414,9 @@ def run_scaling(seconds: float, rounds: int = 1, as_json: bool = False) -> int:
     :data:`SCALING_SIZES`. Triangles: each sphere of :data:`SCALING_SPHERES`
     at :data:`SCALING_SIZE`, the same disc on screen, so only the triangle
     count changes. Each figure as in the other rows (a process of its own,
-    medians of the rounds); the last columns are the software time per unit
-    (per megapixel, per thousand triangles), flat where the cost is linear.
+    medians of the rounds); the last columns are the marginal cost, the time
+    added per added unit from the row above (per megapixel, per thousand
+    triangles), flat where the cost is linear.
     """
     from softrender.scene.geometry import object_meshes
 
@@ -440,13 +441,19 @@ def run_scaling(seconds: float, rounds: int = 1, as_json: bool = False) -> int:
         return 0
     show = lambda v, w, f: f"{v:{w}.{f}f}" if v is not None else f"{'-':>{w}}"
     print(f"time per frame (ms), {seconds:g} s per measurement, {rounds} round(s); each back end in its own process")
-    print(f"{'axis':<10} {'scene':<18} {'size':>9} {'triangles':>10} {'soft ms':>9} {'gl ms':>9} {'soft/gl':>8} "
-          f"{'soft per unit':>16} {'gl per unit':>16}")
-    for r in rows:
-        unit, per = ("ms/Mpx", r["pixels"] / 1e6) if r["axis"] == "pixels" else ("ms/1k tri", r["triangles"] / 1e3)
-        cells = [show(None if r[k] is None else r[k] / per, 8, 3) + f" {unit:<7}" for k in ("soft_ms", "gl_ms")]
-        print(f"{r['axis']:<10} {r['scene']:<18} {r['size']:>9} {r['triangles']:>10} {show(r['soft_ms'], 9, 2)} "
-              f"{show(r['gl_ms'], 9, 2)} {show(r['soft/gl'], 8, 2)} {cells[0]:>16} {cells[1]:>16}", flush=True)
+    print("marginal: the added time per added unit from the row above (ms per megapixel, ms per 1000 triangles);"
+          " linear cost keeps it flat")
+    print(f"{'axis':<10} {'scene':<16} {'size':>9} {'triangles':>10} {'soft ms':>9} {'gl ms':>9} {'soft/gl':>8} "
+          f"{'soft marginal':>14} {'gl marginal':>12}")
+    for i, r in enumerate(rows):
+        units = (lambda q: q["pixels"] / 1e6) if r["axis"] == "pixels" else (lambda q: q["triangles"] / 1e3)
+        prev = rows[i - 1] if i and rows[i - 1]["axis"] == r["axis"] else None
+        slope = lambda k: (None if prev is None or r[k] is None or prev[k] is None
+                           else (r[k] - prev[k]) / (units(r) - units(prev)))
+        r["soft_marginal"], r["gl_marginal"] = slope("soft_ms"), slope("gl_ms")
+        print(f"{r['axis']:<10} {r['scene']:<16} {r['size']:>9} {r['triangles']:>10} {show(r['soft_ms'], 9, 2)} "
+              f"{show(r['gl_ms'], 9, 2)} {show(r['soft/gl'], 8, 2)} {show(r['soft_marginal'], 14, 2)} "
+              f"{show(r['gl_marginal'], 12, 2)}", flush=True)
     return 0
 
 
