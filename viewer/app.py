@@ -51,7 +51,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .compositor import LAYOUTS, Compositor, Rect, place
+from . import zoom
+from .compositor import LAYOUTS, Compositor, Rect, pane_size, place
 from .controllers import keyboard, unsaved
 from .controllers.camera import CameraController
 from .controllers.grid import GridController
@@ -71,7 +72,9 @@ NO_DISPLAY = ("softrender view: no display (DISPLAY and WAYLAND_DISPLAY are unse
               "compare without one with `softrender compare SCENE`, or render the viewer to a PNG with "
               "`xvfb-run -a softrender view SCENE --frames N --screenshot OUT.png`")
 KEY_NAMES = ("W", "A", "S", "D", "Q", "E", "C", "O", "L", "R", "P", "TAB", "SPACE", "LEFT_BRACKET",
-             "RIGHT_BRACKET", "F1", "F2", "F5", "F12", "ESCAPE", "1", "2", "3", "4", "5", "6", "Z", "Y")
+             "RIGHT_BRACKET", "F1", "F2", "F5", "F12", "ESCAPE", "1", "2", "3", "4", "5", "6", "Z", "Y", "F", "0", "EQUAL",
+             "MINUS", "KP_ADD", "KP_SUBTRACT")
+UI_SCALE_ENV = "SOFTRENDER_UI_SCALE"   # overrides the window's content scale (HiDPI; tests fake one with it)
 
 
 class NoDisplay(RuntimeError):
@@ -80,6 +83,24 @@ class NoDisplay(RuntimeError):
 
 def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def content_scale(glfw, window) -> float:
+    """The interface scale: :data:`UI_SCALE_ENV` if set, else the window's content scale (1 on a plain screen)."""
+    text = os.environ.get(UI_SCALE_ENV, "").strip()
+    if text:
+        try:
+            value = float(text)
+        except ValueError:
+            value = 0.0
+        if 0.5 <= value <= 4.0:
+            return value
+        print(f"softrender view: {UI_SCALE_ENV}={text!r} is not a scale from 0.5 to 4: ignored", file=sys.stderr)
+    try:
+        xs, ys = glfw.get_window_content_scale(window)
+        return min(max(float(max(xs, ys)), 0.5), 4.0)
+    except Exception:
+        return 1.0
 
 
 def window_title(session) -> str:
@@ -148,6 +169,7 @@ class App:
         io.config_error_recovery_enable_assert = False
         io.config_error_recovery_enable_tooltip = False
         imgui.style_colors_dark()
+        self._apply_scale()
         imgui.backends.glfw_init_for_opengl(ctypes.cast(self.window, ctypes.c_void_p).value, True)
         imgui.backends.opengl3_init("#version 330")
         self._key_names = {getattr(glfw, f"KEY_{n}"): n for n in KEY_NAMES}
@@ -190,6 +212,23 @@ class App:
             pass
         return max(min(want_w, max_w), min(1000, max_w)), max(min(want_h, max_h), min(640, max_h))
 
+    def _apply_scale(self) -> None:
+        """Honour the content scale: the layout's sizes (framebuffer pixels) and imgui's fonts and sizes.
+
+        imgui works in screen coordinates; where the framebuffer has more pixels
+        than the window has screen coordinates (``pixel_ratio`` > 1, macOS) the
+        backend already draws at that ratio, so imgui scales by what is left:
+        ``content scale / pixel ratio``.
+        """
+        self._query_sizes()
+        v, imgui = self.view, self.imgui
+        v.ui_scale = content_scale(self.glfw, self.window)
+        k = v.ui_scale / max(v.pixel_ratio, 1e-6)
+        if abs(k - 1.0) > 1e-6:
+            style = imgui.get_style()
+            style.scale_all_sizes(k)
+            style.font_scale_dpi = k
+
     def close(self) -> None:
         if self.view.grid.job is not None:
             self.view.grid.job.cancel()
@@ -225,8 +264,8 @@ class App:
 
     def view_rect(self) -> Rect:
         fw, fh = self.framebuffer_size()
-        left = SIDEBAR_W if self.view.show_sidebar else 0
-        return Rect(left, 0, max(fw - left, 1), max(fh - STATUS_H, 1))
+        left = int(round(self.view.sidebar_width))
+        return Rect(left, 0, max(fw - left, 1), max(fh - int(round(self.view.status_height)), 1))
 
     # -- input: GLFW callbacks (screen coordinates) -> controllers (framebuffer pixels) --
 
@@ -250,14 +289,19 @@ class App:
         self.camera.mouse_button(names[button], action == glfw.PRESS, x * r, y * r)
 
     def on_cursor_pos(self, window, x, y):
-        if not self.camera.dragging or self.camera.drag[0] == "wipe":
+        if not self.camera.dragging or self.camera.drag[0] in ("wipe", "image"):
             self.touch()  # (a drag's motion draws when the worker takes it: see wants_frame)
         r = self.view.pixel_ratio
         self.camera.cursor_moved(x * r, y * r)
 
     def on_scroll(self, window, dx, dy):
         self.touch()
-        if not self._imgui_wants_mouse():
+        if self._imgui_wants_mouse():
+            return
+        glfw = self.glfw
+        if any(glfw.get_key(window, k) == glfw.PRESS for k in (glfw.KEY_LEFT_CONTROL, glfw.KEY_RIGHT_CONTROL)):
+            zoom.zoom_by(self.view, 1 if dy > 0 else -1, self.view.cursor)  # Ctrl + wheel: the images
+        else:
             self.camera.scrolled(dy)
 
     def on_key(self, window, key, scancode, action, mods):
@@ -329,10 +373,12 @@ class App:
         if not self.interactive or self.renderers.can_take_edit():
             self.camera.apply_drag()  # else the motion waits for the worker (at most one edit behind)
 
+        self._follow_window()
         self.renderers.update(urgent=self.shots.pending, dragging=self.camera.dragging)
         if v.layout == "flip" and v.flip_auto and v.frame_index % max(v.flip_every, 1) == 0 and v.frame_index:
             v.flip_shows_gl = not v.flip_shows_gl
-        v.placements = place(v.layout, self.view_rect(), s.scene.render.size, v.flip_shows_gl)
+        v.placements = place(v.layout, self.view_rect(), v.rendered(s.scene).render.size, v.flip_shows_gl,
+                             v.zoom, v.center, v.ui_scale)
         self.inspector.update_pixel(self.renderers.gl_fbo, v.shown.gl_error)
         self.inspector.update_fragments(self.camera.dragging)
         self.grid.update()
@@ -369,6 +415,10 @@ class App:
         self.compositor.draw(target, self.framebuffer_size(), v.placements, self.renderers.textures(), v.split)
         if capture:
             self.shots.capture(self._read_window(), self.renderers.gl_image)
+        inspected = v.inspected()
+        if inspected is not None:  # over the images, after the screenshot cut them out
+            self.compositor.draw_inspected(target, self.framebuffer_size(), v.placements, self.renderers.textures(),
+                                           inspected, v.split, v.ui_scale)
 
         imgui.render()
         target.use()
@@ -387,6 +437,14 @@ class App:
         if self.frame_hook is not None:
             self.frame_hook(self)
 
+    def _follow_window(self) -> None:
+        """While the render size follows the window, render at the pane's pixel size (a new size: a new render)."""
+        v = self.view
+        size = pane_size(v.layout, self.view_rect(), v.ui_scale) if v.follow_window else None
+        if size != v.render_size:
+            v.render_size = size
+            self.session.view_changed()
+
     def report_exception(self, where: str, e: Exception) -> None:
         """An unexpected error: in the messages, and its traceback once on stderr."""
         text = f"{where}: {type(e).__name__}: {e}"
@@ -402,7 +460,8 @@ class App:
         v = self.view
         return (self.session.generation, v.shown.soft, self.worker.latest, self.worker.result("fragments"),
                 v.shown.gl_generation, self.grid.progress(), v.shown.soft_busy is not None,
-                v.inspector.inspect_at, len(self.session.messages))
+                v.inspector.inspect_at, len(self.session.messages), v.zoom, v.center, v.follow_window,
+                v.sidebar_w, v.show_sidebar)
 
     def wants_frame(self, now: float) -> bool:
         """Something changed since the last frame, or an animation or a progress display is due."""

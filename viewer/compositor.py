@@ -1,16 +1,29 @@
 """The layouts: where the software image, the OpenGL image and their difference go in the window, and drawing them.
 
-:func:`place` is pure: for a layout, the view area and the image size it
-returns :class:`Placement` s (window pixel rectangles, y down). Images are
-shown at the largest whole zoom that fits (1x, 2x, ...), so every window pixel
-shows exactly one image pixel and a screenshot of a half is the image itself;
-only an image larger than its area is shrunk (by a fraction, nearest pixel).
+:func:`place` is pure: for a layout, the view area, the image size and the
+image view (zoom and centre, :mod:`viewer.zoom`) it returns
+:class:`Placement` s. Each layout has one pane per image (two side by side,
+one otherwise); every pane shows its image through the same view, so both
+halves are locked together. The image view maps image pixel ``(u, v)``
+(row 0 at the top) to window point ``origin + scale * (u, v)``:
+
+- *fit* (``zoom=None``): the largest scale at which the whole image fits the
+  pane, aspect kept, the image centred;
+- a zoom: ``scale = zoom`` and image point ``center`` at the pane's centre
+  (the image may overflow the pane: only the part inside is drawn).
+
+At a whole zoom the origin is a whole window pixel, so every image pixel is
+exactly k x k window pixels and a screenshot of a half is the image itself
+(:func:`crop`).
 
 :class:`Compositor` draws placements with one small program: a textured quad per
-placement, sampled nearest (no blur, no rounding), from a texture whose rows
-run top-down (an uploaded image) or bottom-up (a GL framebuffer's colour
-attachment). ``wipe`` draws the software image left of the split line and the
-OpenGL image right of it.
+placement, magnified nearest (pixels stay visible blocks) and minified
+linearly (a shrunk image is averaged rather than thinned), from a texture
+whose rows run top-down (an uploaded image) or bottom-up (a GL framebuffer's
+colour attachment). ``wipe`` draws the software image left of the split line
+and the OpenGL image right of it. The inspector's crosshair and magnifier
+(:func:`magnifier_rect`) are drawn over the images after a screenshot has cut
+them out, so they are never part of the compared images.
 """
 
 from __future__ import annotations
@@ -27,8 +40,12 @@ LAYOUT_LABELS = {
 }
 GAP = 8          # pixels between and around images
 LABEL_H = 22     # room above an image for its caption
-MAX_ZOOM = 8
+MAX_ZOOM = 64    # the largest zoom (window pixels per image pixel)
+MIN_ZOOM = 1.0 / 16
 BACKGROUND = (0.16, 0.16, 0.18, 1.0)
+CROSSHAIR = (1.0, 0.2, 0.9, 1.0)   # magenta: stands out on most renders
+MAGNIFIER_PIXELS = 11              # image pixels across the magnifier (odd: the inspected one in the middle)
+MAGNIFIER_ZOOM = 12                # window pixels per image pixel in it
 
 
 @dataclass(frozen=True)
@@ -43,6 +60,11 @@ class Rect:
     def contains(self, px: float, py: float) -> bool:
         return self.x <= px < self.x + self.w and self.y <= py < self.y + self.h
 
+    def intersect(self, other: "Rect") -> "Rect":
+        x0, y0 = max(self.x, other.x), max(self.y, other.y)
+        x1, y1 = min(self.x + self.w, other.x + other.w), min(self.y + self.h, other.y + other.h)
+        return Rect(x0, y0, max(x1 - x0, 0), max(y1 - y0, 0))
+
 
 @dataclass(frozen=True)
 class Placement:
@@ -51,69 +73,140 @@ class Placement:
     Attributes
     ----------
     source : str, ``"soft"``, ``"gl"``, ``"diff"`` or ``"wipe"`` (soft left of the split, gl right)
-    rect : Rect, where it is drawn
-    scale : float, window pixels per image pixel (a whole number unless the image had to shrink)
+    rect : Rect, the part of the pane the image covers (where it is drawn)
+    scale : float, window pixels per image pixel
     label : str, the caption above it
+    origin : (float, float), the window point of the image's top left corner (may lie outside the pane)
+    pane : Rect, the area the image is shown in (it is clipped to it)
+    size : (int, int), the image's width and height
     """
 
     source: str
     rect: Rect
     scale: float
     label: str
+    origin: tuple = (0.0, 0.0)
+    pane: Rect | None = None
+    size: tuple = (1, 1)
 
-    def image_pixel(self, px: float, py: float, size: tuple[int, int]) -> tuple[int, int] | None:
+    def image_pixel(self, px: float, py: float, size: tuple[int, int] | None = None) -> tuple[int, int] | None:
         """The image pixel ``(column, row)``, row 0 at the top, under window point ``(px, py)``; None outside."""
         if not self.rect.contains(px, py):
             return None
-        w, h = size
-        col = min(int((px - self.rect.x) / self.scale), w - 1)
-        row = min(int((py - self.rect.y) / self.scale), h - 1)
+        w, h = size or self.size
+        col = min(max(int(math.floor((px - self.origin[0]) / self.scale)), 0), w - 1)
+        row = min(max(int(math.floor((py - self.origin[1]) / self.scale)), 0), h - 1)
         return col, row
+
+    def window_point(self, u: float, v: float) -> tuple[float, float]:
+        """The window point of image point ``(u, v)`` (image pixels, (0, 0) the top left corner)."""
+        return self.origin[0] + u * self.scale, self.origin[1] + v * self.scale
+
+    def pixel_rect(self, col: int, row: int) -> Rect:
+        """The window rectangle image pixel ``(col, row)`` covers (whole pixels, may lie outside the pane)."""
+        x0, y0 = self.window_point(col, row)
+        x1, y1 = self.window_point(col + 1, row + 1)
+        x0, y0 = int(math.floor(x0)), int(math.floor(y0))
+        return Rect(x0, y0, max(int(math.floor(x1)) - x0, 1), max(int(math.floor(y1)) - y0, 1))
+
+    def uv(self, rect: Rect) -> tuple[float, float, float, float]:
+        """Texture coordinates ``(u0, v0, u1, v1)`` (0..1, v down) at the top left and bottom right of ``rect``."""
+        w, h = self.size
+        sw, sh = w * self.scale, h * self.scale
+        return ((rect.x - self.origin[0]) / sw, (rect.y - self.origin[1]) / sh,
+                (rect.x + rect.w - self.origin[0]) / sw, (rect.y + rect.h - self.origin[1]) / sh)
+
+    def split_x(self, split: float) -> int:
+        """The window column of the wipe line at ``split`` (a fraction of the image's width)."""
+        return int(round(self.origin[0] + split * self.size[0] * self.scale))
+
+    @property
+    def whole(self) -> bool:
+        """The whole image is inside the pane at a whole zoom: one image pixel is k x k window pixels."""
+        k = self.scale
+        w, h = self.size
+        return k >= 1 and k == int(k) and self.rect == Rect(int(self.origin[0]), int(self.origin[1]),
+                                                             int(w * k), int(h * k)) \
+            and self.origin == (int(self.origin[0]), int(self.origin[1]))
 
 
 def fit_scale(avail_w: float, avail_h: float, img_w: int, img_h: int) -> float:
-    """The largest whole zoom (up to :data:`MAX_ZOOM`) at which the image fits; below 1 only if it must."""
-    s = min(avail_w / img_w, avail_h / img_h)
-    if s >= 1.0:
-        return float(min(int(s), MAX_ZOOM))
-    return max(s, 1e-3)
+    """The largest scale at which the whole image fits ``avail_w x avail_h``, aspect kept."""
+    return min(max(min(avail_w / img_w, avail_h / img_h), 1e-3), MAX_ZOOM)
 
 
-def place(layout: str, view: Rect, size: tuple[int, int], flip_shows_gl: bool = False) -> list[Placement]:
-    """The placements of ``layout`` inside the ``view`` rectangle for images of ``size = (w, h)``."""
+def panes(layout: str, view: Rect, ui_scale: float = 1.0) -> list[Rect]:
+    """The pane of each image of ``layout`` inside ``view`` (two side by side, one otherwise)."""
+    gap, label_h = int(round(GAP * ui_scale)), int(round(LABEL_H * ui_scale))
+    h = max(view.h - label_h - 2 * gap, 1)
+    y = view.y + label_h + gap
+    if layout == "side_by_side":
+        w = max((view.w - 3 * gap) // 2, 1)
+        return [Rect(view.x + gap, y, w, h), Rect(view.x + 2 * gap + w, y, w, h)]
+    return [Rect(view.x + gap, y, max(view.w - 2 * gap, 1), h)]
+
+
+def pane_size(layout: str, view: Rect, ui_scale: float = 1.0) -> tuple[int, int]:
+    """The pixel size of one pane: the render size that fills it at 1:1 (the render size can follow the window)."""
+    r = panes(layout, view, ui_scale)[0]
+    return r.w, r.h
+
+
+def image_view(pane: Rect, size: tuple[int, int], zoom: float | None = None, center=None):
+    """``(scale, origin)`` of an image of ``size`` in ``pane`` (see the module docstring)."""
+    w, h = size
+    if zoom is None:
+        s = fit_scale(pane.w, pane.h, w, h)
+        origin = (pane.x + (pane.w - w * s) / 2, pane.y + (pane.h - h * s) / 2)
+    else:
+        s = float(zoom)
+        cx, cy = center if center is not None else (w / 2, h / 2)
+        origin = (pane.x + pane.w / 2 - cx * s, pane.y + pane.h / 2 - cy * s)
+    # a whole window pixel at the top left: at a whole zoom, image pixels land on whole k x k blocks
+    return s, (float(math.floor(origin[0] + 0.5)), float(math.floor(origin[1] + 0.5)))
+
+
+def place(layout: str, view: Rect, size: tuple[int, int], flip_shows_gl: bool = False, zoom: float | None = None,
+          center=None, ui_scale: float = 1.0) -> list[Placement]:
+    """The placements of ``layout`` inside the ``view`` rectangle for images of ``size = (w, h)``.
+
+    ``zoom`` and ``center``: the image view (None: fit), the same for every pane.
+    """
     w, h = size
     if layout == "side_by_side":
-        avail_w, avail_h = (view.w - 3 * GAP) / 2, view.h - LABEL_H - 2 * GAP
-        s = fit_scale(avail_w, avail_h, w, h)
-        iw, ih = max(int(math.floor(w * s)), 1), max(int(math.floor(h * s)), 1)
-        total = 2 * iw + GAP
-        x0 = view.x + max((view.w - total) // 2, GAP)
-        y0 = view.y + LABEL_H + GAP + max(int(avail_h - ih) // 2, 0)
-        return [Placement("soft", Rect(x0, y0, iw, ih), s, "software"),
-                Placement("gl", Rect(x0 + iw + GAP, y0, iw, ih), s, "OpenGL")]
-    source, label = {
-        "software": ("soft", "software"), "opengl": ("gl", "OpenGL"),
-        "wipe": ("wipe", "wipe: software | OpenGL"), "difference": ("diff", "difference"),
-        "flip": ("gl", "flip: OpenGL") if flip_shows_gl else ("soft", "flip: software"),
-    }[layout]
-    avail_w, avail_h = view.w - 2 * GAP, view.h - LABEL_H - 2 * GAP
-    s = fit_scale(avail_w, avail_h, w, h)
-    iw, ih = max(int(math.floor(w * s)), 1), max(int(math.floor(h * s)), 1)
-    x0 = view.x + max((view.w - iw) // 2, GAP)
-    y0 = view.y + LABEL_H + GAP + max(int(avail_h - ih) // 2, 0)
-    return [Placement(source, Rect(x0, y0, iw, ih), s, label)]
+        sources = [("soft", "software"), ("gl", "OpenGL")]
+    else:
+        sources = [{
+            "software": ("soft", "software"), "opengl": ("gl", "OpenGL"),
+            "wipe": ("wipe", "wipe: software | OpenGL"), "difference": ("diff", "difference"),
+            "flip": ("gl", "flip: OpenGL") if flip_shows_gl else ("soft", "flip: software"),
+        }[layout]]
+    out = []
+    for (source, label), pane in zip(sources, panes(layout, view, ui_scale)):
+        s, (ox, oy) = image_view(pane, size, zoom, center)
+        extent = Rect(int(ox), int(oy), max(int(math.floor(ox + w * s)) - int(ox), 1),
+                      max(int(math.floor(oy + h * s)) - int(oy), 1))
+        out.append(Placement(source, extent.intersect(pane), s, label, (ox, oy), pane, (w, h)))
+    return out
+
+
+def magnifier_rect(p: Placement, ui_scale: float = 1.0) -> Rect:
+    """Where the magnifier of placement ``p`` goes: the top right corner of its pane."""
+    side = MAGNIFIER_PIXELS * MAGNIFIER_ZOOM
+    margin = int(round(6 * ui_scale))
+    return Rect(p.pane.x + p.pane.w - side - margin, p.pane.y + margin, side, side)
 
 
 def crop(window_image: np.ndarray, p: Placement) -> np.ndarray | None:
     """The image as drawn at ``p``, cut back out of a window screenshot (row 0 at the top).
 
-    Exact at a whole zoom (one window pixel per image pixel after taking
-    every ``scale``-th one); None for a shrunk image, which lost pixels.
+    Exact when the whole image is shown at a whole zoom (one window pixel
+    per image pixel after taking every ``scale``-th one); None otherwise (a
+    shrunk image lost pixels, a zoomed one is partly outside its pane).
     """
-    k = p.scale
-    if k < 1 or k != int(k):
+    if not p.whole:
         return None
-    k = int(k)
+    k = int(p.scale)
     r = p.rect
     return np.ascontiguousarray(window_image[r.y:r.y + r.h:k, r.x:r.x + r.w:k])
 
@@ -187,11 +280,18 @@ class Compositor:
             self.prog["color"] = color
         self.vao.render(mode=self.ctx.TRIANGLE_STRIP, vertices=4)
 
-    def _image(self, rect: Rect, window, texture, top_down: bool, u0: float = 0.0, u1: float = 1.0):
-        texture.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
+    def _image(self, rect: Rect, window, texture, top_down: bool, uv, scale: float):
+        """``texture`` over ``rect`` with texture coordinates ``uv = (u0, v0, u1, v1)`` (v down, 0..1).
+
+        Magnified (``scale >= 1``) nearest, so every image pixel is a visible block; minified linearly.
+        """
+        f = self.ctx.NEAREST if scale >= 1.0 else self.ctx.LINEAR
+        texture.filter = (f, f)
         texture.use(0)
-        v_top, v_bottom = (0.0, 1.0) if top_down else (1.0, 0.0)
-        self._quad(rect, window, (u0, v_top, u1, v_bottom))
+        u0, v0, u1, v1 = uv
+        if not top_down:  # a GL framebuffer: its first row is the image's bottom
+            v0, v1 = 1.0 - v0, 1.0 - v1
+        self._quad(rect, window, (u0, v0, u1, v1))
 
     def draw(self, fbo, window_size, placements, textures: dict, split_fraction: float = 0.5) -> None:
         """Clear ``fbo`` and draw each placement from ``textures`` (source name -> (texture, top_down)).
@@ -208,21 +308,75 @@ class Compositor:
         fbo.clear(*BACKGROUND)
         for p in placements:
             r = p.rect
+            if r.w <= 0 or r.h <= 0:
+                continue
             names = ("soft", "gl") if p.source == "wipe" else (p.source,)
             if any(textures.get(n) is None for n in names):
                 self._quad(r, window_size, color=(0.08, 0.08, 0.09, 1.0))
                 continue
             if p.source != "wipe":
-                self._image(r, window_size, *textures[p.source])
+                self._image(r, window_size, *textures[p.source], p.uv(r), p.scale)
                 continue
-            # wipe: software left of the split line, OpenGL right of it, one texture mapping across both
-            split = int(round(r.x + split_fraction * r.w))
-            left_w = min(max(split - r.x, 0), r.w)
-            u = left_w / r.w
-            if left_w > 0:
-                self._image(Rect(r.x, r.y, left_w, r.h), window_size, *textures["soft"], 0.0, u)
-            if left_w < r.w:
-                self._image(Rect(r.x + left_w, r.y, r.w - left_w, r.h), window_size, *textures["gl"], u, 1.0)
+            # wipe: software left of the split line, OpenGL right of it, one image mapping across both
+            split = min(max(p.split_x(split_fraction), r.x), r.x + r.w)
+            left, right = Rect(r.x, r.y, split - r.x, r.h), Rect(split, r.y, r.x + r.w - split, r.h)
+            if left.w > 0:
+                self._image(left, window_size, *textures["soft"], p.uv(left), p.scale)
+            if right.w > 0:
+                self._image(right, window_size, *textures["gl"], p.uv(right), p.scale)
             yellow = (1.0, 0.85, 0.1, 1.0)
             self._quad(Rect(split - 1, r.y, 2, r.h), window_size, color=yellow)
             self._quad(Rect(split - 4, r.y + r.h // 2 - 12, 8, 24), window_size, color=yellow)
+
+    def _outline(self, r: Rect, window, color, t: int = 1) -> None:
+        """A frame of width ``t`` just outside rectangle ``r``."""
+        for q in (Rect(r.x - t, r.y - t, r.w + 2 * t, t), Rect(r.x - t, r.y + r.h, r.w + 2 * t, t),
+                  Rect(r.x - t, r.y, t, r.h), Rect(r.x + r.w, r.y, t, r.h)):
+            self._quad(q, window, color=color)
+
+    def draw_inspected(self, fbo, window_size, placements, textures: dict, pixel, split_fraction: float = 0.5,
+                       ui_scale: float = 1.0) -> None:
+        """The crosshair at image pixel ``pixel = (col, row)`` in every placement, and each one's magnifier.
+
+        The crosshair: a frame around the pixel and four arms that stop short
+        of it (the pixel itself stays visible). The magnifier
+        (:func:`magnifier_rect`): the :data:`MAGNIFIER_PIXELS` square of image
+        pixels around it at :data:`MAGNIFIER_ZOOM` x, nearest, the inspected
+        pixel framed; pixels outside the image are background.
+        """
+        ctx = self.ctx
+        fbo.use()
+        ctx.viewport = (0, 0, *window_size)
+        col, row = pixel
+        t = max(int(round(ui_scale)), 1)
+        arm, gap = int(round(10 * ui_scale)), int(round(4 * ui_scale))
+        for p in placements:
+            if p.pane is None or p.rect.w <= 0:
+                continue
+            q = p.pixel_rect(col, row)
+            cx, cy = q.x + q.w // 2, q.y + q.h // 2
+            self._outline(q, window_size, CROSSHAIR, t)
+            for a in (Rect(q.x - gap - arm, cy, arm, t), Rect(q.x + q.w + gap, cy, arm, t),
+                      Rect(cx, q.y - gap - arm, t, arm), Rect(cx, q.y + q.h + gap, t, arm)):
+                a = a.intersect(p.pane)
+                if a.w > 0 and a.h > 0:
+                    self._quad(a, window_size, color=CROSSHAIR)
+            name = p.source
+            if name == "wipe":  # the magnifier shows the side of the line the pixel is on
+                name = "soft" if q.x < p.split_x(split_fraction) else "gl"
+            if textures.get(name) is None:
+                continue
+            m = magnifier_rect(p, ui_scale)
+            self._outline(m, window_size, (0.9, 0.9, 0.9, 1.0), t)
+            self._quad(m, window_size, color=BACKGROUND)
+            half = MAGNIFIER_PIXELS // 2
+            w, h = p.size
+            # the part of the square inside the image, in image pixels
+            c0, r0 = max(col - half, 0), max(row - half, 0)
+            c1, r1 = min(col + half + 1, w), min(row + half + 1, h)
+            if c1 > c0 and r1 > r0:
+                k = MAGNIFIER_ZOOM
+                inner = Rect(m.x + (c0 - col + half) * k, m.y + (r0 - row + half) * k, (c1 - c0) * k, (r1 - r0) * k)
+                self._image(inner, window_size, *textures[name], (c0 / w, r0 / h, c1 / w, r1 / h), float(k))
+            centre = Rect(m.x + half * MAGNIFIER_ZOOM, m.y + half * MAGNIFIER_ZOOM, MAGNIFIER_ZOOM, MAGNIFIER_ZOOM)
+            self._outline(centre, window_size, CROSSHAIR, t)

@@ -17,13 +17,20 @@ MOVE_KEYS = {"W": ("forward", 1), "S": ("forward", -1), "D": ("right", 1), "A": 
 # Shift + key -> (axis, sign): rotation about the camera's axes (camera target: look around)
 ROTATE_KEYS = {"W": ("pitch", 1), "S": ("pitch", -1), "A": ("yaw", 1), "D": ("yaw", -1),
                "Q": ("roll", 1), "E": ("roll", -1)}
+# the image view (viewer.zoom): zoom in / out, one image pixel per window pixel, fit
+ZOOM_KEYS = {"EQUAL": "in", "KP_ADD": "in", "MINUS": "out", "KP_SUBTRACT": "out", "0": "1:1", "F": "fit"}
 LAYOUT_KEYS = {"1": "side_by_side", "2": "software", "3": "opengl", "4": "wipe", "5": "flip", "6": "difference"}
 
 # (keys, what they do): shown by the help panel, copied into viewer/README.md
 HELP = (
     ("left drag", "orbit the camera around its target (on the wipe line: drag the line)"),
-    ("right / middle drag", "pan: camera and target slide together"),
+    ("right drag", "pan: camera and target slide together"),
     ("wheel", "zoom towards / away from the target"),
+    ("middle drag", "pan the images themselves (both halves together; the camera stays)"),
+    ("Ctrl + wheel", "zoom the images in / out at the cursor (nearest pixels when magnified)"),
+    ("+  -", "zoom the images in / out about their centre"),
+    ("0", "images at 1:1 (one image pixel per screen pixel)"),
+    ("F", "fit: the whole image in its pane, aspect kept"),
     ("R", "reset the camera to the scene's"),
     ("W A S D", "move the target forward / left / back / right (camera axes)"),
     ("Q E", "move the target down / up"),
@@ -44,4 +51,5 @@ HELP = (
 )
 
 ALL_KEY_NAMES = tuple(MOVE_KEYS) + tuple(LAYOUT_KEYS) + (
-    "TAB", "C", "O", "L", "R", "P", "LEFT_BRACKET", "RIGHT_BRACKET", "SPACE", "F1", "F2", "F5", "F12", "ESCAPE")
+    "TAB", "C", "O", "L", "R", "P", "LEFT_BRACKET", "RIGHT_BRACKET", "SPACE", "F1", "F2", "F5", "F12", "ESCAPE") + \
+    tuple(ZOOM_KEYS)

@@ -36,7 +36,7 @@ from . import blending
 from . import grid as bgrid
 from .compositor import LAYOUT_LABELS, LAYOUTS
 from .fields import probe_choices, set_path, specs, widget_range
-from .inspector import fmt_rgba8, object_label
+from .inspector import fmt_color, fmt_rgba8, object_label
 from .keys import HELP, TARGETS
 from .state import declarations, scene_files
 from .view import SIDEBAR_W, STATUS_H, UNSAVED_MARK  # noqa: F401  (re-exported: where the tests find the layout)
@@ -46,22 +46,37 @@ FLT_MAX, FLT_LOWEST = 3.4028234e38, -3.4028234e38   # imgui's float range: "no b
 LEVEL_COLORS = {"info": (0.75, 0.85, 0.75, 1.0), "warning": (1.0, 0.8, 0.3, 1.0), "error": (1.0, 0.4, 0.35, 1.0)}
 
 
+LABEL_ROOM = 130                    # imgui units at the default font size: the room for a widget's label
+SIDEBAR_MIN_W = 240                 # framebuffer pixels (times the interface scale): the narrowest side panel
+SIDEBAR_MAX_FRACTION = 0.7          # of the window's width: the widest
+
+
 def draw(session, view) -> None:
     """Build every panel for this frame."""
     ratio = view.pixel_ratio
     io = imgui.get_io()
     w, h = io.display_size.x, io.display_size.y
-    status_h = STATUS_H / ratio
+    status_h = view.status_height / ratio
+    view.text_report = []
     if view.show_sidebar:
-        side_w = SIDEBAR_W / ratio
+        # Resizable by its right edge; the width lives in the view state (framebuffer pixels), so the
+        # images' area follows it. Its height and place are fixed.
+        side_w = view.sidebar_width / ratio
+        lo = min(SIDEBAR_MIN_W * view.ui_scale / ratio, w * SIDEBAR_MAX_FRACTION)
         imgui.set_next_window_pos(imgui.ImVec2(0, 0))
-        imgui.set_next_window_size(imgui.ImVec2(side_w, h - status_h))
-        flags = imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_resize | imgui.WindowFlags_.no_collapse
+        imgui.set_next_window_size_constraints(imgui.ImVec2(lo, h - status_h),
+                                               imgui.ImVec2(max(w * SIDEBAR_MAX_FRACTION, lo), h - status_h))
+        imgui.set_next_window_size(imgui.ImVec2(min(max(side_w, lo), max(w * SIDEBAR_MAX_FRACTION, lo)),
+                                                h - status_h))
+        flags = imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_collapse | imgui.WindowFlags_.no_saved_settings
         imgui.begin("softrender viewer", None, flags)
         sidebar(session, view)
         if view.sidebar_scroll is not None:
             imgui.set_scroll_y(imgui.get_scroll_max_y() if view.sidebar_scroll < 0 else view.sidebar_scroll)
             view.sidebar_scroll = None
+        now_w = imgui.get_window_width() * ratio
+        if abs(now_w - view.sidebar_width) >= 1.0:  # dragged by its edge (or clamped to the window)
+            view.sidebar_w = float(round(now_w))
         imgui.end()
     status_bar(session, view, w, h, status_h)
     captions(session, view, ratio)
@@ -71,6 +86,77 @@ def draw(session, view) -> None:
     if view.show_help:
         help_window(session, view)
     unsaved_dialog(session, view)
+
+
+# -- text that fits -------------------------------------------------------------------
+#
+# No text may be cut off: the panels wrap their long lines (text_wrapped), and what cannot wrap (the status
+# lines, the captions drawn over the images) is shortened with an ellipsis to its room. With
+# ``view.check_text`` every such text and every window's widest item are recorded in ``view.text_report``
+# as (where, text, width, room) in imgui units: a test checks width <= room for each.
+
+ELLIPSIS = "..."
+
+
+def _record(view, where: str, text: str, width: float, room: float) -> None:
+    if view.check_text:
+        view.text_report.append((where, text, float(width), float(room)))
+
+
+def elide(text: str, room: float) -> str:
+    """``text``, shortened at the end with an ellipsis until it fits ``room`` (imgui units)."""
+    if imgui.calc_text_size(text).x <= room:
+        return text
+    lo, hi = 0, len(text)  # the longest prefix that fits with the ellipsis (binary search: width grows with length)
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        if imgui.calc_text_size(text[:mid] + ELLIPSIS).x <= room:
+            lo = mid
+        else:
+            hi = mid - 1
+    return text[:lo] + ELLIPSIS if lo else ""
+
+
+def _fitted(view, where: str, text: str, room: float) -> str:
+    shown = elide(text, room)
+    _record(view, where, shown, imgui.calc_text_size(shown).x, room)
+    return shown
+
+
+def _section_start(view):
+    """Before a section: how far the window's items reached so far (restored after it, see :func:`_check_window`);
+    the section's own reach starts from nothing."""
+    if not view.check_text:
+        return None
+    dc = imgui.internal.get_current_window().dc
+    reach = (dc.cursor_max_pos.x, dc.cursor_max_pos.y)
+    dc.cursor_max_pos = imgui.ImVec2(dc.cursor_pos.x, reach[1])
+    return reach
+
+
+def _check_window(view, where: str, reach=None) -> None:
+    """Record how far the current window's items reach against its room (its work rectangle); ``reach``:
+    what :func:`_section_start` kept, put back."""
+    if not view.check_text:
+        return
+    win = imgui.internal.get_current_window()
+    x0 = win.pos.x
+    _record(view, where, "", win.dc.cursor_max_pos.x - x0, win.work_rect.max.x - x0)
+    if reach is not None:
+        dc = win.dc
+        dc.cursor_max_pos = imgui.ImVec2(max(dc.cursor_max_pos.x, reach[0]), max(dc.cursor_max_pos.y, reach[1]))
+
+
+def _px(v: float) -> float:
+    """``v`` imgui units at the default font size, at the font size in use (the interface scale, HiDPI)."""
+    return v * imgui.get_font_size() / 13.0
+
+
+def _text_disabled(text: str) -> None:
+    """Greyed text, wrapped at the panel's edge (never cut off)."""
+    imgui.push_style_color(imgui.Col_.text, imgui.get_color_u32(imgui.Col_.text_disabled))
+    imgui.text_wrapped(text)
+    imgui.pop_style_color()
 
 
 def _remember(view, key: str) -> None:
@@ -99,11 +185,16 @@ def sidebar(session, view) -> None:
                 ("Blend grid", grid_panel, False), ("Frame times", timing_panel, True),
                 ("Comparison", comparison_panel, True), ("Pixel inspector", inspector_panel, True),
                 ("Messages", messages_panel, False), ("Keys and mouse (F1)", lambda session, view: keys_table(), False))
+    # Widgets end LABEL_ROOM short of the panel's right edge, however deep in a tree: their labels go there.
+    imgui.push_item_width(_px(-LABEL_ROOM))
     for title, panel, default_open in sections:
         if view.expand_panels:  # every section open, every frame (the tests run every panel's code)
             imgui.set_next_item_open(True, imgui.Cond_.always)
+        reach = _section_start(view)
         if imgui.collapsing_header(title, imgui.TreeNodeFlags_.default_open if default_open else 0):
             panel(session, view)
+        _check_window(view, f"side panel: {title}", reach)
+    imgui.pop_item_width()
 
 
 def messages_panel(session, view) -> None:
@@ -145,7 +236,7 @@ def scene_panel(session, view) -> None:
         imgui.text_disabled("reloads by itself when the file changes")
     files = _scene_list(ps)
     current = _resolved(ps, s.path)
-    if files and imgui.begin_list_box("##scenes", imgui.ImVec2(-1, 110)):
+    if files and imgui.begin_list_box("##scenes", imgui.ImVec2(-1, _px(110))):
         for f in files:
             chosen = str(f) == ps.open_path or (not ps.open_path and current == f)
             clicked, _ = imgui.selectable(f"{f.name}##scene", chosen, imgui.SelectableFlags_.allow_double_click)
@@ -154,7 +245,7 @@ def scene_panel(session, view) -> None:
                 if imgui.is_mouse_double_clicked(0) and current != f:
                     view.intend("open", str(f))
         imgui.end_list_box()
-    imgui.set_next_item_width(-70)
+    imgui.set_next_item_width(_px(-70))
     if ps.focus == "open":
         imgui.set_keyboard_focus_here()
         ps.focus = None
@@ -179,7 +270,7 @@ def scene_panel(session, view) -> None:
     if imgui.button("Redo"):
         view.intend("redo")
     imgui.end_disabled()
-    imgui.set_next_item_width(-70)
+    imgui.set_next_item_width(_px(-70))
     if ps.focus == "saveas":
         imgui.set_keyboard_focus_here()
         ps.focus = None
@@ -215,7 +306,7 @@ def unsaved_dialog(session, view) -> None:
     if not session.path:
         imgui.text_disabled("(no file yet: use Save as, or Discard)")
     for label, choice in (("Save", "save"), ("Discard", "discard"), ("Cancel", "cancel")):
-        if imgui.button(label, imgui.ImVec2(90, 0)):
+        if imgui.button(label, imgui.ImVec2(_px(90), 0)):
             view.intend("confirm", choice)
             imgui.close_current_popup()
         imgui.same_line()
@@ -237,21 +328,34 @@ def view_panel(session, view) -> None:
     if view.layout == "flip":
         _, view.flip_auto = imgui.checkbox("flip automatically", view.flip_auto)
         imgui.same_line()
-        imgui.set_next_item_width(100)
+        imgui.set_next_item_width(_px(100))
         _, view.flip_every = imgui.slider_int("frames", view.flip_every, 1, 240)
         if imgui.button("flip now (Space)"):
             view.intend("key", "SPACE")
         imgui.same_line()
         imgui.text("showing " + ("OpenGL" if view.flip_shows_gl else "software"))
+    imgui.text_wrapped(f"images: {_view_text(view)}")
+    for k, (label, key) in enumerate((("fit (F)", "F"), ("1:1 (0)", "0"), ("zoom + (+)", "EQUAL"),
+                                      ("zoom - (-)", "MINUS"))):
+        if k:
+            imgui.same_line()
+        if imgui.small_button(label):
+            view.intend("key", key)
+    changed, on = imgui.checkbox("render at the pane's size", view.follow_window)
+    if changed:
+        view.follow_window = on
+    if imgui.is_item_hovered():
+        imgui.set_tooltip("both images are rendered at the pixel size of their pane (it follows the window); "
+                          "off: at the scene's render.size")
     imgui.text("keys move:")
     for t in TARGETS:
         imgui.same_line()
         if imgui.radio_button(t, view.target == t):
             view.target = t
-    imgui.set_next_item_width(150)
+    imgui.set_next_item_width(_px(150))
     _, view.move_fraction = imgui.slider_float("step (x distance)", view.move_fraction, 0.005, 0.5, "%.3f",
                                               imgui.SliderFlags_.logarithmic)
-    imgui.set_next_item_width(150)
+    imgui.set_next_item_width(_px(150))
     _, view.angle_step = imgui.slider_float("angle step", view.angle_step, 0.5, 45.0, "%.1f deg")
 
 
@@ -270,7 +374,7 @@ def camera_panel(session, view) -> None:
 
 def _pick(box: str, item: str, labels: list[str], selected: int) -> int:
     """A list box of numbered ``labels`` (ImGui ids ``##box`` and ``##item<i>``); returns the index now selected."""
-    if imgui.begin_list_box(f"##{box}", imgui.ImVec2(-1, min(24 * len(labels), 110) + 6)):
+    if imgui.begin_list_box(f"##{box}", imgui.ImVec2(-1, _px(min(24 * len(labels), 110) + 6))):
         for i, label in enumerate(labels):
             clicked, _ = imgui.selectable(f"{i}: {label}##{item}{i}", i == selected)
             if clicked:
@@ -342,7 +446,7 @@ def objects_panel(session, view) -> None:
 def lights_panel(session, view) -> None:
     s = session
     lights = s.scene.lights
-    imgui.set_next_item_width(130)
+    imgui.set_next_item_width(_px(130))
     _, view.panel.new_light = imgui.combo("##newkind", view.panel.new_light, list(LIGHT_KINDS))
     imgui.same_line()
     if imgui.button("add light"):
@@ -578,11 +682,11 @@ def grid_panel(session, view) -> None:
             view.intend("grid_cancel")
     elif imgui.button("compute the blend grid (225 renders on each path)"):
         view.intend("grid")
-    imgui.text_disabled("runs in a separate process: the viewer stays usable meanwhile")
+    _text_disabled("runs in a separate process: the viewer stays usable meanwhile")
     if view.grid.done is not None:
         _, view.grid.show = imgui.checkbox("show the grid window", view.grid.show)
         g = view.grid.done
-        imgui.text(f"{g.equation}, {g.cell[0]} x {g.cell[1]}: {g.differing} of {bgrid.TOTAL} cells differ")
+        imgui.text_wrapped(f"{g.equation}, {g.cell[0]} x {g.cell[1]}: {g.differing} of {bgrid.TOTAL} cells differ")
 
 
 def grid_window(session, view, ratio: float) -> None:
@@ -591,13 +695,13 @@ def grid_window(session, view, ratio: float) -> None:
     job, g = view.grid.job, view.grid.done
     if job is None and g is None:
         return
-    imgui.set_next_window_pos(imgui.ImVec2((SIDEBAR_W + 16) / ratio, 24 / ratio), imgui.Cond_.first_use_ever)
+    imgui.set_next_window_pos(imgui.ImVec2((view.sidebar_width + 16) / ratio, 24 / ratio), imgui.Cond_.first_use_ever)
     opened, keep = imgui.begin("Blend grid", True, imgui.WindowFlags_.always_auto_resize)
     pos, size = imgui.get_window_pos(), imgui.get_window_size()
     view.grid.window_rect = (pos.x * ratio, pos.y * ratio, size.x * ratio, size.y * ratio)
     if opened:
         if job is not None and job.state == "running":
-            imgui.progress_bar(job.fraction, imgui.ImVec2(300, 0),
+            imgui.progress_bar(job.fraction, imgui.ImVec2(_px(300), 0),
                                f"{job.done} / {bgrid.TOTAL} cells  {job.seconds:.0f} s")
             imgui.same_line()
             if imgui.small_button("cancel"):
@@ -662,30 +766,30 @@ def _avg(q):
 def timing_panel(session, view) -> None:
     soft_avg, gl_avg, ui_avg = _avg(view.shown.soft_times), _avg(view.shown.gl_times), _avg(view.shown.ui_times)
     soft_last = view.shown.soft_times[-1] if view.shown.soft_times else None
-    imgui.text(f"software  {_ms(soft_last)}  (avg {_ms(soft_avg)}"
+    imgui.text_wrapped(f"software  {_ms(soft_last)}  (avg {_ms(soft_avg)}"
                + (f", {1 / soft_avg:.1f} fps)" if soft_avg else ")"))
     first = view.shown.soft_first
     if first is not None:
-        imgui.text_disabled(f"first frame of a configuration: {first.seconds:.1f} s (includes compiling; "
+        _text_disabled(f"first frame of a configuration: {first.seconds:.1f} s (includes compiling; "
                             "not counted above)")
-    imgui.text(f"OpenGL    {_ms(view.shown.gl_seconds)}  (avg {_ms(gl_avg)}" + (f", {1 / gl_avg:.1f} fps)" if gl_avg else ")"))
+    imgui.text_wrapped(f"OpenGL    {_ms(view.shown.gl_seconds)}  (avg {_ms(gl_avg)}" + (f", {1 / gl_avg:.1f} fps)" if gl_avg else ")"))
     shown = _avg(view.shown.ui_intervals)
-    imgui.text(f"interface {_ms(ui_avg)} of work per frame" + (f" (up to {1 / ui_avg:.0f} fps)" if ui_avg else ""))
+    imgui.text_wrapped(f"interface {_ms(ui_avg)} of work per frame" + (f" (up to {1 / ui_avg:.0f} fps)" if ui_avg else ""))
     if shown:
-        imgui.text_disabled(f"shown at {1 / shown:.0f} fps (it waits for events when nothing moves)")
+        _text_disabled(f"shown at {1 / shown:.0f} fps (it waits for events when nothing moves)")
     behind = session.generation - (view.shown.soft.generation if view.shown.soft else -1)
-    imgui.text_disabled("software frame is current" if behind == 0 else
+    _text_disabled("software frame is current" if behind == 0 else
                         f"software frame {behind} edit(s) behind (rendering on the worker thread)")
 
 
 def comparison_panel(session, view) -> None:
     c = view.shown.comparison
     if c is None:
-        imgui.text_disabled("waiting for both frames" if view.shown.can_compare else "softrender.compare is missing")
+        _text_disabled("waiting for both frames" if view.shown.can_compare else "softrender.compare is missing")
     else:
         stale = view.shown.comparison_generation != session.generation
         _text_colored("info" if c.passed else "error", c.summary() + ("  (previous frame)" if stale else ""))
-        imgui.text(f"max diff {c.max_diff}/255, within {100 * c.within_fraction:.3f}%, outliers "
+        imgui.text_wrapped(f"max diff {c.max_diff}/255, within {100 * c.within_fraction:.3f}%, outliers "
                    f"{100 * c.outlier_fraction:.4f}%, coverage mismatch {100 * c.coverage_fraction:.4f}%")
     _, view.auto_compare = imgui.checkbox("compare every frame", view.auto_compare)
 
@@ -695,7 +799,7 @@ def inspector_panel(session, view) -> None:
         imgui.text_disabled("move the cursor over an image")
     else:
         for line in view.inspector.pixel.lines():
-            imgui.text(line)
+            imgui.text_wrapped(line)
     imgui.separator_text("fragments at the pixel")
     fragments_section(session, view)
 
@@ -712,25 +816,44 @@ def fragments_section(session, view) -> None:
         _text_colored("error", view.inspector.fragments_error)
     f = view.inspector.fragments
     if f is None:
-        imgui.text_disabled("rest the cursor on a pixel: its transparent fragments (the A-buffer list there) "
-                            "and what blending each one did")
+        imgui.text_wrapped("rest the cursor on a pixel: its opaque fragments (the depth test's winner and losers), "
+                           "its transparent fragments (the A-buffer list there) and what blending each one did")
         return
     stale = f.generation != s.generation or (f.col, f.row) != view.inspector.inspect_at
-    imgui.text(f"pixel ({f.col}, {f.row}), {s.scene.render.transparency}: {len(f.steps)} fragment(s), "
-               f"{1000 * f.seconds:.0f} ms" + ("  (updating)" if stale else ""))
-    imgui.text(f"opaque pass   {fmt_rgba8(f.opaque)}")
+    imgui.text_wrapped(f"pixel ({f.col}, {f.row}): {len(f.opaque_fragments)} opaque fragment(s), "
+                       f"{len(f.steps)} transparent ({s.scene.render.transparency}), {1000 * f.seconds:.0f} ms"
+                       + ("  (updating)" if stale else ""))
+    if f.opaque_fragments:
+        imgui.separator_text("opaque: the depth test (LESS)")
+    for k in range(len(f.opaque_fragments)):
+        head, shaded = f.opaque_lines(k)
+        winner = f.opaque_fragments[k].winner
+        if winner:
+            imgui.push_style_color(imgui.Col_.text, imgui.color_convert_float4_to_u32(
+                imgui.ImVec4(*LEVEL_COLORS["info"])))
+        imgui.text_wrapped(head)
+        if winner:
+            imgui.pop_style_color()
+        imgui.text_wrapped(shaded)
+    imgui.text_wrapped(f"opaque pass   {fmt_color(f.opaque)}")
+    if f.steps:
+        imgui.separator_text("transparent: blended in this order")
     for k in range(len(f.steps)):
         head, shaded, step = f.lines(k)
         if f.steps[k].dropped:
             imgui.push_style_color(imgui.Col_.text, imgui.color_convert_float4_to_u32(
                 imgui.ImVec4(*LEVEL_COLORS["warning"])))
-        clicked, _ = imgui.selectable(f"{head}##frag{k}", k == view.inspector.selected_fragment)
+        # a short selectable (labels do not wrap), the rest of the line wrapped beside it
+        clicked, _ = imgui.selectable(f"{k}:##frag{k}", k == view.inspector.selected_fragment,
+                                      0, imgui.ImVec2(imgui.calc_text_size(f"{k}: ").x, 0))
+        imgui.same_line()
+        imgui.text_wrapped(head.split(": ", 1)[1])
         if f.steps[k].dropped:
             imgui.pop_style_color()
         if clicked:
             view.inspector.selected_fragment = k
-        imgui.text(shaded)
-        imgui.text(step)
+        imgui.text_wrapped(shaded)
+        imgui.text_wrapped(step)
     soft = view.shown.soft
     note = ""
     if soft is not None and soft.image is not None and soft.generation == f.generation:
@@ -743,7 +866,7 @@ def fragments_section(session, view) -> None:
         k = min(view.inspector.selected_fragment, len(f.steps) - 1)
         imgui.text(f"fragment {k} blends with:")
         for line in f.steps[k].equation:
-            imgui.text("  " + line)
+            imgui.text_wrapped("  " + line)
         imgui.push_style_color(imgui.Col_.text, imgui.get_color_u32(imgui.Col_.text_disabled))
         imgui.text_wrapped("S: the fragment, D: the framebuffer, K: the blend colour")
         imgui.pop_style_color()
@@ -761,7 +884,7 @@ def keys_table() -> None:
 
 
 def help_window(session, view) -> None:
-    imgui.set_next_window_size(imgui.ImVec2(620, 0), imgui.Cond_.appearing)
+    imgui.set_next_window_size(imgui.ImVec2(_px(620), 0), imgui.Cond_.appearing)
     opened, keep = imgui.begin("Keys and mouse", True)
     if opened:
         keys_table()
@@ -784,12 +907,16 @@ def captions(session, view, ratio: float) -> None:
             text += f"  ({p.scale:g}x)" if p.scale == int(p.scale) else f"  ({100 * p.scale:.0f}%)"
         if p.source == "diff" and shown.comparison is not None:
             text += "  " + shown.comparison.summary()
-        dl.add_text(imgui.ImVec2(p.rect.x / ratio, (p.rect.y - 20) / ratio), white, text)
+        pane = p.pane or p.rect
+        x = max(p.rect.x, pane.x)
+        y = pane.y - view.ui_scale * 20
+        text = _fitted(view, f"caption {p.source}", text, (pane.x + pane.w - x) / ratio)
+        dl.add_text(imgui.ImVec2(x / ratio, y / ratio), white, text)
         if p.source in ("soft", "wipe"):
-            pane_notes(dl, p, shown, ratio)
+            pane_notes(dl, p, shown, ratio, view)
 
 
-def pane_notes(dl, p, shown, ratio: float) -> None:
+def pane_notes(dl, p, shown, ratio: float, view=None) -> None:
     """On the software pane: a reduced frame (while dragging), a frame still coming after a second."""
     notes = []
     soft = shown.soft
@@ -803,6 +930,8 @@ def pane_notes(dl, p, shown, ratio: float) -> None:
         notes.append("software frame pending")
     y = p.rect.y + 6
     for text in notes:
+        room = (p.rect.w - 12) / ratio
+        text = elide(text, room) if view is None else _fitted(view, "pane note", text, room)
         size = imgui.calc_text_size(text)
         x0, y0 = p.rect.x / ratio + 6, y / ratio
         dl.add_rect_filled(imgui.ImVec2(x0 - 4, y0 - 2), imgui.ImVec2(x0 + size.x + 4, y0 + size.y + 2),
@@ -836,12 +965,16 @@ def status_bar(session, view, w: float, h: float, status_h: float) -> None:
         sel = f" {s.selected_object}: {o.name or o.shape or o.mesh}"
     elif view.target == "light" and s.scene.lights:
         sel = f" {s.selected_light}: {s.scene.lights[min(s.selected_light, len(s.scene.lights) - 1)].kind}"
-    imgui.text(f"{LAYOUT_LABELS[view.layout]} | keys move: {view.target}{sel} | F1 help |")
+    room = imgui.get_content_region_avail().x
+    first = _fitted(view, "status line 1", f"{LAYOUT_LABELS[view.layout]} | keys move: {view.target}{sel} | "
+                    f"view {_view_text(view)} | F1 help |", room)
+    imgui.text(first)
     m = s.last_message
     if m is not None:
         imgui.same_line()
+        rest = imgui.get_content_region_avail().x
         imgui.push_style_color(imgui.Col_.text, imgui.color_convert_float4_to_u32(imgui.ImVec4(*LEVEL_COLORS[m.level])))
-        imgui.text(m.text)
+        imgui.text(_fitted(view, "status message", m.text, rest))
         imgui.pop_style_color()
     ui_avg = _avg(view.shown.ui_times)
     line = f"{soft_time_text(view.shown)} | OpenGL {_ms(view.shown.gl_seconds)} | interface {_ms(ui_avg)}/frame" + \
@@ -849,15 +982,29 @@ def status_bar(session, view, w: float, h: float, status_h: float) -> None:
     c = view.shown.comparison
     if c is not None:
         line += " | " + c.summary()
-    imgui.text(line)
+    imgui.text(_fitted(view, "status line 2", line, room))
     p = view.inspector.pixel
     if p is None:
-        imgui.text_disabled("pixel inspector: move the cursor over an image")
+        imgui.text_disabled(_fitted(view, "status line 3", "pixel inspector: move the cursor over an image", room))
     else:
         fmt = lambda v: "-" if v is None else "(" + ",".join(str(x) for x in v) + ")"
+        fz = lambda z: "-" if z is None else f"{z:.6f}"
         dd = p.depth_diff
-        imgui.text(f"pixel ({p.col},{p.row}): soft {fmt(p.soft)} z {p.soft_depth if p.soft_depth is None else round(p.soft_depth, 6)}"
-                   f" | GL {fmt(p.gl)} z {p.gl_depth if p.gl_depth is None else round(p.gl_depth, 6)}"
-                   f" | diff {fmt(p.color_diff)} dz {'-' if dd is None else f'{dd:+.2e}'}"
-                   + ("  [software frame pending]" if p.stale else ""))
+        imgui.text(_fitted(view, "status line 3",
+                           f"pixel ({p.col},{p.row}) rgba8: soft {fmt(p.soft)} GL {fmt(p.gl)} diff {fmt(p.color_diff)}"
+                           f" | depth: soft {fz(p.soft_depth)} GL {fz(p.gl_depth)} diff "
+                           f"{'-' if dd is None else f'{dd:+.2e}'}" + ("  [software frame pending]" if p.stale else ""),
+                           room))
+    _check_window(view, "status bar")
+    if view.check_text:  # and nothing below its bottom edge
+        win = imgui.internal.get_current_window()
+        _record(view, "status bar (height)", "", win.dc.cursor_max_pos.y - win.pos.y, win.size.y)
     imgui.end()
+
+
+def _view_text(view) -> str:
+    """The image view in a few characters: "fit" or the zoom, and the render size when it follows the window."""
+    text = "fit" if view.zoom is None else (f"{view.zoom:g}x" if view.zoom >= 1 else f"{100 * view.zoom:.0f}%")
+    if view.render_size is not None:
+        text += f", rendered at {view.render_size[0]} x {view.render_size[1]}"
+    return text

@@ -241,6 +241,11 @@ class Session:
         self.selected_object = min(self.selected_object, max(len(self.scene.objects) - 1, 0))
         self.selected_light = min(self.selected_light, max(len(self.scene.lights) - 1, 0))
 
+    def view_changed(self) -> None:
+        """Something the renders depend on changed outside the scene (the render size follows the window):
+        render again, without an edit (no undo step, not dirty)."""
+        self.generation += 1
+
     def replace_scene(self, scene: Scene, path: str | None = None, keep_camera: bool = False) -> None:
         """Install an already valid scene (a loaded file)."""
         if keep_camera:

@@ -117,6 +117,15 @@ class ViewState:
     expand_panels: bool = False         # open every panel section (scripts and tests)
     sidebar_scroll: float | None = None  # scroll the side panel to this (scripts: screenshots of its lower panels)
     auto_compare: bool = True
+    # the image view (viewer.zoom): zoom None = fit; center = the image point at the panes' centre
+    zoom: float | None = None
+    center: tuple | None = None
+    follow_window: bool = False         # render both images at the pane's pixel size
+    render_size: tuple | None = None    # (w, h) the images are rendered at while following the window
+    sidebar_w: float | None = None      # framebuffer pixels; None: SIDEBAR_W times the interface scale
+    ui_scale: float = 1.0               # the window's content scale (HiDPI): sizes and fonts are multiplied by it
+    check_text: bool = False            # record each text against its room (tests: nothing is cut off)
+    text_report: list = field(default_factory=list)   # (where, text, width, room) of the last frame
     quit: bool = False
     confirm: list | None = None         # the action waiting for Save / Discard / Cancel (unsaved edits)
     # what is on screen
@@ -134,6 +143,28 @@ class ViewState:
     def intend(self, *action) -> None:
         """Record a script action for the application to run once the panels are done."""
         self.intents.append(list(action))
+
+    @property
+    def sidebar_width(self) -> float:
+        """The side panel's width in framebuffer pixels (0 when hidden)."""
+        if not self.show_sidebar:
+            return 0.0
+        return self.sidebar_w if self.sidebar_w is not None else SIDEBAR_W * self.ui_scale
+
+    @property
+    def status_height(self) -> float:
+        return STATUS_H * self.ui_scale
+
+    def rendered(self, scene):
+        """``scene`` at the size the images are rendered at (the pane's, while the render size follows the window)."""
+        return scene if self.render_size is None else scene.with_size(*self.render_size)
+
+    def inspected(self):
+        """The image pixel ``(col, row)`` the inspector shows (the pinned one, else the one under the cursor)."""
+        st = self.inspector
+        if st.pinned and st.inspect_at is not None:
+            return st.inspect_at
+        return (st.pixel.col, st.pixel.row) if st.pixel is not None else None
 
     def placement_at(self, x: float, y: float):
         return next((p for p in self.placements if p.rect.contains(x, y)), None)

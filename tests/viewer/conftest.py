@@ -57,8 +57,9 @@ def small_scene_text() -> str:
 
 
 def run_viewer(scene, *, script=None, frames=2, screenshot=None, window_size=(1100, 700), timeout=120,
-               env=None) -> subprocess.CompletedProcess:
-    """``viewer.app.run(...)`` in a fresh Python under ``xvfb-run``; returns the finished process."""
+               env=None, screen=(1600, 900)) -> subprocess.CompletedProcess:
+    """``viewer.app.run(...)`` in a fresh Python under ``xvfb-run`` (a virtual screen of ``screen`` pixels);
+    returns the finished process."""
     xvfb = shutil.which("xvfb-run")
     if xvfb is None:
         pytest.skip("xvfb-run is not installed (apt-get install xvfb xauth): the viewer needs a display")
@@ -69,6 +70,6 @@ def run_viewer(scene, *, script=None, frames=2, screenshot=None, window_size=(11
     args = json.dumps({"scene": None if scene is None else str(scene), "frames": frames,
                        "screenshot": None if screenshot is None else str(screenshot),
                        "window_size": list(window_size), "script": script or []})
-    return subprocess.run([xvfb, "-a", "-s", "-screen 0 1600x900x24", sys.executable, "-c", code, args],
+    return subprocess.run([xvfb, "-a", "-s", f"-screen 0 {screen[0]}x{screen[1]}x24", sys.executable, "-c", code, args],
                           cwd=ROOT, capture_output=True, text=True, timeout=timeout,
                           env={**os.environ, **(env or {})})

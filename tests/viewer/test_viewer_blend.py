@@ -75,7 +75,7 @@ def _window_point(size, col, row):
     """The window point over image pixel ``(col, row)`` of the software image, side by side."""
     p = place("side_by_side", VIEW, size, False)[0]
     assert p.source == "soft"
-    return p.rect.x + (col + 0.5) * p.scale, p.rect.y + (row + 0.5) * p.scale
+    return p.window_point(col + 0.5, row + 0.5)
 
 
 def _grid_point(src, dst, cell):

@@ -43,8 +43,10 @@ def session_run(tmp_path_factory, viewer_runner, small_scene_text):
     broken.write_text("[render]\nsize = [160, 120]\n[camera]\nfov_y = 0.0\n")
     shot = lambda name: ["screenshot", str(d / f"{name}.png")]
     script = [
+        ["zoom", 2],  # a whole zoom: each image pixel is 2 x 2 window pixels, and the window shows it exactly
         shot("s0"),
         ["drag", "left", 40, -20], shot("orbit"),
+        ["mouse", 5, 5],  # the cursor off the images: no crosshair or magnifier over them in the window shots
         ["shader", 0, "blinn_phong"], ["param", 0, "shininess", 300.0], shot("shader"),
         ["key", "TAB"], ["key", "D"], ["key", "A", "shift"], shot("object"),
         ["set", "render.cull", "back"], ["layout", "wipe"], ["split", 0.25], shot("wipe"),
@@ -84,7 +86,7 @@ def _check_images(d, name):
 
 
 def _shown(window, layout, scene, flip_shows_gl=False):
-    return [(p, crop(window, p)) for p in place(layout, VIEW, scene.render.size, flip_shows_gl)]
+    return [(p, crop(window, p)) for p in place(layout, VIEW, scene.render.size, flip_shows_gl, zoom=2)]
 
 
 def test_side_by_side_shows_both_renders(session_run, gl_context):

@@ -11,7 +11,7 @@ from __future__ import annotations
 import time
 
 from .. import camera as cam
-from .. import motion
+from .. import motion, zoom
 from ..keys import MOVE_KEYS, ROTATE_KEYS
 
 
@@ -51,8 +51,8 @@ class CameraController:
         p = v.placement_at(x, y)
         if p is None:
             return
-        kind = "orbit" if button == "left" else "pan"
-        if button == "left" and p.source == "wipe" and abs(x - (p.rect.x + v.split * p.rect.w)) <= 8:
+        kind = {"left": "orbit", "middle": "image"}.get(button, "pan")
+        if button == "left" and p.source == "wipe" and abs(x - p.split_x(v.split)) <= 8:
             kind = "wipe"
         self.drag = (kind, button, x, y)
         self._drag_kind = kind
@@ -72,7 +72,9 @@ class CameraController:
         if kind == "wipe":
             p = next((q for q in v.placements if q.source == "wipe"), None)
             if p is not None:
-                v.split = min(max((x - p.rect.x) / p.rect.w, 0.0), 1.0)
+                v.split = min(max((x - p.origin[0]) / (p.size[0] * p.scale), 0.0), 1.0)
+        elif kind == "image":  # the middle button moves the images themselves (viewer.zoom), not the camera
+            zoom.pan(v, dx, dy)
         else:  # orbit and pan: collected, applied once (one edit however many motion events)
             self._pending[0] += dx
             self._pending[1] += dy
@@ -92,7 +94,8 @@ class CameraController:
             self.session.set_camera(cam.orbit_drag(c, dx, dy), "orbit", merge)
         elif kind == "pan":
             v = self.view
-            h = v.placements[0].rect.h if v.placements else self.session.scene.render.size[1]
+            p = v.placements[0] if v.placements else None
+            h = p.size[1] * p.scale if p is not None else self.session.scene.render.size[1]  # the image's height on screen
             self.session.set_camera(cam.pan(c, dx, dy, h), "pan", merge)
 
     def scrolled(self, steps: float) -> None:

@@ -78,7 +78,7 @@ class Inspector:
                 st.selected_fragment = 0
         elif p is None:
             self._rest = None
-        w, h = s.scene.render.size
+        w, h = v.rendered(s.scene).render.size
         if st.inspect_at is not None and not (0 <= st.inspect_at[0] < w and 0 <= st.inspect_at[1] < h):
             st.inspect_at = None  # the image shrank
         if st.inspect_at is not None and not dragging:  # not while dragging: once it stops
@@ -86,7 +86,7 @@ class Inspector:
             if token != self._token:
                 self._token = token
                 self.worker.submit_job("fragments", token,
-                                       lambda sc=s.snapshot(), g=token[0], c=token[1], r=token[2]:
+                                       lambda sc=v.rendered(s.snapshot()), g=token[0], c=token[1], r=token[2]:
                                        fragments_job(sc, c, r, g))
         r = self.worker.result("fragments")
         if r is not None and r is not self._seen:

@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import time
 
-from ..keys import LAYOUT_KEYS, MOVE_KEYS, TARGETS
+from .. import zoom
+from ..keys import LAYOUT_KEYS, MOVE_KEYS, TARGETS, ZOOM_KEYS
 from . import unsaved
 
 
@@ -49,6 +50,16 @@ def _set_target(target):
     return handler
 
 
+def _zoom(app, name, shift) -> None:
+    what = ZOOM_KEYS[name]
+    if what == "fit":
+        zoom.fit(app.view)
+    elif what == "1:1":
+        zoom.one_to_one(app.view)
+    else:
+        zoom.zoom_by(app.view, 1 if what == "in" else -1)
+
+
 def _cycle_target(app, name, shift) -> None:
     v = app.view
     v.target = TARGETS[(TARGETS.index(v.target) + 1) % len(TARGETS)]
@@ -67,6 +78,7 @@ KEY_HANDLERS = {
     "F1": _toggle("show_help"),
     "F2": _toggle("show_sidebar"),
     "ESCAPE": lambda app, name, shift: unsaved.request(app, "quit"),
+    **{k: _zoom for k in ZOOM_KEYS},
 }
 
 

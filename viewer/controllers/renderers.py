@@ -161,7 +161,7 @@ class Renderers:
         now = time.perf_counter()
         if shown.gl_generation != gen and (not self.interactive or now >= self._gl_next or urgent):
             self.drain_gl_errors()
-            scene = s.scene
+            scene = self.view.rendered(s.scene)
             t0 = time.perf_counter()
             try:
                 self.gl.draw(scene, self._framebuffer(scene.render.size))
@@ -201,7 +201,7 @@ class Renderers:
         gen = s.generation
         if self.submitted != gen or self.needs_refine(dragging):
             scale = self.drag_scale() if dragging and not urgent else 1.0
-            scene = s.scene
+            scene = self.view.rendered(s.scene)
             if scale != 1.0:
                 w, h = scene.render.size
                 scene = scene.with_size(max(int(w * scale), 1), max(int(h * scale), 1))

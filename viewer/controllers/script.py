@@ -33,7 +33,7 @@ from pathlib import Path
 
 from softrender.image_io import save_png
 
-from .. import blending
+from .. import blending, zoom
 from .. import grid as bgrid
 from ..fields import set_path
 from ..state import scene_for_file
@@ -108,6 +108,42 @@ def _type(app, text):
             app.on_key(app.window, key, 0, glfw.RELEASE, 0)
 
 
+def _zoom(app, *args):
+    """``["zoom"]``: fit; ``["zoom", k]``: zoom k, the image centred; ``["zoom", k, cx, cy]``: zoom k with
+    image point (cx, cy) at the panes' centre."""
+    if not args or args[0] is None:
+        zoom.fit(app.view)
+    else:
+        app.view.zoom = float(args[0])
+        app.view.center = (float(args[1]), float(args[2])) if len(args) >= 3 else None
+
+
+def _ui_move(app, x, y):
+    """The pointer to framebuffer pixel ``(x, y)`` as the window system would report it: to Dear ImGui and to
+    the viewer's callback."""
+    r = app.view.pixel_ratio
+    sx, sy = float(x) / r, float(y) / r
+    app.glfw.set_cursor_pos(app.window, sx, sy)  # so that glfw.get_cursor_pos agrees
+    app.imgui.get_io().add_mouse_pos_event(sx, sy)
+    app.on_cursor_pos(app.window, sx, sy)
+
+
+def _ui_button(app, pressed):
+    glfw = app.glfw
+    app.imgui.get_io().add_mouse_button_event(0, bool(pressed))
+    app.on_mouse_button(app.window, glfw.MOUSE_BUTTON_LEFT, glfw.PRESS if pressed else glfw.RELEASE, 0)
+
+
+def _ui_drag(app, x0, y0, x1, y1, steps=6):
+    """A left-button drag through the window system's path (imgui widgets and windows take it: the side
+    panel's edge), one event per frame: queued at the front of the script."""
+    steps = int(steps)
+    moves = [["ui_move", x0 + (x1 - x0) * k / steps, y0 + (y1 - y0) * k / steps] for k in range(1, steps + 1)]
+    actions = [["ui_move", x0, y0], ["ui_move", x0, y0], ["ui_button", True], *moves, ["ui_move", x1, y1],
+               ["ui_button", False], ["wait", 2]]
+    app.script.queue.extendleft(reversed(actions))
+
+
 def _set_inspector(attr, convert, default=None):
     def handler(app, *args):
         setattr(app.view.inspector, attr, convert(args[0]) if args else default)
@@ -156,6 +192,15 @@ HANDLERS = {
     "grid_click": lambda app, x, y: app.grid.click(float(x), float(y)),
     "dump": lambda app, path: dump(app, path),
     "scroll_sidebar": _set_view("sidebar_scroll", float),  # pixels; -1: to the bottom
+    "zoom": _zoom,                                                        # the images' view (viewer.zoom)
+    "zoom_by": lambda app, steps, *at: zoom.zoom_by(app.view, int(steps), tuple(map(float, at)) if at else None),
+    "pan_image": lambda app, dx, dy: zoom.pan(app.view, float(dx), float(dy)),
+    "follow_window": _set_view("follow_window", bool, True),            # render at the pane's pixel size
+    "sidebar_width": _set_view("sidebar_w", float),                      # framebuffer pixels
+    "check_text": _set_view("check_text", bool, True),                  # record every text against its room
+    "ui_move": _ui_move,                                                  # framebuffer pixels
+    "ui_button": _ui_button,
+    "ui_drag": _ui_drag,                                                  # x0 y0 x1 y1 [steps]
 }
 ACTIONS = tuple(HANDLERS)
 
@@ -234,7 +279,9 @@ def state_dump(app) -> dict:
                         "screenshot_pending": str(app.shots.path) if app.shots.pending else None}}
     if f is not None:
         out["fragments"] = {"col": f.col, "row": f.row, "generation": f.generation, "opaque": list(f.opaque),
-                            "final": list(f.final), "steps": f.rows()}
+                            "final": list(f.final), "steps": f.rows(), "opaque_fragments": f.opaque_rows(),
+                            "lines": [list(f.opaque_lines(k)) for k in range(len(f.opaque_fragments))]
+                            + [list(f.lines(k)) for k in range(len(f.steps))]}
         if f.steps:
             k = min(st.selected_fragment, len(f.steps) - 1)
             out["selected_fragment"] = k
@@ -242,6 +289,18 @@ def state_dump(app) -> dict:
         soft = v.shown.soft
         if soft is not None and soft.image is not None and soft.generation == f.generation:
             out["soft_pixel"] = [int(x) for x in soft.image[f.row, f.col]]
+    out["view"] = {"zoom": v.zoom, "center": list(v.center) if v.center is not None else None,
+                   "follow_window": v.follow_window, "render_size": list(v.render_size) if v.render_size else None,
+                   "sidebar_width": v.sidebar_width, "ui_scale": v.ui_scale, "pixel_ratio": v.pixel_ratio,
+                   "inspected": list(v.inspected()) if v.inspected() is not None else None,
+                   "pixel_lines": v.inspector.pixel.lines() if v.inspector.pixel is not None else None,
+                   "placements": [{"source": p.source, "rect": [p.rect.x, p.rect.y, p.rect.w, p.rect.h],
+                                   "pane": [p.pane.x, p.pane.y, p.pane.w, p.pane.h], "scale": p.scale,
+                                   "origin": list(p.origin), "size": list(p.size)} for p in v.placements],
+                   "text_report": [list(r) for r in v.text_report]}
+    if hasattr(app, "framebuffer_size"):
+        out["view"]["framebuffer"] = list(app.framebuffer_size())
+        out["view"]["font_scale"] = app.imgui.get_style().font_scale_dpi
     if sc.objects:
         i = min(s.selected_object, len(sc.objects) - 1)
         o = sc.objects[i]
@@ -272,7 +331,8 @@ def dump(app, path: str) -> None:
         p.parent.mkdir(parents=True, exist_ok=True)
         p.write_text(json.dumps(state_dump(app), indent=1))
         scene_path = Path(f"{stem}-scene.toml")
-        save_scene(scene_for_file(app.session.scene, scene_path), scene_path)
+        # the scene as shown (at the pane's size while the render size follows the window)
+        save_scene(scene_for_file(app.view.rendered(app.session.scene), scene_path), scene_path)
         if app.view.grid.done is not None:
             save_png(f"{stem}-grid.png", app.view.grid.done.image)
     except (OSError, TypeError, ValueError) as e:
