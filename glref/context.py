@@ -167,8 +167,14 @@ def get_context():
 
 
 def proc_address(name: str) -> int:
-    """The address of the GL function ``name`` in this process's context (0 when there is none)."""
-    get_context()
+    """The address of the GL function ``name`` for the current context (0 when there is none).
+
+    It never makes a context: creating glref's headless one would make it
+    current under a caller that draws into its own, such as the viewer's
+    window (created through EGL), whose draws would then go to the headless
+    context (GL_INVALID_FRAMEBUFFER_OPERATION, a stale window). OSMesa's
+    loader when glref made an OSMesa context, else EGL's.
+    """
     if _kind == "osmesa":
         return _osmesa.load_opengl_function(name)
     egl = ctypes.CDLL("libEGL.so.1")

@@ -403,7 +403,11 @@ def objects_panel(session, view) -> None:
     if changed:
         s.set_shader(i, names[k])
     decls = declarations(o.shader)
+    style = imgui.get_style()
     for p in decls:  # built from the declarations: a slider per Param, a combo per choice
+        # the widget ends where its label and the "default" button beside it still fit the panel
+        imgui.set_next_item_width(-(imgui.calc_text_size(p.name).x + imgui.calc_text_size("default").x
+                                    + 2 * style.frame_padding.x + 3 * style.item_spacing.x))
         if hasattr(p, "options"):
             options = list(p.options)
             cur = o.params.get(p.name, p.default)

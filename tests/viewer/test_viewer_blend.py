@@ -114,6 +114,9 @@ def blend_run(tmp_path_factory, viewer_runner):
     assert proc.returncode == 0, f"viewer failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
     assert "internal error" not in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
     assert "gave up" not in proc.stderr, proc.stderr
+    # (the grid checkpoint once showed a stale OpenGL image: glref's helper for glBlendColor made glref's
+    # headless context current under the window, and every later draw failed)
+    assert "OpenGL render failed" not in proc.stderr, proc.stderr
     return d, proc
 
 
@@ -187,9 +190,6 @@ def test_blend_panel_edits_reach_both_paths(blend_run, gl_context):
     assert any(st.object_index == 3 for st in steps)
 
 
-@pytest.mark.xfail(reason="known regression, to fix next: after opening a second scene and running the grid, the "
-                          "screenshot's window image (and the software image cut from it) shows an earlier frame, "
-                          "while the dumped state and scene are the current ones", strict=False)
 def test_blend_grid_cell_selects_the_pair(blend_run, gl_context):
     import glref
     from viewer import grid as bgrid

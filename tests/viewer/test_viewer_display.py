@@ -143,7 +143,7 @@ def test_wipe_layout(session_run, gl_context):
     split = int(round(p.rect.x + 0.25 * p.rect.w))
     cols = (split - p.rect.x) // k  # image columns fully left of the line
     assert 2 <= cols < soft.shape[1] - 2
-    assert np.array_equal(shown[:, :cols - 1], soft[:, :cols - 1])       # software left of the line
+    assert np.array_equal(shown[:, :cols - 2], soft[:, :cols - 2])       # software left of the line (and its handle)
     assert np.array_equal(shown[:, cols + 2:], gl[:, cols + 2:])         # OpenGL right of it
     assert (window[p.rect.y:p.rect.y + p.rect.h, split - 1, :3] == (255, 217, 26)).all()  # the line itself
 

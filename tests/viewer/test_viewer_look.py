@@ -20,9 +20,9 @@ import pytest
 import softrender
 from softrender.image_io import load_png
 from softrender.pipeline.inspect import inspect_pixel
+from viewer import compositor as comp
 from viewer import zoom
-from viewer.compositor import (CROSSHAIR, GAP, MAGNIFIER_PIXELS, MAGNIFIER_ZOOM, Rect, fit_scale, magnifier_rect,
-                               pane_size, panes)
+from viewer.compositor import Rect, fit_scale, pane_size, panes
 from viewer.view import SIDEBAR_W, STATUS_H
 
 pytestmark = pytest.mark.display
@@ -43,7 +43,7 @@ up = [0.0, 0.0, 1.0]
 [[objects]]
 name = "ball"
 shape = "sphere"
-shader = "lambert_phong"
+shader = "blinn_phong"
 color = [0.85, 0.35, 0.3]
 scale = 0.8
 
@@ -193,7 +193,7 @@ def magnifier_rect_of(p):
     from viewer.compositor import Placement
 
     pl = Placement("soft", Rect(*p["rect"]), p["scale"], "", tuple(p["origin"]), Rect(*p["pane"]), tuple(p["size"]))
-    m = magnifier_rect(pl)
+    m = comp.magnifier_rect(pl)
     return m.x, m.y, m.w, m.h
 
 
@@ -225,7 +225,7 @@ def test_hidden_panel_lets_the_images_fill_the_window(look_run):
     assert v["sidebar_width"] == 0
     pane = panes("side_by_side", _view_area(sidebar=0))[0]
     soft = _placements({"view": v})["soft"]
-    assert soft["pane"] == [pane.x, pane.y, pane.w, pane.h] and pane.x == GAP
+    assert soft["pane"] == [pane.x, pane.y, pane.w, pane.h] and pane.x == comp.GAP
     assert soft["scale"] == pytest.approx(fit_scale(pane.w, pane.h, 160, 120))
     assert soft["scale"] > _placements(_dump(look_run, "fit"))["soft"]["scale"]
 
@@ -251,7 +251,7 @@ def test_crosshair_and_magnifier_at_the_inspected_pixel(look_run):
     soft, gl, window, scene = _shot(d, "fit")
     dump = _dump(d, "fit")
     assert dump["view"]["inspected"] == list(PIXEL)
-    magenta = np.array([round(255 * c) for c in CROSSHAIR[:3]])
+    magenta = np.array([round(255 * c) for c in comp.CROSSHAIR[:3]])
     for name, image in (("soft", soft), ("gl", gl)):
         p = _placements(dump)[name]
         s, (ox, oy) = p["scale"], p["origin"]
@@ -261,15 +261,15 @@ def test_crosshair_and_magnifier_at_the_inspected_pixel(look_run):
         assert (window[y0 - 1, x0:x1, :3] == magenta).all()
         # the magnifier: the square of pixels around it, MAGNIFIER_ZOOM x, its centre framed
         mx, my, mw, mh = magnifier_rect_of(p)
-        half = MAGNIFIER_PIXELS // 2
-        for i in range(MAGNIFIER_PIXELS):
-            for j in range(MAGNIFIER_PIXELS):
+        half = comp.MAGNIFIER_PIXELS // 2
+        for i in range(comp.MAGNIFIER_PIXELS):
+            for j in range(comp.MAGNIFIER_PIXELS):
                 row, col = PIXEL[1] - half + i, PIXEL[0] - half + j
-                block = window[my + i * MAGNIFIER_ZOOM + 2:my + (i + 1) * MAGNIFIER_ZOOM - 2,
-                               mx + j * MAGNIFIER_ZOOM + 2:mx + (j + 1) * MAGNIFIER_ZOOM - 2]
+                block = window[my + i * comp.MAGNIFIER_ZOOM + 2:my + (i + 1) * comp.MAGNIFIER_ZOOM - 2,
+                               mx + j * comp.MAGNIFIER_ZOOM + 2:mx + (j + 1) * comp.MAGNIFIER_ZOOM - 2]
                 assert (block == image[row, col]).all(), f"{name}: magnifier block ({i}, {j})"
-        c = mx + half * MAGNIFIER_ZOOM
-        assert (window[my + half * MAGNIFIER_ZOOM - 1, c:c + MAGNIFIER_ZOOM, :3] == magenta).all()
+        c = mx + half * comp.MAGNIFIER_ZOOM
+        assert (window[my + half * comp.MAGNIFIER_ZOOM - 1, c:c + comp.MAGNIFIER_ZOOM, :3] == magenta).all()
 
 
 def test_inspector_values_in_both_units_and_the_opaque_fragments(look_run):
