@@ -110,7 +110,7 @@ def blend_run(tmp_path_factory, viewer_runner):
         ["open", str(planes)], ["confirm", "discard"], ["grid", "add", *GRID_CELL], ["wait_grid"],
         ["grid_click", *_grid_point(*CLICK, GRID_CELL)], *at("grid"),
     ]
-    proc = viewer_runner(layers, script=script, frames=2, window_size=WINDOW, timeout=150)
+    proc = viewer_runner(layers, script=script, frames=2, window_size=WINDOW, timeout=420)
     assert proc.returncode == 0, f"viewer failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
     assert "internal error" not in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
     assert "gave up" not in proc.stderr, proc.stderr

@@ -39,7 +39,8 @@ from ..fields import set_path
 from ..state import scene_for_file
 from . import keyboard, unsaved
 
-WAIT_TIMEOUT = 90.0      # scripted waits (fragments, grid) give up after this long
+WAIT_TIMEOUT = 90.0      # scripted waits (fragments) give up after this long
+GRID_WAIT_TIMEOUT = 300.0   # the blend grid's 450 renders run niced: on a busy machine they take minutes
 
 
 def _drag(app, button, dx, dy, steps=4):
@@ -188,7 +189,7 @@ HANDLERS = {
     "wait_fragments": _wait_fragments,
     "grid": _grid,
     "grid_cancel": lambda app: app.grid.cancel(),
-    "wait_grid": lambda app: app.script.wait_until(lambda: not app.grid.running, "the blend grid"),
+    "wait_grid": lambda app: app.script.wait_until(lambda: not app.grid.running, "the blend grid", GRID_WAIT_TIMEOUT),
     "grid_click": lambda app, x, y: app.grid.click(float(x), float(y)),
     "dump": lambda app, path: dump(app, path),
     "scroll_sidebar": _set_view("sidebar_scroll", float),  # pixels; -1: to the bottom
@@ -232,8 +233,8 @@ class ScriptRunner:
         """Actions or waits remain."""
         return bool(self.queue) or self.frames_to_wait > 0 or self.until is not None
 
-    def wait_until(self, predicate, what: str) -> None:
-        self.until = (predicate, time.monotonic() + WAIT_TIMEOUT, what)
+    def wait_until(self, predicate, what: str, timeout: float = WAIT_TIMEOUT) -> None:
+        self.until = (predicate, time.monotonic() + timeout, what, timeout)
 
     def step(self) -> None:
         """Run the next action, unless a screenshot or a wait is still pending."""
@@ -244,12 +245,12 @@ class ScriptRunner:
             self.frames_to_wait -= 1
             return
         if self.until is not None:
-            predicate, deadline, what = self.until
+            predicate, deadline, what, timeout = self.until
             if predicate():
                 self.until = None
             elif time.monotonic() > deadline:
                 self.until = None
-                app.session.report("error", f"script: gave up waiting for {what} after {WAIT_TIMEOUT:.0f} s")
+                app.session.report("error", f"script: gave up waiting for {what} after {timeout:.0f} s")
             else:
                 return
         if not self.queue or not app.view.placements:  # mouse actions need the images' places
