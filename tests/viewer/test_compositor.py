@@ -147,13 +147,11 @@ def _draw(gl_context, image, p, window):
     comp = Compositor(ctx)
     tex = comp.upload("soft", image)
     fbo = ctx.framebuffer(color_attachments=[ctx.texture(window, 4)])
-    try:
-        comp.draw(fbo, window, [p], {"soft": (tex, True)})
-        out = np.frombuffer(fbo.read(components=4, alignment=1), np.uint8).reshape(window[1], window[0], 4)[::-1]
-    finally:
-        fbo.color_attachments[0].release()
-        fbo.release()
-        tex.release()
+    comp.draw(fbo, window, [p], {"soft": (tex, True)})
+    out = np.frombuffer(fbo.read(components=4, alignment=1), np.uint8).reshape(window[1], window[0], 4)[::-1]
+    # (not released: the compositor left it bound, and moderngl rebinds the bound framebuffer after a clear,
+    # so releasing it would leave the session's context an error for the next GL test)
+    assert ctx.error == "GL_NO_ERROR"
     return out
 
 

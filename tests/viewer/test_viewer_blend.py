@@ -210,16 +210,21 @@ def test_blend_grid_cell_selects_the_pair(blend_run, gl_context):
     assert b.color == (0.2, 0.4, 0.6, 0.8)
     assert g["selected"] == list(CLICK) and g["selected_equation"] == describe(b)
     assert g["selected_equation"][0] == "R = clamp(Sr * Dr + Dr * (1 - Sa), 0, 1)"
-    # the cell shows the software render of that pair, framed green or red as OpenGL agrees, differing
-    # pixels magenta; a second cell too
+    # the cell shows the software render of that pair, framed green or red as `softrender compare` passes it
+    # (its comparison and tolerance, not the grid's code), the pixels beyond the tolerance magenta where it
+    # fails; a second cell too
+    from softrender.compare import compare_images, resolved_tolerance
+
     original = softrender.loads_scene(PLANES)
     for src, dst in (CLICK, ("one", "zero")):
         cs = cell_scene(original, src, dst, "add", GRID_CELL)
         sw, ref = softrender.render(cs), glref.render(cs)
-        differs = np.abs(sw.astype(int) - ref.astype(int)).max(axis=2) > 1
+        failed = not np.array_equal(sw, ref) and not compare_images(sw, ref, cs).passed
+        differs = np.abs(sw.astype(int) - ref.astype(int)).max(axis=2) > resolved_tolerance(cs).color
+        differs &= failed
         x, y, cw, ch = bgrid.cell_box(*bgrid.cell_of(src, dst), GRID_CELL)
         inner = image[y + BORDER:y + BORDER + h, x + BORDER:x + BORDER + w]
         assert np.array_equal(inner[~differs], sw[~differs])
         assert (inner[differs] == (255, 0, 255, 255)).all()
-        frame = (200, 40, 40, 255) if differs.any() else (60, 170, 60, 255)
+        frame = (200, 40, 40, 255) if failed else (60, 170, 60, 255)
         assert (image[y + ch - 1, x:x + cw] == frame).all()
