@@ -168,8 +168,10 @@ class App:
         io.config_error_recovery = True
         io.config_error_recovery_enable_assert = False
         io.config_error_recovery_enable_tooltip = False
-        imgui.style_colors_dark()
         self._apply_scale()
+        # the window moved to a screen of another scale: applied at the next frame
+        glfw.set_window_content_scale_callback(self.window, lambda *a: (setattr(self, "_scale_changed", True),
+                                                                         self.touch()))
         imgui.backends.glfw_init_for_opengl(ctypes.cast(self.window, ctypes.c_void_p).value, True)
         imgui.backends.opengl3_init("#version 330")
         self._key_names = {getattr(glfw, f"KEY_{n}"): n for n in KEY_NAMES}
@@ -224,10 +226,13 @@ class App:
         v, imgui = self.view, self.imgui
         v.ui_scale = content_scale(self.glfw, self.window)
         k = v.ui_scale / max(v.pixel_ratio, 1e-6)
+        style = imgui.Style()  # from the defaults each time: scale_all_sizes multiplies what is there
+        imgui.style_colors_dark(style)
         if abs(k - 1.0) > 1e-6:
-            style = imgui.get_style()
             style.scale_all_sizes(k)
             style.font_scale_dpi = k
+        imgui.get_current_context().style = style
+        self._scale_changed = False
 
     def close(self) -> None:
         if self.view.grid.job is not None:
@@ -367,6 +372,8 @@ class App:
         self._last_frame_t = t_start
         if self._fb_size is None:
             self._query_sizes()
+        if self._scale_changed:
+            self._apply_scale()
 
         s.poll_file()
         self.script.step()
