@@ -152,6 +152,18 @@ def _px(v: float) -> float:
     return v * imgui.get_font_size() / 13.0
 
 
+def _values(text: str) -> None:
+    """A line of values in both units (``... rgba8 R G B A  float r g b a``): one line where it fits, else the
+    float part on a line of its own under the 8-bit one (wrapping would split the numbers anywhere)."""
+    head, sep, tail = text.partition("  float ")
+    if not sep or imgui.calc_text_size(text).x <= imgui.get_content_region_avail().x:
+        imgui.text_wrapped(text)
+        return
+    imgui.text_wrapped(head)
+    indent = len(head) - len(head.lstrip()) + (head.lstrip().find("rgba8") if "rgba8" in head else 0)
+    imgui.text_wrapped(" " * max(indent, 0) + "float " + tail)
+
+
 def _text_disabled(text: str) -> None:
     """Greyed text, wrapped at the panel's edge (never cut off)."""
     imgui.push_style_color(imgui.Col_.text, imgui.get_color_u32(imgui.Col_.text_disabled))
@@ -803,7 +815,7 @@ def inspector_panel(session, view) -> None:
         imgui.text_disabled("move the cursor over an image")
     else:
         for line in view.inspector.pixel.lines():
-            imgui.text_wrapped(line)
+            _values(line)
     imgui.separator_text("fragments at the pixel")
     fragments_section(session, view)
 
@@ -838,8 +850,8 @@ def fragments_section(session, view) -> None:
         imgui.text_wrapped(head)
         if winner:
             imgui.pop_style_color()
-        imgui.text_wrapped(shaded)
-    imgui.text_wrapped(f"opaque pass   {fmt_color(f.opaque)}")
+        _values(shaded)
+    _values(f"opaque pass   {fmt_color(f.opaque)}")
     if f.steps:
         imgui.separator_text("transparent: blended in this order")
     for k in range(len(f.steps)):
@@ -856,7 +868,7 @@ def fragments_section(session, view) -> None:
             imgui.pop_style_color()
         if clicked:
             view.inspector.selected_fragment = k
-        imgui.text_wrapped(shaded)
+        _values(shaded)
         imgui.text_wrapped(step)
     soft = view.shown.soft
     note = ""
