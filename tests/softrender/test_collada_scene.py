@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import softrender
 from softrender.errors import SceneError
@@ -611,3 +613,33 @@ def test_large_documents_parse_beyond_the_xml_limits_only_without_entities():
         parse_collada(b'<!DOCTYPE COLLADA [<!ENTITY n "x">]>' + body)
     with pytest.raises(SceneError, match="too large"):
         parse_collada(body.decode().encode("utf-16"))
+
+
+@pytest.fixture(scope="module")
+def seed_files(tmp_path_factory) -> list[bytes]:
+    out = tmp_path_factory.mktemp("seeds") / "cube.dae"
+    export_scene(softrender.load_scene(ROOT / "scenes" / "cube.toml"), out)
+    return [out.read_bytes(), blender_file().encode(), blender_file("Y_UP").encode()]
+
+
+@settings(max_examples=80, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_a_damaged_dae_is_a_scene_or_one_scene_error(tmp_path, seed_files, data):
+    """Bytes changed, cut out or copied elsewhere, in softrender's files and Blender's: nothing but a SceneError."""
+    text = bytearray(data.draw(st.sampled_from(seed_files)))
+    for _ in range(data.draw(st.integers(1, 4))):
+        i = data.draw(st.integers(0, len(text) - 1))
+        how = data.draw(st.sampled_from(["replace", "cut", "copy"]))
+        if how == "replace":
+            text[i] = data.draw(st.sampled_from(b'0123456789-.e<>/ "xyzNnaIf'))
+        elif how == "cut":
+            del text[i:i + data.draw(st.integers(1, 40))]
+        else:
+            j = data.draw(st.integers(0, len(text) - 1))
+            text[i:i] = text[j:j + data.draw(st.integers(1, 60))]
+    path = tmp_path / "damaged.dae"
+    path.write_bytes(bytes(text))
+    try:
+        softrender.load_scene(path)
+    except SceneError as e:
+        assert e.file == str(path) or str(path) in e.message
