@@ -177,7 +177,7 @@ def _collada_bytes(scene: Scene, folder: Path) -> tuple[bytes, int]:
     n_meshes = 0
     for i, (obj, table) in enumerate(zip(scene.objects, doc.get("objects", []))):
         material_table = {k: table.pop(k) for k in _MATERIAL_KEYS if k in table}
-        name = obj.name or obj.shape or Path(obj.mesh).name
+        name = _ncname(obj.name or obj.shape or Path(obj.mesh).name)
         effect = _sub(effects, "effect", id=f"effect-{i}", name=name)
         _write_effect(effect, obj)
         _technique(effect, material_table)
@@ -214,6 +214,13 @@ def _sub(parent, tag: str, text: str | None = None, **attrs):
     if text is not None:
         element.text = _xml_text(text)
     return element
+
+
+def _ncname(name: str) -> str:
+    """``name`` as Collada 1.4.1's ``name`` attributes must be (an XML NCName): other characters become ``_``.
+    Only other tools read these names; the scene's own are in the softrender techniques."""
+    cleaned = re.sub(r"[^\w.\-]", "_", name, flags=re.ASCII)
+    return cleaned if re.match(r"[A-Za-z_]", cleaned) else f"_{cleaned}"
 
 
 # XML 1.0 cannot hold these characters at all, and a parser reads a carriage return back as a newline
@@ -328,7 +335,7 @@ def _float_text(values: np.ndarray) -> str:
 
 def _write_geometry(library, gid: str, mesh) -> None:
     """One ``<geometry>``: a ``<triangles>`` whose inputs all share one index (offset 0)."""
-    element = _sub(library, "geometry", id=gid, name=mesh.name)
+    element = _sub(library, "geometry", id=gid, name=_ncname(mesh.name))
     m = _sub(element, "mesh")
     arrays = [("positions", mesh.positions, "XYZ"), ("normals", mesh.normals, "XYZ")]
     if mesh.uvs is not None:

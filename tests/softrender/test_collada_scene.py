@@ -63,12 +63,23 @@ def assert_same_scene(a, b):
     assert a == b
 
 
+@pytest.fixture(scope="module")
+def collada_schema():
+    """The Collada 1.4.1 XML schema (pycollada ships it)."""
+    from collada.schema import ColladaValidator
+
+    return ColladaValidator().COLLADA_SCHEMA_1_4_1_INSTANCE
+
+
 @pytest.mark.parametrize("path", SCENE_FILES, ids=[p.stem for p in SCENE_FILES])
-def test_every_scene_round_trips_with_the_same_image(tmp_path, path):
+def test_every_scene_round_trips_with_the_same_image(tmp_path, path, collada_schema):
+    from lxml import etree
+
     original = softrender.load_scene(path)
     out = tmp_path / "elsewhere" / f"{path.stem}.dae"  # another folder: mesh and image paths must follow
     out.parent.mkdir()
     export_scene(original, out)
+    assert collada_schema.validate(etree.parse(str(out))), collada_schema.error_log.last_error
     back = softrender.load_scene(out)
     assert back.path == str(out)
     assert_same_scene(original, back)
@@ -96,7 +107,9 @@ def write_obj(path: Path) -> None:
                     "f 1/1 2/2 5/5\nf 2/2 3/3 5/5\nf 3/3 4/4 5/5\nf 4/4 1/1 5/5\nf 1/1 4/4 3/3 2/2\n")
 
 
-def test_mesh_files_and_images_keep_pointing_at_their_files(tmp_path):
+def test_mesh_files_and_images_keep_pointing_at_their_files(tmp_path, collada_schema):
+    from lxml import etree
+
     src = tmp_path / "project"
     (src / "models").mkdir(parents=True)
     write_obj(src / "models" / "pyramid.obj")
@@ -139,6 +152,7 @@ color = 3
     out = tmp_path / "exports" / "deep" / "p.dae"
     out.parent.mkdir(parents=True)
     assert export_scene(original, out) == 1  # the invisible sphere has no geometry in the file
+    assert collada_schema.validate(etree.parse(str(out))), collada_schema.error_log.last_error  # names cleaned
     text = out.read_text()
     assert '"../../project/models/pyramid.obj"' not in text  # a typed param, not TOML text
     assert ">../../project/models/pyramid.obj</param>" in text and ">../../project/checker.png</param>" in text
