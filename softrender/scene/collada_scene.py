@@ -424,26 +424,32 @@ def _own_technique(element):
     return None
 
 
-def _decode_table(element, file: str) -> dict:
+def _decode_table(element, file: str, depth: int = 0) -> dict:
+    """The table a ``<technique>`` or ``<table>`` holds: ``{name: value}`` of its named children."""
     out = {}
     for child in element:
         if not local(child.tag):
             continue
         name = child.get("name")
+        where = f"softrender technique: <{local(child.tag)}> (line {child.sourceline})"
         if name is None:
-            raise SceneError(f"softrender technique: a <{local(child.tag)}> without a name (line {child.sourceline})",
-                             file)
-        out[name] = _decode(child, file)
+            raise SceneError(f"{where}: has no name", file)
+        if name in out:
+            raise SceneError(f"{where}: the name {name!r} is given twice in its table", file)
+        out[name] = _decode(child, file, depth)
     return out
 
 
-def _decode(element, file: str):
+def _decode(element, file: str, depth: int = 0):
     tag, kind, text = local(element.tag), element.get("type"), (element.text or "").strip()
     where = f"softrender technique: <{tag}{' name=' + repr(element.get('name')) if element.get('name') else ''}>"
+    if tag in ("table", "list") and depth >= toml_io.MAX_NESTING:  # as in a TOML file: a scene needs three
+        raise SceneError(f"{where} (line {element.sourceline}): tables and lists nest more than "
+                         f"{toml_io.MAX_NESTING} deep", file)
     if tag == "table":
-        return _decode_table(element, file)
+        return _decode_table(element, file, depth + 1)
     if tag == "list":
-        return [_decode(c, file) for c in element if local(c.tag)]
+        return [_decode(c, file, depth + 1) for c in element if local(c.tag)]
     if tag != "param":
         raise SceneError(f"{where} (line {element.sourceline}): unknown element (allowed: param, table, list)", file)
     readers = {"string": lambda t: element.text or "", "bool": _bool, "int": int, "float": float,

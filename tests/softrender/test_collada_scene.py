@@ -543,6 +543,10 @@ BAD = {
                      "'wide' is not of type 'float'"),
     "unknown key": (lambda t: exported(t).replace('<param name="fov_y"', '<param name="fov_x" type="float">1.0</param>'
                                                                         '<param name="fov_y"'), "camera.fov_x: unknown key"),
+    "twice": (lambda t: exported(t).replace('<param name="fov_y"', '<param name="fov_y" type="float">1.0</param>'
+                                                                  '<param name="fov_y"'), "'fov_y' is given twice"),
+    "deep": (lambda t: exported(t).replace('<param name="format"', '<table name="x">' * 70 + '</table>' * 70
+                                           + '<param name="format"'), "nest more than 64 deep"),
     "newer format": (lambda t: exported(t).replace('name="format" type="int">1<', 'name="format" type="int">7<'),
                      "format 7: this softrender reads format 1"),
 }
