@@ -661,3 +661,14 @@ def test_a_damaged_dae_is_a_scene_or_one_scene_error(tmp_path, seed_files, data)
         softrender.load_scene(path)
     except SceneError as e:
         assert e.file == str(path) or str(path) in e.message
+
+
+def test_a_fifo_or_a_folder_named_dae_is_one_error_not_a_hang(tmp_path):
+    import os
+
+    os.mkfifo(tmp_path / "pipe.dae")
+    (tmp_path / "folder.dae").mkdir()
+    for name, what in (("pipe.dae", "FIFO"), ("folder.dae", "not a file")):
+        with pytest.raises(SceneError, match=what) as err:
+            softrender.load_scene(tmp_path / name)
+        assert err.value.file == str(tmp_path / name)
