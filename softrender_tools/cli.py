@@ -341,6 +341,10 @@ def cmd_view(args) -> int:
         print(f"softrender: error: the viewer needs its extras (pip install -e '.[viewer]'): {e}", file=sys.stderr)
         return 2
     scene = scene_file(args.scene) if args.scene else None
+    if scene is not None and scene.lower().endswith(".dae"):
+        from softrender.resolve import load_scene
+
+        load_scene(scene)  # a bad Collada file: one line and exit 2 here, before any window opens
     return run(scene, frames=args.frames, screenshot=args.screenshot, size=args.size, bench=args.bench)
 
 

@@ -604,8 +604,19 @@ def test_export_then_render_the_dae_gives_the_same_png(capsys, tmp_path):
 def test_compare_a_dae(tmp_path, gl_context, capsys):
     out = tmp_path / "d.dae"
     assert cli.main(["export", "default", str(out)]) == 0
-    assert cli.main(["compare", str(out), "--out", str(tmp_path / "cmp"), "--size", "160x120"]) == 0
-    assert "d.dae" in capsys.readouterr().out
+    blender = tmp_path / "blender.dae"
+    blender.write_text(blender_file("Y_UP"))
+    for path in (out, blender):  # both back ends draw them alike (within the lit scenes' tolerance)
+        assert cli.main(["compare", str(path), "--out", str(tmp_path / "cmp"), "--size", "160x90"]) == 0
+        assert f"{path.name}: PASS" in capsys.readouterr().out
+
+
+def test_view_a_bad_dae_is_one_line(capsys, tmp_path):
+    path = tmp_path / "bad.dae"
+    path.write_text("<COLLADA><unfinished")
+    rc = cli.main(["view", str(path), "--frames", "1"])
+    err = capsys.readouterr().err
+    assert rc == 2 and len(err.strip().splitlines()) == 1 and str(path) in err and "not well-formed" in err
 
 
 def test_a_scene_read_from_another_tools_file_is_not_written_over_it(tmp_path):
