@@ -556,8 +556,8 @@ def _foreign_doc(root, data: bytes, file: str) -> dict:
         doc["camera"] = _camera_table(frame_bounds(lo, hi, size[0] / size[1]))
     doc["render"] = {"size": list(size)}
 
-    lights = [light for light in map(lambda b: _light_of(b, up), dae.scene.objects("light") if dae.scene else ())
-              if light is not None]
+    bound_lights = dae.scene.objects("light") if dae.scene is not None else ()
+    lights = [light for light in (_light_of(b, up) for b in bound_lights) if light is not None]
     if lights:
         doc["lights"] = lights
     return doc
