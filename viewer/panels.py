@@ -196,7 +196,7 @@ def sidebar(session, view) -> None:
                 ("Render state", render_state_panel, True), ("Blend", blend_panel, True),
                 ("Blend grid", grid_panel, False), ("Frame times", timing_panel, True),
                 ("Comparison", comparison_panel, True), ("Pixel inspector", inspector_panel, True),
-                ("Messages", messages_panel, False), ("Keys and mouse (F1)", lambda session, view: keys_table(), False))
+                ("Messages", messages_panel, False), ("Keys and mouse (F1)", lambda session, view: keys_table(view), False))
     # Widgets end LABEL_ROOM short of the panel's right edge, however deep in a tree: their labels go there.
     imgui.push_item_width(_px(-LABEL_ROOM))
     for title, panel, default_open in sections:
@@ -888,11 +888,16 @@ def fragments_section(session, view) -> None:
         imgui.pop_style_color()
 
 
-def keys_table() -> None:
+def keys_table(view=None) -> None:
     if imgui.begin_table("keys", 2):
+        # the keys column as wide as its widest entry (a table clips its cells), the descriptions wrap beside it
+        imgui.table_setup_column("keys", imgui.TableColumnFlags_.width_fixed)
+        imgui.table_setup_column("what", imgui.TableColumnFlags_.width_stretch)
         for keys, what in HELP:
             imgui.table_next_row()
             imgui.table_next_column()
+            if view is not None:
+                _record(view, "keys table", keys, imgui.calc_text_size(keys).x, imgui.get_content_region_avail().x)
             imgui.text(keys)
             imgui.table_next_column()
             imgui.text_wrapped(what)
@@ -903,7 +908,7 @@ def help_window(session, view) -> None:
     imgui.set_next_window_size(imgui.ImVec2(_px(620), 0), imgui.Cond_.appearing)
     opened, keep = imgui.begin("Keys and mouse", True)
     if opened:
-        keys_table()
+        keys_table(view)
     imgui.end()
     if keep is False:
         view.show_help = False

@@ -87,6 +87,7 @@ def look_run(tmp_path_factory, viewer_runner):
         ["follow_window"], ["wait", 1], *at("follow"), ["follow_window", False],
         ["mouse", 5, 5], ["wait", 1],
         ["ui_drag", SIDEBAR_W - 2, 300, SIDEBAR_W + 98, 300], *dump("resized"),
+        ["key", "F1"],  # the help window too
         ["open", str(d / ("a-folder-with-a-rather-long-name-" * 4) / "missing-scene.toml")], ["wait", 2],
         *at("texts"),
     ]
@@ -307,7 +308,7 @@ def _check_texts(dump):
     names = {r[0] for r in report}
     assert {"status line 1", "status line 2", "status line 3", "status bar", "caption soft",
             "caption gl"} <= names
-    assert any(n.startswith("side panel: ") for n in names)
+    assert any(n.startswith("side panel: ") for n in names) and "keys table" in names
     cut = [r for r in report if r[2] > r[3] + 0.5]
     assert not cut, "cut off (where, text, width, room): " + "; ".join(map(str, cut))
 
