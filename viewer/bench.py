@@ -69,9 +69,22 @@ class XTestInput:
         self.xtst.XTestFakeMotionEvent(self.dpy, -1, int(round(wx + x)), int(round(wy + y)), 0)
         self.x11.XFlush(self.dpy)
 
-    def button(self, pressed: bool) -> None:
-        self.xtst.XTestFakeButtonEvent(self.dpy, 1, bool(pressed), 0)
+    def button(self, pressed: bool, number: int = 1) -> None:
+        """Button ``number`` (1 left, 2 middle, 3 right, 4 / 5 the wheel up / down) pressed or released."""
+        self.xtst.XTestFakeButtonEvent(self.dpy, int(number), bool(pressed), 0)
         self.x11.XFlush(self.dpy)
+
+    def key(self, keysym: str, pressed: bool) -> None:
+        """The key of X keysym ``keysym`` (e.g. ``"Control_L"``) pressed or released."""
+        x11 = self.x11
+        x11.XStringToKeysym.restype = ctypes.c_ulong
+        x11.XStringToKeysym.argtypes = [ctypes.c_char_p]
+        x11.XKeysymToKeycode.restype = ctypes.c_ubyte
+        x11.XKeysymToKeycode.argtypes = [ctypes.c_void_p, ctypes.c_ulong]
+        self.xtst.XTestFakeKeyEvent.argtypes = [ctypes.c_void_p, ctypes.c_uint, ctypes.c_int, ctypes.c_ulong]
+        code = x11.XKeysymToKeycode(self.dpy, x11.XStringToKeysym(keysym.encode()))
+        self.xtst.XTestFakeKeyEvent(self.dpy, code, bool(pressed), 0)
+        x11.XFlush(self.dpy)
 
 
 class CallbackInput:

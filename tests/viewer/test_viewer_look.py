@@ -83,6 +83,12 @@ def look_run(tmp_path_factory, viewer_runner):
         ["key", "EQUAL"], ["wait", 1], *dump("plus"),
         ["key", "MINUS"], ["key", "MINUS"], ["wait", 1], *dump("minus"),
         ["key", "F"], ["wait", 1], *dump("fitagain"),
+        # Ctrl + wheel through the X server (GLFW's own key state decides): the images zoom, not the camera
+        ["x_move", x, y], ["wait", 3], ["x_key", "Control_L", True], ["wait", 3],
+        ["x_button", 4, True], ["x_button", 4, False], ["wait", 3], ["x_key", "Control_L", False], ["wait", 3],
+        *dump("ctrlwheel"),
+        ["x_button", 4, True], ["x_button", 4, False], ["wait", 3], *dump("wheel"),  # the wheel alone: the camera
+        ["undo"], ["key", "F"], ["wait", 1],
         ["key", "F2"], ["wait", 1], *dump("nopanel"), ["key", "F2"],
         ["follow_window"], ["wait", 1], *at("follow"), ["follow_window", False],
         ["mouse", 5, 5], ["wait", 1],
@@ -219,6 +225,21 @@ def test_zoom_keys_one_to_one_and_fit(look_run):
     fit = _dump(d, "fitagain")["view"]
     assert fit["zoom"] is None and fit["center"] is None
     assert fit["placements"] == _dump(d, "fit")["view"]["placements"]
+
+
+def test_ctrl_wheel_zooms_the_images_the_wheel_the_camera(look_run):
+    d = look_run
+    fit, ctrl, wheel = _dump(d, "fitagain"), _dump(d, "ctrlwheel"), _dump(d, "wheel")
+    s0 = _placements(fit)["soft"]["scale"]
+    assert ctrl["view"]["zoom"] == zoom.step_zoom(s0, 1)
+    assert ctrl["document"]["camera_eye"] == fit["document"]["camera_eye"] and not ctrl["document"]["dirty"]
+    # about the cursor: the image point under it stays
+    p0, p1 = _placements(fit)["soft"], _placements(ctrl)["soft"]
+    k = ctrl["view"]["zoom"]
+    u = (PIXEL[0] + 0.5, PIXEL[1] + 0.5)
+    assert abs((p0["origin"][0] + u[0] * s0) - (p1["origin"][0] + u[0] * k)) <= 1
+    assert abs((p0["origin"][1] + u[1] * s0) - (p1["origin"][1] + u[1] * k)) <= 1
+    assert wheel["view"]["zoom"] == k and wheel["document"]["camera_eye"] != ctrl["document"]["camera_eye"]
 
 
 def test_hidden_panel_lets_the_images_fill_the_window(look_run):

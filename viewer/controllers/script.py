@@ -145,6 +145,34 @@ def _ui_drag(app, x0, y0, x1, y1, steps=6):
     app.script.queue.extendleft(reversed(actions))
 
 
+def _xtest(app):
+    """The X server's XTEST input (as xdotool uses): events go through the window system, GLFW and its key
+    state, as a person's do (viewer.bench); made once per app."""
+    from ..bench import XTestInput
+
+    x = getattr(app, "_xtest", None)
+    if x is None:
+        x = app._xtest = XTestInput(app)
+    return x
+
+
+def _x_action(what):
+    def handler(app, *args):
+        try:
+            x = _xtest(app)
+        except OSError as e:
+            app.session.report("error", f"script: x_{what}: {e}")
+            return
+        if what == "move":  # framebuffer pixels
+            r = app.view.pixel_ratio
+            x.move(float(args[0]) / r, float(args[1]) / r)
+        elif what == "button":
+            x.button(bool(args[1]), int(args[0]))
+        else:
+            x.key(str(args[0]), bool(args[1]))
+    return handler
+
+
 def _set_inspector(attr, convert, default=None):
     def handler(app, *args):
         setattr(app.view.inspector, attr, convert(args[0]) if args else default)
@@ -202,6 +230,9 @@ HANDLERS = {
     "ui_move": _ui_move,                                                  # framebuffer pixels
     "ui_button": _ui_button,
     "ui_drag": _ui_drag,                                                  # x0 y0 x1 y1 [steps]
+    "x_move": _x_action("move"),                                         # through the X server (XTEST)
+    "x_button": _x_action("button"),                                     # number (4, 5: the wheel), pressed
+    "x_key": _x_action("key"),                                           # X keysym ("Control_L"), pressed
 }
 ACTIONS = tuple(HANDLERS)
 
