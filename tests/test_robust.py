@@ -96,11 +96,14 @@ def test_mesh_coordinates_beyond_float32(tmp_path, capsys):
     assert_one_line_error(rc, lines, "float32 range")
 
 
-def test_junk_obj_names_no_missing_module(tmp_path, capsys):
-    (tmp_path / "junk.obj").write_bytes(bytes(range(256)) * 20)
-    rc, lines = run_cli(["render", scene(tmp_path, BASE + "[[objects]]\nmesh = 'junk.obj'\n"), "-o",
+@pytest.mark.parametrize("name", ["junk.obj", "junk.stl"])
+def test_junk_obj_names_no_missing_module(tmp_path, capsys, name):
+    """trimesh guesses the text encoding of junk with an optional package (charset_normalizer): the error is the
+    file's, not the missing module's."""
+    (tmp_path / name).write_bytes(bytes(range(256)) * 20)
+    rc, lines = run_cli(["render", scene(tmp_path, BASE + f"[[objects]]\nmesh = '{name}'\n"), "-o",
                          tmp_path / "o.png"], capsys)
-    assert_one_line_error(rc, lines, "junk.obj")
+    assert_one_line_error(rc, lines, name, "cannot be read")
     assert "charset_normalizer" not in lines[0]
 
 

@@ -414,3 +414,53 @@ def test_exact_methods_equal_sorted_for_separate_states(gl):
         bad += [f"{s},{d},{sa},{da},{e},{ea}: {b}" for b in exact_method_differences(
             with_scene_blend(src=s, dst=d, src_alpha=sa, dst_alpha=da, equation=e, equation_alpha=ea))]
     assert not bad, bad[:8]
+
+
+@pytest.mark.gl
+def test_sorted_drawing_agrees_across_the_paths_for_dst_color_factors(gl):
+    """Software and OpenGL ``sorted`` drawing of the blend scene within 1/255 for every factor pair with
+    ``dst_color`` or ``one_minus_dst_color``. Its clear colour has a channel on an exact unorm8 tie (0.3 * 255 =
+    76.5): GL stores 76 (ties to even); a software clear of 77 (half up) was then doubled by ``dst_color`` into
+    2-3/255 on 17 of these 56 pairs (55 of all 225 pairs, through the chains of layers)."""
+    import glref
+    import softrender
+    from softrender.scene.blend import FACTORS
+
+    bad = []
+    for src in FACTORS:
+        for dst in FACTORS:
+            if not {"dst_color", "one_minus_dst_color"} & {src, dst}:
+                continue
+            scene = with_render(with_scene_blend(src=src, dst=dst), transparency="sorted")
+            d = int(np.abs(softrender.render(scene).astype(int) - glref.render(scene).astype(int)).max())
+            if d > 1:
+                bad.append(f"{src}/{dst}: {d}/255")
+    assert not bad, f"{len(bad)} beyond 1/255: {bad[:8]}"
+
+
+@pytest.mark.gl
+def test_unorm8_ties_round_to_even_as_opengl_stores_them(gl):
+    """A clear colour and an opaque flat colour whose channels fall on ties (0.3 -> 76.5, 0.7 -> 178.5,
+    0.5 -> 127.5): the software image equals OpenGL's exactly, clear and fragment alike."""
+    import glref
+    import softrender
+    from softrender.pipeline.framebuffer import to_unorm8
+
+    scene = softrender.loads_scene("""
+[render]
+size = [16, 16]
+clear_color = [0.3, 0.7, 0.5, 0.9]
+[camera]
+eye = [0.0, 0.0, 4.0]
+target = [0.0, 0.0, 0.0]
+up = [0.0, 1.0, 0.0]
+[[objects]]
+shape = "plane"
+shader = "color"
+color = [0.7, 0.5, 0.3]
+scale = 0.8
+""")
+    soft, ref = softrender.render(scene), glref.render(scene)
+    assert ref[0, 0].tolist() == [76, 178, 128, 230] == to_unorm8(scene.render.clear_color).tolist()
+    assert ref[8, 8].tolist() == [178, 128, 76, 255]
+    assert np.array_equal(soft, ref)

@@ -16,8 +16,14 @@ from softrender.pipeline.rasterize import DEPTH_MAX
 
 
 def to_unorm8(x) -> np.ndarray:
-    """OpenGL's float-to-unorm conversion for 8 bits: clamp to [0, 1], scale by 255, round to nearest."""
-    return (np.clip(np.asarray(x, np.float32), 0.0, 1.0) * np.float32(255.0) + np.float32(0.5)).astype(np.uint8)
+    """OpenGL's float-to-unorm conversion for 8 bits: clamp to [0, 1], scale by 255 in float32, round to nearest.
+
+    Ties go to even, as llvmpipe rounds (its clear colour through ``float_to_ubyte``, its shader outputs through
+    ``lp_build_clamped_float_to_unsigned_norm``: ``x * 255/256 + 2^15`` in float32 leaves ``rint(x * 255)`` in
+    the low byte). Rounding half up instead makes a clear colour of 0.3 (76.5) 77 where GL stores 76; a
+    ``dst_color`` blend factor then doubles that difference.
+    """
+    return np.rint(np.clip(np.asarray(x, np.float32), 0.0, 1.0) * np.float32(255.0)).astype(np.uint8)
 
 
 def packed_rgba8(rgba) -> np.uint32:
@@ -67,4 +73,4 @@ def _write_unorm8(color, pixels, rgba):
     for p in nb.prange(pixels.shape[0]):
         for c in range(4):
             v = min(max(rgba[p, c], np.float32(0.0)), np.float32(1.0))
-            color[pixels[p], c] = np.uint8(v * np.float32(255.0) + np.float32(0.5))
+            color[pixels[p], c] = np.uint8(np.rint(v * np.float32(255.0)))  # to_unorm8: ties to even
