@@ -3,7 +3,9 @@
 The class (12 students, task 1's handouts) is built once for the module with
 the command line; grading runs a quick pass (one of the task's tests, one
 scene) of three submissions: a correct one, the untouched stub and an
-infinite loop. The report is opened in headless Chromium where it is
+infinite loop, of three students with the same algorithms, so that grading
+compiles one set of kernels (one run folder) and the loop costs the time
+limit only. The report is opened in headless Chromium where it is
 installed (``make system-deps``), else that test is skipped with the reason.
 """
 
@@ -30,7 +32,9 @@ from softrender_tools.course import roster, similarity
 
 ROOT = Path(__file__).resolve().parent.parent
 QUICK_TEST = "tests/softrender/test_variants.py::test_each_line_algorithm_draws_only_flagged_edges"
-LIMIT = 90  # seconds per submission: the quick pass with warm kernels on a busy machine; what the loop costs
+# Seconds per submission, and what the loop costs: the quick pass of a correct submission takes about 7 s on a
+# quiet 2-core machine and 15 to 25 s at a load average of 10.
+LIMIT = 30
 # A fixed place (outside the project: handouts cannot go inside it) for grading's run folders and numba
 # cache, so that a second run of this file reuses the compiled kernels; one per checkout.
 WORK = Path(tempfile.gettempdir()) / f"softrender-course-tests-{hashlib.sha256(str(ROOT).encode()).hexdigest()[:8]}"
@@ -47,16 +51,25 @@ def write_roster(path: Path, ids) -> Path:
     return path
 
 
+def graded_students(folder: Path) -> list[str]:
+    """The three students graded below: the first three (in roster order) assigned the same line algorithm."""
+    assigned = roster.read_assignments(folder)
+    by_line = {}
+    for s in IDS:
+        by_line.setdefault(assigned[s]["line"], []).append(s)
+    return next(ids[:3] for ids in by_line.values() if len(ids) >= 3)
+
+
 @pytest.fixture(scope="module")
 def klass(tmp_path_factory):
     base = tmp_path_factory.mktemp("course")
     folder = base / "class"
     r = cli("course", "init", str(folder), "--roster", str(write_roster(base / "roster.csv", IDS)), "--salt", "t")
     assert r.returncode == 0, r.stderr
-    # The three students graded below share their other algorithms (an override each), so that grading
-    # compiles one set of kernels; their line algorithms stay as assigned.
+    # The three students graded below share their line algorithm (as assigned: 12 students, 4 line algorithms)
+    # and get the same other algorithms (an override each), so that grading compiles one set of kernels.
     same = "".join(f'[overrides.{s}]\nfill = "{variants.default("fill")}"\nclip = "{variants.default("clip")}"\n'
-                   f'cull = "{variants.default("cull")}"\n' for s in IDS[:3])
+                   f'cull = "{variants.default("cull")}"\n' for s in graded_students(folder))
     with (folder / roster.COURSE_FILE).open("a") as f:
         f.write(same)
     r = cli("course", "build", str(folder), "--task", "1")
@@ -257,7 +270,7 @@ def _submit(folder: Path) -> Path:
 @pytest.fixture(scope="module")
 def graded(klass, tmp_path_factory):
     subs, desk = tmp_path_factory.mktemp("subs"), tmp_path_factory.mktemp("desk")
-    good, stub, loop = IDS[0], IDS[1], IDS[2]
+    good, stub, loop = graded_students(klass)
     g = _student_copy(klass, good, desk)
     mine = [f for f in (g / "softrender" / "algorithms").glob("line_*.py") if "TODO task 1" in f.read_text()][0]
     shutil.copy(ROOT / "softrender" / "algorithms" / mine.name, mine)  # the reference: a correct submission
@@ -301,7 +314,7 @@ def test_grading_gives_each_submission_its_verdict(graded):
     assert stub["verdict"] == "fail" and int(stub["tests_failed"]) > 0 and stub["images_ok"] == "0", stub
     assert stub["touched"] == "tests/softrender/test_variants.py"  # the file it was not to edit
     assert loop["verdict"] == "timeout" and float(loop["seconds"]) < LIMIT + 15, loop
-    assert good["variants"].startswith("line=")
+    assert good["variants"].startswith("line=") and len({r["variants"] for r in rows.values()}) == 1  # one run folder
 
 
 def test_the_report_opens_in_headless_chromium(graded):
