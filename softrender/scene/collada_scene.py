@@ -79,7 +79,7 @@ from softrender.errors import SceneError
 from softrender.image_io import atomic_write_bytes
 from softrender.scene import toml_io
 from softrender.scene.collada_xml import NAMESPACES, local, parse_collada
-from softrender.scene.files import file_problem, read_bytes
+from softrender.scene.files import NotARegularFile, file_problem, read_regular
 from softrender.scene.framing import frame_bounds
 from softrender.scene.geometry import mesh_path, object_meshes
 from softrender.scene.loaders import load_mesh_file
@@ -177,7 +177,7 @@ def _collada_bytes(scene: Scene, folder: Path) -> tuple[bytes, int]:
     n_meshes = 0
     for i, (obj, table) in enumerate(zip(scene.objects, doc.get("objects", []))):
         material_table = {k: table.pop(k) for k in _MATERIAL_KEYS if k in table}
-        name = obj.name or obj.shape or Path(obj.mesh).name
+        name = _ncname(obj.name or obj.shape or Path(obj.mesh).name)
         effect = _sub(effects, "effect", id=f"effect-{i}", name=name)
         _write_effect(effect, obj)
         _technique(effect, material_table)
@@ -214,6 +214,13 @@ def _sub(parent, tag: str, text: str | None = None, **attrs):
     if text is not None:
         element.text = _xml_text(text)
     return element
+
+
+def _ncname(name: str) -> str:
+    """``name`` as Collada 1.4.1's ``name`` attributes must be (an XML NCName): other characters become ``_``.
+    Only other tools read these names; the scene's own are in the softrender techniques."""
+    cleaned = re.sub(r"[^\w.\-]", "_", name, flags=re.ASCII)
+    return cleaned if re.match(r"[A-Za-z_]", cleaned) else f"_{cleaned}"
 
 
 # XML 1.0 cannot hold these characters at all, and a parser reads a carriage return back as a newline
@@ -328,7 +335,7 @@ def _float_text(values: np.ndarray) -> str:
 
 def _write_geometry(library, gid: str, mesh) -> None:
     """One ``<geometry>``: a ``<triangles>`` whose inputs all share one index (offset 0)."""
-    element = _sub(library, "geometry", id=gid, name=mesh.name)
+    element = _sub(library, "geometry", id=gid, name=_ncname(mesh.name))
     m = _sub(element, "mesh")
     arrays = [("positions", mesh.positions, "XYZ"), ("normals", mesh.normals, "XYZ")]
     if mesh.uvs is not None:
@@ -392,7 +399,13 @@ def read_scene(path) -> Scene:
     if problem:
         raise SceneError(problem if problem != "does not exist" else "no such scene file", file)
     try:
-        data = read_bytes(path)
+        data = read_regular(path)  # checked again on the open file: the name may have changed meanwhile
+    except NotARegularFile as e:
+        raise SceneError(e.strerror, file) from None
+    except FileNotFoundError:
+        raise SceneError("no such scene file", file) from None
+    except IsADirectoryError:
+        raise SceneError("is a directory, not a scene file", file) from None
     except OSError as e:
         raise SceneError(f"cannot be read ({e.strerror or e})", file) from None
     try:
@@ -417,26 +430,32 @@ def _own_technique(element):
     return None
 
 
-def _decode_table(element, file: str) -> dict:
+def _decode_table(element, file: str, depth: int = 0) -> dict:
+    """The table a ``<technique>`` or ``<table>`` holds: ``{name: value}`` of its named children."""
     out = {}
     for child in element:
         if not local(child.tag):
             continue
         name = child.get("name")
+        where = f"softrender technique: <{local(child.tag)}> (line {child.sourceline})"
         if name is None:
-            raise SceneError(f"softrender technique: a <{local(child.tag)}> without a name (line {child.sourceline})",
-                             file)
-        out[name] = _decode(child, file)
+            raise SceneError(f"{where}: has no name", file)
+        if name in out:
+            raise SceneError(f"{where}: the name {name!r} is given twice in its table", file)
+        out[name] = _decode(child, file, depth)
     return out
 
 
-def _decode(element, file: str):
+def _decode(element, file: str, depth: int = 0):
     tag, kind, text = local(element.tag), element.get("type"), (element.text or "").strip()
     where = f"softrender technique: <{tag}{' name=' + repr(element.get('name')) if element.get('name') else ''}>"
+    if tag in ("table", "list") and depth >= toml_io.MAX_NESTING:  # as in a TOML file: a scene needs three
+        raise SceneError(f"{where} (line {element.sourceline}): tables and lists nest more than "
+                         f"{toml_io.MAX_NESTING} deep", file)
     if tag == "table":
-        return _decode_table(element, file)
+        return _decode_table(element, file, depth + 1)
     if tag == "list":
-        return [_decode(c, file) for c in element if local(c.tag)]
+        return [_decode(c, file, depth + 1) for c in element if local(c.tag)]
     if tag != "param":
         raise SceneError(f"{where} (line {element.sourceline}): unknown element (allowed: param, table, list)", file)
     readers = {"string": lambda t: element.text or "", "bool": _bool, "int": int, "float": float,
@@ -537,8 +556,8 @@ def _foreign_doc(root, data: bytes, file: str) -> dict:
         doc["camera"] = _camera_table(frame_bounds(lo, hi, size[0] / size[1]))
     doc["render"] = {"size": list(size)}
 
-    lights = [light for light in map(lambda b: _light_of(b, up), dae.scene.objects("light") if dae.scene else ())
-              if light is not None]
+    bound_lights = dae.scene.objects("light") if dae.scene is not None else ()
+    lights = [light for light in (_light_of(b, up) for b in bound_lights) if light is not None]
     if lights:
         doc["lights"] = lights
     return doc
