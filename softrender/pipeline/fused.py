@@ -11,6 +11,12 @@ visibility buffer (``rasterize._fill_band``, the very code of the array
 path), then walks the band's pixels once more while they are in its cache:
 the perspective-correct weights (``fragment.source_weights``), the
 varyings, the shader's compiled fragment function, and the RGBA8 store.
+A row's pixels come in runs of one triangle: a run loads its triangle's
+values once, and a lit run is shaded in stages (all its varyings, then each
+light, then the store), so that the long chains of divisions and square
+roots of neighbouring pixels overlap in the processor instead of waiting on
+each other; a pixel's operations and their order stay those of
+``lighting.light_one``.
 
 A built-in shader declares its compiled fragment function with the class
 attribute ``fused`` (``Shader.fused``):
