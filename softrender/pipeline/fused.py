@@ -12,11 +12,10 @@ path), then walks the band's pixels once more while they are in its cache:
 the perspective-correct weights (``fragment.source_weights``), the
 varyings, the shader's compiled fragment function, and the RGBA8 store.
 A row's pixels come in runs of one triangle: a run loads its triangle's
-values once, and a lit run is shaded in stages (all its varyings, then each
-light, then the store), so that the long chains of divisions and square
-roots of neighbouring pixels overlap in the processor instead of waiting on
-each other; a pixel's operations and their order stay those of
-``lighting.light_one``.
+values once, and a lit run is shaded in two stages (all its varyings, then
+``lighting.light_one`` per pixel and the store), so that the long chains of
+divisions of neighbouring pixels overlap in the processor instead of
+waiting on each other; a pixel's operations and their order stay the same.
 
 A built-in shader declares its compiled fragment function with the class
 attribute ``fused`` (``Shader.fused``):
@@ -66,8 +65,6 @@ from softrender.shading.lighting import (
     FRAGMENT_LIT,
     FRAGMENT_UNLIT,
     LAMBERT,
-    _light_at,
-    _normalize3,
     light_one,
     light_table,
 )
@@ -187,7 +184,7 @@ def _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, c):
 
 
 MIN_RUN = 4  # shorter runs of one triangle are shaded pixel by pixel (``_shade_pixel``), longer ones in stages
-SCRATCH = 18  # a band's scratch rows: world, unit normal, albedo, view direction, diffuse, specular (3 each)
+SCRATCH = VARYINGS  # a band's scratch rows (float32): a lit run's interpolated varyings
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
@@ -241,63 +238,28 @@ def _shade_run_lit(y, xa, xb, t, d, v0, v1, v2, vis_b1, vis_b2, inv_w, weights, 
                    lights, light_start, color, alpha, S):
     """:func:`_shade_pixel` of ``FRAGMENT_LIT`` for pixels ``xa..xb - 1`` of row y, all of triangle ``t``.
 
-    ``lighting.light_one`` taken apart into stages over the run, each a
-    short loop over its pixels (the scratch ``S`` (SCRATCH, W) float64 holds
-    what one stage hands the next): the interpolated world position, unit
-    normal, albedo (and view direction for Blinn-Phong); then each light's
-    contribution, light by light; then the clamp and the store. A pixel sees
-    the very operations, types and order of ``light_one`` (its sums run over
-    the lights in the same order), so the result is the same to the bit;
-    what changes is that consecutive pixels' long chains of divisions and
-    square roots overlap in the processor instead of waiting on each other.
+    In two stages over the run: first every pixel's varyings (the
+    divisions of the perspective-correct weights), kept in the scratch ``S``
+    (SCRATCH, W) float32, as ``interpolate`` rounds them; then
+    ``lighting.light_one`` of each pixel and the store. A pixel sees the very
+    operations, types and order of :func:`_shade_pixel` (the same image to
+    the bit, and the same ``light_one``, which a course handout leaves to the
+    student); what changes is that the independent chains of neighbouring
+    pixels overlap in the processor instead of waiting on each other.
     """
-    model = np.int64(params[d, 3])
-    shininess, specular = params[d, 1], params[d, 2]
-    ex, ey, ez = eye[d, 0], eye[d, 1], eye[d, 2]
-    # stage 1: the varyings, rounded to float32 as interpolate() stores them; the normal made unit length in
-    # light_one's precision (its float32 components squared and summed in float32, as there)
     for x in range(xa, xb):
         lam0, lam1, lam2 = source_weights(np.float64(vis_b1[y, x]), np.float64(vis_b2[y, x]), inv_w, weights, t)
-        px = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 0)
-        py = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 1)
-        pz = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 2)
-        nx, ny, nz = _normalize3(_lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 3),
-                                 _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 4),
-                                 _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 5))
-        S[0, x], S[1, x], S[2, x] = px, py, pz  # float32 values, exact in float64
-        S[3, x], S[4, x], S[5, x] = nx, ny, nz
-        S[6, x] = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 6)
-        S[7, x] = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 7)
-        S[8, x] = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 8)
-        if model == BLINN:  # the view direction matters only to the highlight
-            S[9, x], S[10, x], S[11, x] = _normalize3(ex - px, ey - py, ez - pz)
-    # stage 2: the diffuse sums start at the ambient light, the specular ones at zero, and each light adds to
-    # them in turn, as in light_one
-    for x in range(xa, xb):
-        S[12, x], S[13, x], S[14, x] = ambient[d, 0], ambient[d, 1], ambient[d, 2]
-        S[15, x] = S[16, x] = S[17, x] = 0.0
-    for i in range(light_start[d], light_start[d + 1]):
-        for x in range(xa, xb):
-            lx, ly, lz, cr, cg, cb = _light_at(lights, i, S[0, x], S[1, x], S[2, x])
-            nx, ny, nz = S[3, x], S[4, x], S[5, x]
-            ndl = nx * lx + ny * ly + nz * lz
-            k = max(ndl, 0.0)
-            S[12, x] += cr * k
-            S[13, x] += cg * k
-            S[14, x] += cb * k
-            if model == BLINN and ndl > 0.0:
-                hx, hy, hz = _normalize3(lx + S[9, x], ly + S[10, x], lz + S[11, x])
-                s = specular * max(nx * hx + ny * hy + nz * hz, 0.0) ** shininess
-                S[15, x] += cr * s
-                S[16, x] += cg * s
-                S[17, x] += cb * s
-    # stage 3: light_one's clamp of albedo * diffuse + specular (the albedo in float32, as there), the store
+        for c in range(VARYINGS):
+            S[c, x] = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, c)
+    model = np.int64(params[d, 3])
+    amb, e = (ambient[d, 0], ambient[d, 1], ambient[d, 2]), (eye[d, 0], eye[d, 1], eye[d, 2])
+    first, last = light_start[d], light_start[d + 1]
     a = _unorm8(alpha) << 24
     for x in range(xa, xb):
-        r = np.float32(min(max(np.float32(S[6, x]) * S[12, x] + S[15, x], 0.0), 1.0))
-        g = np.float32(min(max(np.float32(S[7, x]) * S[13, x] + S[16, x], 0.0), 1.0))
-        b = np.float32(min(max(np.float32(S[8, x]) * S[14, x] + S[17, x], 0.0), 1.0))
-        color[y, x] = _unorm8(r) | (_unorm8(g) << 8) | (_unorm8(b) << 16) | a
+        rr, gg, bb = light_one(model, S[0, x], S[1, x], S[2, x], S[3, x], S[4, x], S[5, x], S[6, x], S[7, x],
+                               S[8, x], amb, lights, first, last, e, params[d, 1], params[d, 2])
+        color[y, x] = (_unorm8(np.float32(rr)) | (_unorm8(np.float32(gg)) << 8) | (_unorm8(np.float32(bb)) << 16)
+                       | a)
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
@@ -307,7 +269,7 @@ def _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source,
 
     A row's pixels come in runs of one triangle; a run is shaded with the
     triangle's values loaded once (``_shade_run_*``), a short run pixel by
-    pixel. ``S`` is the band's scratch, (SCRATCH, W) float64.
+    pixel. ``S`` is the band's scratch, (SCRATCH, W) float32.
     """
     width = vis_tri.shape[1]
     for y in range(row_lo, row_hi + 1):
@@ -355,7 +317,8 @@ def _fused_kernel(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_tr
             _fill_band(X, Y, Z, area2, x0, x1, y0, y1, row_lo, row_hi, band_tris[band_start[band]:band_start[band + 1]],
                        tie_left_pos, tie_horiz_pos, vis_tri, vis_depth, vis_b1, vis_b2)
         _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source, tri_draw, kind, tri_base, indices,
-                    varyings, params, ambient, eye, lights, light_start, color, np.empty((SCRATCH, vis_tri.shape[1])))
+                    varyings, params, ambient, eye, lights, light_start, color,
+                    np.empty((SCRATCH, vis_tri.shape[1]), np.float32))
 
 
 _EMPTY = np.zeros(0, np.int64)
