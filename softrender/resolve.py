@@ -150,8 +150,28 @@ def parse_scene(data: dict, file: str | None = None, expand_parts: bool = True) 
 
 
 def load_scene(path: str | os.PathLike) -> Scene:
-    """Read a scene file (TOML, see ``scenes/README.md``) and resolve it: the scene, ready to render."""
-    return parse_scene(toml_of_file(path), str(path))
+    """Read a scene file (TOML, see ``scenes/README.md``) and resolve it: the scene, ready to render.
+
+    A mesh file (``.obj``, ``.ply``, ``.stl``, ``.gltf``, ``.glb``, ``.dae``: by its
+    extension) becomes the default scene around it
+    (:func:`softrender.scene.model_scene.scene_for_mesh`). Any other file is
+    read as TOML whatever its extension; one that is not TOML and not named
+    ``.toml`` is reported as neither a scene nor a mesh file.
+    """
+    from softrender.scene.loaders import MESH_EXTENSIONS
+    from softrender.scene.model_scene import is_mesh_file, scene_for_mesh
+
+    if is_mesh_file(path):
+        return resolve_scene(scene_for_mesh(path))
+    try:
+        data = toml_of_file(path)
+    except SceneError as e:
+        if os.path.splitext(str(path))[1].lower() != ".toml" and e.message.startswith(("malformed TOML",
+                                                                                       "is not UTF-8")):
+            raise SceneError(f"is neither a scene file (TOML) nor a mesh file ({', '.join(MESH_EXTENSIONS)})",
+                             str(path)) from None
+        raise
+    return parse_scene(data, str(path))
 
 
 def loads_scene(text: str, file: str | None = None) -> Scene:

@@ -51,6 +51,8 @@ from pathlib import Path
 
 import numpy as np
 
+from softrender import SceneError
+
 from .compositor import LAYOUTS, Compositor, Rect, place
 from .controllers import keyboard, unsaved
 from .controllers.camera import CameraController
@@ -83,7 +85,7 @@ def has_display() -> bool:
 
 
 def window_title(session) -> str:
-    name = Path(session.path).name if session.path else "built-in scene"
+    name = Path(session.path or session.origin).name if (session.path or session.origin) else "built-in scene"
     return f"softrender view - {UNSAVED_MARK if session.dirty else ''}{name}"
 
 
@@ -531,7 +533,8 @@ def run(scene_path: str | None, frames: int | None = None, screenshot: str | Non
     Returns
     -------
     0 on success, 1 when a requested screenshot could not be written (or the bench could not measure),
-    2 without a display.
+    2 without a display, or for a file that is not a scene (``.toml``) and does not load (a model that
+    fails, a file that is neither a scene nor a mesh: one line on stderr).
     """
     t_launch = time.perf_counter()
     if not has_display():
@@ -539,7 +542,11 @@ def run(scene_path: str | None, frames: int | None = None, screenshot: str | Non
         return 2
     if screenshot and frames is None and bench is None:
         frames = 2
-    session = Session.open_initial(scene_path)
+    try:
+        session = Session.open_initial(scene_path)
+    except SceneError as e:  # a model that does not load, a file that is neither a scene nor a mesh
+        print(f"softrender view: {e}", file=sys.stderr)
+        return 2
     if size is not None:
         session.scene = session.scene.with_size(*size)
     for m in session.messages:

@@ -138,10 +138,13 @@ def scene_panel(session, view) -> None:
     Opening, reloading and quitting with unsaved edits ask first (:func:`unsaved_dialog`).
     """
     s, ps = session, view.panel
-    imgui.text_wrapped(f"file: {s.path or '(built-in, not saved)'}")
+    if s.path or not s.origin:
+        imgui.text_wrapped(f"file: {s.path or '(built-in, not saved)'}")
+    else:  # a scene built around a model file: it has no file of its own yet
+        imgui.text_wrapped(f"model: {s.origin} (Save as writes the scene)")
     if s.dirty:
         _text_colored("warning", f"{UNSAVED_MARK} unsaved edits (Ctrl+S saves, Ctrl+Z undoes)")
-    else:
+    elif s.path:
         imgui.text_disabled("reloads by itself when the file changes")
     files = _scene_list(ps)
     current = _resolved(ps, s.path)
@@ -207,7 +210,7 @@ def unsaved_dialog(session, view) -> None:
         imgui.close_current_popup()
         imgui.end_popup()
         return
-    name = Path(session.path).name if session.path else "the built-in scene"
+    name = Path(session.path or session.origin).name if (session.path or session.origin) else "the built-in scene"
     what = (f"opening {Path(action[1]).name}" if action[0] == "open"
             else {"reload": "reloading the file", "quit": "quitting"}.get(action[0], action[0]))
     imgui.text(f"{name} has unsaved edits.")

@@ -87,6 +87,20 @@ def scene_for_file(scene: Scene, path) -> Scene:
     return out
 
 
+def is_scene_file(path) -> bool:
+    """``path`` is named as a TOML scene file (``.toml``)."""
+    return Path(str(path)).suffix.lower() == ".toml"
+
+
+def load_file(path) -> tuple[Scene, str | None]:
+    """``(scene, scene_path)`` for a scene file (``scene_path = path``) or a model file, by its extension
+    (the default scene around it, ``scene_path = None``); :class:`SceneError` when it does not load."""
+    from softrender.scene.model_scene import is_mesh_file
+
+    scene = softrender.load_scene(path)  # a mesh file: the default scene around it (softrender.resolve)
+    return scene, (None if is_mesh_file(path) else str(path))
+
+
 def declarations(shader_name: str) -> tuple:
     """A shader's declared parameters: its numeric ``params``, then its ``choices`` (declarations with ``options``)."""
     shader = softrender.get_shader(shader_name)
@@ -119,12 +133,18 @@ class Session:
     scene : Scene
         The scene to start with (already valid).
     path : str or None
-        The file it came from, watched for changes.
+        The scene file it came from, watched for changes (and saved to).
+    origin : str or None
+        What was opened: the scene file, or a model file (a mesh) that the
+        scene was built around (:func:`softrender.scene.model_scene.scene_for_mesh`);
+        a model's scene has no ``path`` (saving it asks for a name: it never
+        writes over the model). Default: ``path``.
     """
 
-    def __init__(self, scene: Scene, path: str | None = None):
+    def __init__(self, scene: Scene, path: str | None = None, origin: str | None = None):
         self.scene = scene
         self.path = str(path) if path else None
+        self.origin = str(origin) if origin else self.path
         self.home_camera = replace(scene.camera)
         self.generation = 0
         self.messages: list[Message] = []
@@ -146,7 +166,14 @@ class Session:
 
     @classmethod
     def open_initial(cls, path: str | None) -> "Session":
-        """A session on ``path`` (None: the default scene); a file that fails to load leaves the built-in scene and an error."""
+        """A session on ``path`` (None: the default scene).
+
+        A ``.toml`` scene file that fails to load leaves the built-in scene
+        and an error, and is watched (a fixed file loads by itself). Any other
+        file that fails (a model that does not load, a file that is neither a
+        scene nor a mesh) raises :class:`SceneError`: there is nothing to show
+        or to watch.
+        """
         if path is None:
             if DEFAULT_SCENE.is_file():
                 path = str(DEFAULT_SCENE)
@@ -155,14 +182,16 @@ class Session:
                 s.report("warning", f"{DEFAULT_SCENE} is missing: showing a built-in torus")
                 return s
         try:
-            scene = softrender.load_scene(path)
+            scene, scene_path = load_file(path)
         except SceneError as e:
+            if not is_scene_file(path):
+                raise
             s = cls(builtin_scene())
             s.report("error", f"{e} (showing a built-in torus)")
             s.path = str(path)  # keep watching it: a fixed file loads by itself
             s._stamp = s._file_stamp()
             return s
-        s = cls(scene, path)
+        s = cls(scene, scene_path, origin=path)
         s.report("info", f"opened {path}")
         return s
 
@@ -241,15 +270,19 @@ class Session:
         self.selected_object = min(self.selected_object, max(len(self.scene.objects) - 1, 0))
         self.selected_light = min(self.selected_light, max(len(self.scene.lights) - 1, 0))
 
-    def replace_scene(self, scene: Scene, path: str | None = None, keep_camera: bool = False) -> None:
-        """Install an already valid scene (a loaded file)."""
+    def replace_scene(self, scene: Scene, path: str | None = None, keep_camera: bool = False,
+                      origin: str | None = None) -> None:
+        """Install an already valid scene (a loaded file; ``origin``: a model it was built around, without a
+        scene file of its own)."""
         if keep_camera:
             scene.camera = self.scene.camera
         else:
             self.home_camera = replace(scene.camera)
         self.scene = scene
         if path is not None:
-            self.path = str(path)
+            self.path = self.origin = str(path)
+        elif origin is not None:
+            self.path, self.origin = None, str(origin)
         self._stamp = self._file_stamp()
         self._missing_reported = False
         self._forget_history()  # the history was that of the scene replaced
@@ -311,12 +344,12 @@ class Session:
         """Load ``path``; on failure report it and keep the current scene."""
         path = str(Path(path).expanduser())
         try:
-            scene = softrender.load_scene(path)
+            scene, scene_path = load_file(path)
         except SceneError as e:
             self.report("error", f"{e} (keeping the current scene)")
             return False
-        self.replace_scene(scene, path)
-        self.report("info", f"opened {path}")
+        self.replace_scene(scene, scene_path, origin=path)
+        self.report("info", f"opened {path}" + ("" if scene_path else " (a model: Save as writes its scene)"))
         return True
 
     def reload(self) -> bool:
@@ -375,7 +408,7 @@ class Session:
             self.report("error", f"save to {path} failed: {e}")
             return False
         self.scene = scene
-        self.path = path
+        self.path = self.origin = path
         self._stamp = self._file_stamp()
         self._saved_version = self._version
         self._changed_on_disk = False
