@@ -53,11 +53,13 @@ import numpy as np
 
 from softrender import SceneError
 
+from . import overlay
 from .compositor import LAYOUTS, Compositor, Rect, place
 from .controllers import keyboard, unsaved
 from .controllers.camera import CameraController
 from .controllers.grid import GridController
 from .controllers.inspector import Inspector
+from .controllers.objects import ObjectController
 from .controllers.renderers import Renderers
 from .controllers.screenshot import SCREENSHOT_TIMEOUT, Screenshots, screenshot_paths
 from .controllers.script import ScriptRunner, run_action
@@ -73,7 +75,8 @@ NO_DISPLAY = ("softrender view: no display (DISPLAY and WAYLAND_DISPLAY are unse
               "compare without one with `softrender compare SCENE`, or render the viewer to a PNG with "
               "`xvfb-run -a softrender view SCENE --frames N --screenshot OUT.png`")
 KEY_NAMES = ("W", "A", "S", "D", "Q", "E", "C", "O", "L", "R", "P", "TAB", "SPACE", "LEFT_BRACKET",
-             "RIGHT_BRACKET", "F1", "F2", "F5", "F12", "ESCAPE", "1", "2", "3", "4", "5", "6", "Z", "Y")
+             "RIGHT_BRACKET", "F1", "F2", "F5", "F12", "ESCAPE", "1", "2", "3", "4", "5", "6", "Z", "Y", "G",
+             "DELETE")
 
 
 class NoDisplay(RuntimeError):
@@ -161,6 +164,8 @@ class App:
         self.worker = SoftWorker(on_done=glfw.post_empty_event)  # wakes the loop when a frame is done
         v = self.view
         self.camera = CameraController(session, v)
+        self.objects = ObjectController(session, v)
+        self.camera.on_click = self.objects.click   # a left click on an image picks the object there
         self.renderers = Renderers(self.ctx, session, v, self.worker, self.compositor, interactive)
         self.shots = Screenshots(session, v)
         self.inspector = Inspector(session, v, self.worker)
@@ -249,18 +254,27 @@ class App:
             return
         x, y = glfw.get_cursor_pos(window)
         r = self.view.pixel_ratio
+        if self.objects.mouse_button(names[button], action == glfw.PRESS, x * r, y * r,
+                                     ctrl=bool(mods & glfw.MOD_CONTROL)):
+            return  # a Ctrl drag moves the selected object
         self.camera.mouse_button(names[button], action == glfw.PRESS, x * r, y * r)
 
     def on_cursor_pos(self, window, x, y):
         if not self.camera.dragging or self.camera.drag[0] == "wipe":
             self.touch()  # (a drag's motion draws when the worker takes it: see wants_frame)
         r = self.view.pixel_ratio
+        self.objects.cursor_moved(x * r, y * r)
         self.camera.cursor_moved(x * r, y * r)
 
     def on_scroll(self, window, dx, dy):
         self.touch()
         if not self._imgui_wants_mouse():
-            self.camera.scrolled(dy)
+            glfw, w = self.glfw, self.window
+            if glfw.get_key(w, glfw.KEY_LEFT_CONTROL) == glfw.PRESS or \
+                    glfw.get_key(w, glfw.KEY_RIGHT_CONTROL) == glfw.PRESS:
+                self.objects.scrolled(dy)  # Ctrl + wheel scales the selected object
+            else:
+                self.camera.scrolled(dy)
 
     def on_key(self, window, key, scancode, action, mods):
         self.touch()
@@ -330,8 +344,9 @@ class App:
         self.script.step()
         if not self.interactive or self.renderers.can_take_edit():
             self.camera.apply_drag()  # else the motion waits for the worker (at most one edit behind)
+            self.objects.apply_drag()
 
-        self.renderers.update(urgent=self.shots.pending, dragging=self.camera.dragging)
+        self.renderers.update(urgent=self.shots.pending, dragging=self.camera.dragging or self.objects.dragging)
         if v.layout == "flip" and v.flip_auto and v.frame_index % max(v.flip_every, 1) == 0 and v.frame_index:
             v.flip_shows_gl = not v.flip_shows_gl
         v.placements = place(v.layout, self.view_rect(), s.scene.render.size, v.flip_shows_gl)
@@ -352,6 +367,10 @@ class App:
             self.report_exception("panels", e)
         finally:
             s.merging = False
+        try:  # the outline, the axes and the lights over the images (never in the compared images)
+            overlay.draw(v.edit.overlay, s, v, v.pixel_ratio)
+        except Exception as e:
+            self.report_exception("overlay", e)
         intents, v.intents = v.intents, []
         for action in intents:
             try:
@@ -411,12 +430,12 @@ class App:
         v, r = self.view, self.renderers
         if self._input_frames > 0 or self.script.busy or self.shots.pending:
             return True
-        if self.camera.motion_pending and r.can_take_edit():
+        if (self.camera.motion_pending or self.objects.motion_pending) and r.can_take_edit():
             return True
         if v.layout == "flip" and v.flip_auto:
             return True  # an animation
         if self._drawn_state() != self._drawn or self.session.generation != r.submitted \
-                or r.needs_refine(self.camera.dragging):
+                or r.needs_refine(self.camera.dragging or self.objects.dragging):
             return True
         if v.shown.gl_generation != self.session.generation and now >= r._gl_next:
             return True  # the GL redraw that the drag throttle held back

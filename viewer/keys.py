@@ -24,6 +24,10 @@ HELP = (
     ("left drag", "orbit the camera around its target (on the wipe line: drag the line)"),
     ("right / middle drag", "pan: camera and target slide together"),
     ("wheel", "zoom towards / away from the target"),
+    ("left click", "select the object under the cursor (either image)"),
+    ("Ctrl + left drag", "move the selected object in the image's plane (it follows the cursor)"),
+    ("Ctrl + right drag", "turn the selected object (about the camera's up and right axes)"),
+    ("Ctrl + wheel", "scale the selected object"),
     ("R", "reset the camera to the scene's"),
     ("W A S D", "move the target forward / left / back / right (camera axes)"),
     ("Q E", "move the target down / up"),
@@ -34,6 +38,9 @@ HELP = (
     ("1 .. 6", "layout: side by side, software, OpenGL, wipe, flip, difference"),
     ("Space", "flip layout: show the other image (stops the automatic flip)"),
     ("P or F12", "screenshot: window and both images to out/screenshot-*.png"),
+    ("Ctrl + D", "duplicate the selected object"),
+    ("Delete", "remove the selected object"),
+    ("G", "show / hide the overlay: the selected object's outline, the axes, the lights"),
     ("Ctrl + S", "save the scene to its file"),
     ("Ctrl + Z", "undo the last edit (200 steps; a slider or mouse drag is one step)"),
     ("Ctrl + Shift + Z or Ctrl + Y", "redo"),
@@ -44,4 +51,4 @@ HELP = (
 )
 
 ALL_KEY_NAMES = tuple(MOVE_KEYS) + tuple(LAYOUT_KEYS) + (
-    "TAB", "C", "O", "L", "R", "P", "LEFT_BRACKET", "RIGHT_BRACKET", "SPACE", "F1", "F2", "F5", "F12", "ESCAPE")
+    "TAB", "C", "O", "L", "R", "P", "LEFT_BRACKET", "RIGHT_BRACKET", "SPACE", "F1", "F2", "F5", "F12", "ESCAPE", "DELETE", "G")

@@ -32,7 +32,7 @@ from imgui_bundle import imgui
 import softrender
 from softrender.scene.model import LIGHT_KINDS
 
-from . import blending
+from . import blending, edit_panel
 from . import grid as bgrid
 from .compositor import LAYOUT_LABELS, LAYOUTS
 from .fields import probe_choices, set_path, specs, widget_range
@@ -93,7 +93,8 @@ def sidebar(session, view) -> None:
         if imgui.small_button("dismiss"):
             view.panel.dismissed = err
         imgui.separator()
-    sections = (("Scene", scene_panel, True), ("View", view_panel, True), ("Objects", objects_panel, True),
+    sections = (("Scene", scene_panel, True), ("View", view_panel, True),
+                ("Add / remove objects", edit_panel.panel, True), ("Objects", objects_panel, True),
                 ("Lights", lights_panel, False), ("Camera", camera_panel, False),
                 ("Render state", render_state_panel, True), ("Blend", blend_panel, True),
                 ("Blend grid", grid_panel, False), ("Frame times", timing_panel, True),

@@ -17,6 +17,8 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass, field
 
+from .overlay import OverlayState
+
 SIDEBAR_W = 390   # framebuffer pixels: the side panel
 UNSAVED_MARK = "*"  # before the scene's name (title, scene panel) while it has unsaved edits
 STATUS_H = 74     # framebuffer pixels: the status area under the images (3 lines)
@@ -101,6 +103,17 @@ class PanelState:
 
 
 @dataclass
+class EditState:
+    """The object editor's choices between frames: the shape to add and its parameters, the mesh path typed,
+    and the overlay (outline, axes, lights) with what it computed."""
+
+    shape: str = "cube"
+    shape_params: dict = field(default_factory=dict)   # the values chosen for the next shape (unset: defaults)
+    mesh_path: str = ""
+    overlay: OverlayState = field(default_factory=OverlayState)
+
+
+@dataclass
 class ViewState:
     """How the window shows the session, and what it shows now."""
 
@@ -129,6 +142,7 @@ class ViewState:
     inspector: InspectorState = field(default_factory=InspectorState)
     grid: GridState = field(default_factory=GridState)
     panel: PanelState = field(default_factory=PanelState)
+    edit: EditState = field(default_factory=EditState)
     intents: list = field(default_factory=list)   # script actions recorded by the panels, run after them
 
     def intend(self, *action) -> None:

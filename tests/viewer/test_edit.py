@@ -6,6 +6,7 @@ real window through the scripted harness (and the command line) under Xvfb.
 
 from __future__ import annotations
 
+import copy
 import os
 import shutil
 import subprocess
@@ -70,3 +71,261 @@ def test_view_a_file_that_is_neither_a_scene_nor_a_mesh_is_one_line_and_exit_2(t
         "(.obj, .ply, .stl, .gltf, .glb, .dae)"]
     proc = run_cli("view", tmp_path / "missing.stl", "--frames", "2")
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1 and "does not exist" in proc.stderr
+
+
+# -- without a window -------------------------------------------------------------------------------------------------
+
+from softrender.transform import look_at, perspective  # noqa: E402
+from viewer import editing, overlay  # noqa: E402
+from viewer.state import Session  # noqa: E402
+
+FLAT = """
+[render]
+size = [96, 72]
+clear_color = [0.0, 0.0, 0.0, 1.0]
+
+[camera]
+eye = [0.4, -3.0, 2.0]
+target = [0.0, 0.0, 0.0]
+up = [0.0, 0.0, 1.0]
+
+[[objects]]
+name = "ring"
+shape = "torus"
+shader = "color"
+color = [1.0, 0.0, 0.0]
+
+[[objects]]
+name = "ball"
+shape = "sphere"
+shader = "color"
+color = [0.0, 1.0, 0.0]
+translate = [0.5, -0.6, 0.3]
+scale = [0.5, 0.5, 0.5]
+
+[[objects]]
+name = "box"
+shape = "cube"
+shader = "color"
+color = [0.0, 0.0, 1.0]
+translate = [-0.9, 0.3, -0.2]
+rotate = [20.0, 10.0, 35.0]
+"""
+
+
+def _flat(tmp_path, text=FLAT):
+    p = tmp_path / "flat.toml"
+    p.write_text(text)
+    return Session(softrender.load_scene(str(p)), str(p))
+
+
+def test_pick_finds_the_object_opengl_draws_at_the_pixel(tmp_path, gl):
+    """The oracle is OpenGL's image of flat-coloured objects: each pixel's colour names the object in front."""
+    s = _flat(tmp_path)
+    sc = s.scene
+    img = gl.render(sc)[..., :3].astype(int)
+    colours = {(255, 0, 0): 0, (0, 255, 0): 1, (0, 0, 255): 2, (0, 0, 0): None}
+    h, w = img.shape[:2]
+    checked = {k: 0 for k in colours.values()}
+    for row in range(1, h - 1, 4):
+        for col in range(1, w - 1, 4):
+            block = img[row - 1:row + 2, col - 1:col + 2].reshape(-1, 3)
+            if (block != block[0]).any():
+                continue  # an edge: a pixel centre there may fall either way
+            want = colours[tuple(block[0])]
+            assert editing.pick(sc, col, row) == want, (col, row)
+            checked[want] += 1
+    assert all(n > 5 for n in checked.values()), checked  # every object (and the background) was tried
+    for col, row in ((10, 10), (48, 36), (60, 50), (30, 40), (70, 20)):  # the slow reference agrees
+        assert editing.pick(sc, col, row) == editing.pick_reference(sc, col, row)
+
+
+def test_pick_skips_hidden_objects_and_what_is_outside_near_and_far(tmp_path):
+    s = _flat(tmp_path)
+    sc = s.scene
+    col, row = _image_xy(sc, np.array(sc.objects[1].translate))  # the ball's centre: nothing in front of it
+    assert editing.pick(sc, col, row) == 1
+    sc.objects[1].visible = False
+    assert editing.pick(sc, col, row) != 1
+    sc.objects[1].visible = True
+    sc.camera.far = 1.0  # everything beyond the far plane
+    assert editing.pick(sc, col, row) is None
+
+
+def test_add_remove_duplicate_are_undoable_steps(tmp_path):
+    s = _flat(tmp_path)
+    names0 = [o.name for o in s.scene.objects]
+    assert editing.add_shape(s, "helix", {"turns": 2.0, "sides": 16})  # sides = 16 is the default: left out
+    o = s.scene.objects[-1]
+    assert (o.shape, o.shape_params, o.name, s.selected_object) == ("helix", {"turns": 2.0}, "helix", 3)
+    assert not editing.add_shape(s, "helix", {"turns": 0.0})  # out of the declared range: refused, said why
+    assert "turns" in s.messages[-1].text and len(s.scene.objects) == 4
+    assert not editing.add_shape(s, "teacup")
+    assert editing.duplicate_object(s, 1)
+    dup = s.scene.objects[-1]
+    assert dup.name == "ball copy" and dup.shape == "sphere" and dup.translate != s.scene.objects[1].translate
+    assert editing.remove_object(s, 0)
+    assert [o.name for o in s.scene.objects] == ["ball", "box", "helix", "ball copy"]
+    assert s.undo_depth == 3 and s.dirty
+    for _ in range(3):
+        assert s.undo()
+    assert [o.name for o in s.scene.objects] == names0 and not s.dirty
+    assert s.redo() and s.scene.objects[-1].shape == "helix"
+
+
+def test_add_mesh_from_a_typed_path(tmp_path, monkeypatch):
+    s = _flat(tmp_path)
+    sub = tmp_path / "models"
+    sub.mkdir()
+    (sub / "tri.obj").write_text("v 10 10 10\nv 30 10 10\nv 10 30 10\nf 1 2 3\n")
+    monkeypatch.chdir(tmp_path)  # a typed path is relative to the working folder
+    assert editing.add_mesh(s, "models/tri.obj")
+    o = s.scene.objects[-1]
+    assert o.mesh == "models/tri.obj"  # relative to the scene file's folder, as scene files name meshes
+    # scaled to fit the view, centred on the camera's target
+    lo, hi = np.array([10, 10, 10.0]), np.array([30, 30, 10.0])
+    centre = np.array(o.translate) + np.array(o.scale) * (lo + hi) / 2
+    assert np.allclose(centre, s.scene.camera.target, atol=1e-9)
+    assert np.linalg.norm((hi - lo) * o.scale) == pytest.approx(editing.FIT_FRACTION * np.linalg.norm(
+        np.subtract(s.scene.camera.eye, s.scene.camera.target)))
+    assert not editing.add_mesh(s, "models/none.obj") and "does not exist" in s.messages[-1].text
+    assert not editing.add_mesh(s, "flat.toml") and "not a mesh file" in s.messages[-1].text
+    assert softrender.load_scene(tmp_path / "flat.toml") is not None and s.save()
+    assert softrender.load_scene(tmp_path / "flat.toml").objects[-1].mesh == "models/tri.obj"
+
+
+def _image_xy(sc, p):
+    w, h = sc.render.size
+    c = sc.camera
+    clip = perspective(c.fov_y, w / h, c.near, c.far) @ look_at(c.eye, c.target, c.up) @ np.r_[p, 1.0]
+    return np.array([(clip[0] / clip[3] + 1) * w / 2, (1 - clip[1] / clip[3]) * h / 2])
+
+
+def test_a_ctrl_drag_moves_the_object_with_the_cursor(tmp_path):
+    s = _flat(tmp_path)
+    sc = s.scene
+    o = sc.objects[1]
+    before = _image_xy(sc, np.array(o.translate))
+    # an image shown at 2x: 40 window pixels right and 10 up are 20 and 5 image pixels
+    moved = editing.drag_translate(o, sc.camera, 40.0, -10.0, 2 * sc.render.size[1])
+    after = _image_xy(sc, np.array(moved.translate))
+    assert np.allclose(after - before, [20.0, -5.0], atol=0.05)
+    f = np.subtract(sc.camera.target, sc.camera.eye)  # in the plane parallel to the image: same depth
+    assert np.dot(np.subtract(moved.translate, o.translate), f) == pytest.approx(0.0, abs=1e-9)
+    turned = editing.drag_rotate(o, sc.camera, 20.0, 0.0)
+    assert turned.rotate != o.rotate and turned.translate == o.translate
+    assert editing.wheel_scale(o, 2).scale == pytest.approx(tuple(0.5 * 1.1 ** 2 for _ in range(3)))
+    assert editing.wheel_scale(o, -1).scale == pytest.approx(tuple(0.5 / 1.1 for _ in range(3)))
+
+
+def test_the_outline_is_the_silhouette(tmp_path, gl):
+    """The cube's outline from a general view is its six silhouette edges; every outline segment of each object
+    runs along a boundary of that object's pixels in OpenGL's image of the object alone."""
+    s = _flat(tmp_path)
+    sc = s.scene
+    assert len(overlay.outline(sc, 2)) == 6
+    for i in range(3):
+        alone = copy.deepcopy(sc)
+        for j, o in enumerate(alone.objects):
+            o.visible = i == j
+        img = gl.render(alone)[..., :3].astype(int)
+        mask = (img != 0).any(axis=2)
+        segs = overlay.outline(sc, i)
+        assert len(segs)
+        for a, b in segs:
+            for t in (0.25, 0.5, 0.75):  # points along the segment: object and background pixels next to it
+                x, y = a + t * (b - a)
+                c0, r0 = int(np.clip(x, 0, 95)), int(np.clip(y, 0, 71))
+                near = mask[max(r0 - 2, 0):r0 + 3, max(c0 - 2, 0):c0 + 3]
+                assert near.any() and not near.all(), (i, x, y)
+    sc.objects[1].visible = False
+    assert len(overlay.outline(sc, 1)) == 0
+
+
+def test_the_gizmo_and_the_lights(tmp_path):
+    s = _flat(tmp_path, FLAT.replace("[render]", "[[lights]]\nkind = \"point\"\nposition = [1.0, -1.0, 1.0]\n\n"
+                                              "[[lights]]\nkind = \"directional\"\ndirection = [0.0, 0.0, -1.0]\n\n"
+                                              "[render]"))
+    sc = s.scene
+    g = overlay.gizmo(sc, sc.objects[1].translate)
+    assert [label for _, _, label in g] == ["x", "y", "z"]
+    o = _image_xy(sc, np.array(sc.objects[1].translate))
+    for seg, _, label in g:
+        assert np.allclose(seg[0], o)  # every axis starts at the object's origin
+    x_end = _image_xy(sc, np.array(sc.objects[1].translate) + [0.1 * np.linalg.norm(
+        np.subtract(sc.camera.eye, sc.objects[1].translate)), 0, 0])
+    assert np.allclose(g[0][0][1], x_end)
+    marks = overlay.lights(sc, selected=0)
+    assert [(k, label, chosen) for k, _, label, chosen in marks] == [("point", "L0", True),
+                                                                      ("directional", "L1", False)]
+    assert np.allclose(marks[0][1][0], _image_xy(sc, np.array([1.0, -1.0, 1.0])))
+    a, b = marks[1][1]
+    assert b[1] > a[1]  # a light shining down (-z) points down the image
+
+
+# -- in the window ------------------------------------------------------------------------------------------------
+
+
+def test_editing_in_the_window(tmp_path, viewer_runner, small_scene_text, gl):
+    """Add a cube, pick it and the torus by clicking either image, move, turn and scale it with Ctrl + mouse,
+    duplicate and remove with the keys, undo; the overlay is in the window, not in the compared images."""
+    scene = tmp_path / "small.toml"
+    scene.write_text(small_scene_text)
+    # where things are: the scene with the cube, in this process (160 x 120, shown at 2x in a 1100 x 700 window)
+    s = Session(softrender.load_scene(str(scene)), str(scene))
+    editing.add_shape(s, "cube", {"size": 0.5})
+    cube_px = tuple(round(v) for v in _image_xy(s.scene, np.zeros(3)))
+    torus_px = next((c, r) for c in range(0, 160, 4) for r in (60,) if editing.pick(s.scene, c, r) == 0)
+    assert editing.pick(s.scene, *cube_px) == 1
+    d = lambda name: ["dump", str(tmp_path / f"{name}.json")]
+    script = [
+        ["add_shape", "cube", {"size": 0.5}], ["wait", 2], d("added"),
+        ["click_image", "soft", *torus_px], ["wait", 1], d("torus"),
+        ["click_image", "gl", *cube_px], ["wait", 1], d("cube"),
+        ["click_image", "gl", 2, 2], ["wait", 1], d("background"),
+        ["drag", "left", 40, 0, 4, "ctrl"], ["wait", 3], d("moved"),
+        ["drag", "right", 0, 30, 4, "ctrl"], ["wait", 3], d("turned"),
+        ["scroll", 2, "ctrl"], ["wait", 2], d("scaled"),
+        ["key", "D", "ctrl"], ["wait", 2], d("duplicated"),
+        ["key", "DELETE"], ["wait", 2], d("deleted"),
+        ["key", "Z", "ctrl"], ["wait", 2], d("undone"),
+    ]
+    out = tmp_path / "shot.png"
+    proc = viewer_runner(scene, script=script, frames=2, screenshot=out, timeout=400)
+    assert proc.returncode == 0, f"viewer failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
+    assert "internal error" not in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+
+    def state(name):
+        import json
+
+        return json.loads((tmp_path / f"{name}.json").read_text())
+
+    def scene_of(name):
+        return softrender.load_scene(str(tmp_path / f"{name}-scene.toml"))
+
+    assert state("added")["edit"]["objects"] == ["torus", "cube"] and state("added")["document"]["undo"] == 1
+    assert state("torus")["edit"]["selected_object"] == 0  # a click in the software image
+    assert state("cube")["edit"]["selected_object"] == 1   # a click in the OpenGL image
+    assert state("background")["edit"]["selected_object"] == 1  # the background keeps the selection
+    assert state("background")["document"]["undo"] == 1  # clicks are no edits (and no orbit)
+    added, moved = scene_of("added"), scene_of("moved")
+    shift = _image_xy(moved, np.array(moved.objects[1].translate)) - _image_xy(added, np.zeros(3))
+    assert np.allclose(shift, [20.0, 0.0], atol=0.1)  # 40 window pixels at 2x: the cube followed the cursor
+    assert moved.objects[0] == added.objects[0] and state("moved")["document"]["undo"] == 2  # one step per drag
+    turned = scene_of("turned")
+    assert turned.objects[1].rotate != moved.objects[1].rotate and turned.objects[1].translate == \
+        moved.objects[1].translate
+    assert scene_of("scaled").objects[1].scale == pytest.approx((1.21, 1.21, 1.21))
+    assert state("duplicated")["edit"]["objects"] == ["torus", "cube", "cube copy"]
+    assert state("deleted")["edit"]["objects"] == ["torus", "cube"]
+    assert state("undone")["edit"]["objects"] == ["torus", "cube", "cube copy"]
+    assert state("undone")["edit"]["outline_segments"] > 0
+    # the overlay: in the window, not in the images that are compared
+    window, soft, gl_img = (_load_png(tmp_path / n)[..., :3].astype(int)
+                            for n in ("shot.png", "shot-soft.png", "shot-gl.png"))
+    orange = np.array([int(round(255 * c)) for c in overlay.OUTLINE_COLOR[:3]])
+    is_outline = lambda img: (np.abs(img - orange).max(axis=2) <= 2).sum()
+    assert is_outline(window) > 40
+    assert is_outline(soft) == 0 and is_outline(gl_img) == 0
+    ref = gl.render(scene_of("shot"))[..., :3].astype(int)  # OpenGL here, on the scene the window showed
+    assert np.abs(ref - gl_img).max() <= 1

@@ -4,6 +4,11 @@ Mouse motion of a frame is collected and applied once, as one camera edit
 (:meth:`CameraController.apply_drag`), however many motion events came; the
 application applies it when the software worker can take the edit, so the
 software half stays within one edit of the scene (see :mod:`viewer.app`).
+
+A press and release of the left button that moves less than ``CLICK_SLOP``
+pixels in all is a click, not an orbit: the motion is held back until the
+cursor has gone that far, and a click is handed to ``on_click(x, y)`` (the
+viewer picks the object there: :mod:`viewer.controllers.objects`).
 """
 
 from __future__ import annotations
@@ -13,6 +18,8 @@ import time
 from .. import camera as cam
 from .. import motion
 from ..keys import MOVE_KEYS, ROTATE_KEYS
+
+CLICK_SLOP = 3.0  # window pixels a click may move (in all) and still be a click
 
 
 class CameraController:
@@ -31,6 +38,9 @@ class CameraController:
         self._pending = [0.0, 0.0]      # mouse motion not yet applied
         self._drag_applied = False      # the current drag has made its undo step (later motion merges into it)
         self._last_scroll = -1e9        # when the wheel last zoomed (a burst of wheel steps is one undo step)
+        self.on_click = None            # called with (x, y) for a left click on an image
+        self._press = None              # (x, y) where the left button went down, while it may still be a click
+        self._held = [0.0, 0.0]         # motion held back while the press may still be a click
 
     @property
     def dragging(self) -> bool:
@@ -47,6 +57,9 @@ class CameraController:
             if self.drag is not None and self.drag[1] == button:
                 self._drag_kind = self.drag[0]  # motion still pending belongs to it
                 self.drag = None
+                if self._press is not None and self.on_click is not None:
+                    self.on_click(*self._press)
+                self._press = None
             return
         p = v.placement_at(x, y)
         if p is None:
@@ -57,6 +70,8 @@ class CameraController:
         self.drag = (kind, button, x, y)
         self._drag_kind = kind
         self._drag_applied = False
+        self._press = (x, y) if kind == "orbit" else None
+        self._held = [0.0, 0.0]
         v.cursor = (x, y)
 
     def cursor_moved(self, x: float, y: float) -> None:
@@ -73,6 +88,14 @@ class CameraController:
             p = next((q for q in v.placements if q.source == "wipe"), None)
             if p is not None:
                 v.split = min(max((x - p.rect.x) / p.rect.w, 0.0), 1.0)
+        elif self._press is not None:  # maybe a click: hold the motion back until it has gone CLICK_SLOP
+            self._held[0] += dx
+            self._held[1] += dy
+            if abs(x - self._press[0]) + abs(y - self._press[1]) >= CLICK_SLOP or \
+                    abs(self._held[0]) + abs(self._held[1]) >= CLICK_SLOP:
+                self._press = None  # a drag after all: the held motion counts
+                self._pending[0] += self._held[0]
+                self._pending[1] += self._held[1]
         else:  # orbit and pan: collected, applied once (one edit however many motion events)
             self._pending[0] += dx
             self._pending[1] += dy

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import time
 
+from .. import editing
 from ..keys import LAYOUT_KEYS, MOVE_KEYS, TARGETS
 from . import unsaved
 
@@ -49,6 +50,19 @@ def _set_target(target):
     return handler
 
 
+def _remove_selected(app, name, shift) -> None:
+    s = app.session
+    if not s.scene.objects:
+        s.report("warning", "no object to remove")
+        return
+    editing.remove_object(s, min(s.selected_object, len(s.scene.objects) - 1))
+
+
+def _toggle_overlay(app, name, shift) -> None:
+    o = app.view.edit.overlay
+    o.show = not o.show
+
+
 def _cycle_target(app, name, shift) -> None:
     v = app.view
     v.target = TARGETS[(TARGETS.index(v.target) + 1) % len(TARGETS)]
@@ -67,6 +81,8 @@ KEY_HANDLERS = {
     "F1": _toggle("show_help"),
     "F2": _toggle("show_sidebar"),
     "ESCAPE": lambda app, name, shift: unsaved.request(app, "quit"),
+    "DELETE": _remove_selected,
+    "G": _toggle_overlay,
 }
 
 
@@ -100,6 +116,11 @@ def press(app, name: str, shift: bool = False, ctrl: bool = False) -> None:
         return
     if ctrl and name == "Y":
         app.session.redo()
+        return
+    if ctrl and name == "D":
+        s = app.session
+        if s.scene.objects:
+            editing.duplicate_object(s, min(s.selected_object, len(s.scene.objects) - 1))
         return
     handler = KEY_HANDLERS.get(name)
     if handler is not None:

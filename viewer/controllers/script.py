@@ -16,7 +16,13 @@ field), ``["type", "text"]`` (characters and key presses in one burst, as the
 window system delivers them), ``["blur"]``, ``["undo", N]``, ``["redo", N]``,
 ``["quit"]``, ``["close_window"]`` and ``["confirm", "save" | "discard" |
 "cancel"]`` (the unsaved-edits dialog); ``open``, ``reload`` and ``quit`` ask
-first when the scene has unsaved edits. :data:`HANDLERS` maps
+first when the scene has unsaved edits. Editing: ``["add_shape", "torus",
+{"minor": 0.2}]``, ``["add_mesh", PATH]``, ``["remove_object", i]``,
+``["duplicate", i]``, ``["shape_param", i, NAME, VALUE]``, ``["click", x,
+y]`` (window pixels: picks the object there), ``["click_image", "gl", col,
+row]`` (the centre of an image pixel), ``["drag", "left", dx, dy, steps,
+"ctrl"]`` (moves the selected object; ``"right"``: turns it), ``["scroll",
+steps, "ctrl"]`` (scales it) and ``["overlay", false]``. :data:`HANDLERS` maps
 each name to a function ``(app, *args)``; :data:`ACTIONS` lists them.
 
 The :class:`ScriptRunner` runs one action per frame, unless a screenshot or a
@@ -33,7 +39,7 @@ from pathlib import Path
 
 from softrender.image_io import save_png
 
-from .. import blending
+from .. import blending, editing
 from .. import grid as bgrid
 from ..fields import set_path
 from ..state import scene_for_file
@@ -42,20 +48,50 @@ from . import keyboard, unsaved
 WAIT_TIMEOUT = 90.0      # scripted waits (fragments, grid) give up after this long
 
 
-def _drag(app, button, dx, dy, steps=4):
+def _drag(app, button, dx, dy, steps=4, *mods):
     r = app.view.placements[0].rect
     x0, y0 = r.x + r.w / 2, r.y + r.h / 2
-    _drag_from(app, button, x0, y0, x0 + float(dx), y0 + float(dy), steps)
+    _drag_from(app, button, x0, y0, x0 + float(dx), y0 + float(dy), steps, *mods)
 
 
-def _drag_from(app, button, x0, y0, x1, y1, steps=4):
+def _drag_from(app, button, x0, y0, x1, y1, steps=4, *mods):
+    """A drag from window pixel ``(x0, y0)`` to ``(x1, y1)`` in ``steps`` motions; ``"ctrl"`` among ``mods``:
+    with Ctrl held (the selected object moves, :mod:`viewer.controllers.objects`)."""
     x0, y0, x1, y1, steps = float(x0), float(y0), float(x1), float(y1), int(steps)
-    cc = app.camera
-    cc.cursor_moved(x0, y0)
-    cc.mouse_button(button, True, x0, y0)
+    if "ctrl" in mods:
+        cc = app.objects
+        cc.cursor_moved(x0, y0)
+        cc.mouse_button(button, True, x0, y0, ctrl=True)
+    else:
+        cc = app.camera
+        cc.cursor_moved(x0, y0)
+        cc.mouse_button(button, True, x0, y0)
     for k in range(1, steps + 1):
         cc.cursor_moved(x0 + (x1 - x0) * k / steps, y0 + (y1 - y0) * k / steps)
     cc.mouse_button(button, False, x1, y1)
+
+
+def _image_point(app, source, col, row):
+    """The window pixel at the centre of image pixel ``(col, row)`` in the pane showing ``source``."""
+    p = next((q for q in app.view.placements if q.source == source), None)
+    if p is None:
+        raise ValueError(f"no {source!r} image in the layout {app.view.layout!r}")
+    return p.rect.x + (float(col) + 0.5) * p.scale, p.rect.y + (float(row) + 0.5) * p.scale
+
+
+def _click(app, x, y):
+    """A left click (press and release, no motion) at window pixel ``(x, y)``: picks the object there."""
+    x, y = float(x), float(y)
+    app.camera.cursor_moved(x, y)
+    app.camera.mouse_button("left", True, x, y)
+    app.camera.mouse_button("left", False, x, y)
+
+
+def _scroll(app, steps, *mods):
+    if "ctrl" in mods:
+        app.objects.scrolled(float(steps))
+    else:
+        app.camera.scrolled(float(steps))
 
 
 def _select(app, what, index):
@@ -118,7 +154,15 @@ HANDLERS = {
     "drag": _drag,
     "drag_from": _drag_from,
     "mouse": lambda app, x, y: app.camera.cursor_moved(float(x), float(y)),
-    "scroll": lambda app, steps: app.camera.scrolled(float(steps)),
+    "scroll": _scroll,
+    "click": _click,
+    "click_image": lambda app, source, col, row: _click(app, *_image_point(app, source, col, row)),
+    "add_shape": lambda app, shape, params=None: editing.add_shape(app.session, shape, params or {}),
+    "add_mesh": lambda app, path: editing.add_mesh(app.session, path),
+    "remove_object": lambda app, i: editing.remove_object(app.session, int(i)),
+    "duplicate": lambda app, i: editing.duplicate_object(app.session, int(i)),
+    "shape_param": lambda app, i, name, value: editing.set_shape_param(app.session, int(i), name, value),
+    "overlay": lambda app, on=True: setattr(app.view.edit.overlay, "show", bool(on)),
     "key": lambda app, name, *mods: keyboard.press(app, name, shift="shift" in mods, ctrl="ctrl" in mods),
     "layout": lambda app, name: app.set_layout(name),
     "shader": lambda app, i, name: app.session.set_shader(int(i), name),
@@ -227,6 +271,8 @@ def state_dump(app) -> dict:
            "blend": {"scene": blending.equation_lines(sc.render.blend), "object_index": None,
                      "object_override": None, "object": None},
            "grid": None,
+           "edit": {"selected_object": s.selected_object, "objects": [o.name for o in sc.objects],
+                    "overlay": v.edit.overlay.show, "outline_segments": len(v.edit.overlay.outline)},
            "document": {"dirty": s.dirty, "title": v.title, "path": s.path, "undo": s.undo_depth,
                         "redo": s.redo_depth, "confirm": v.confirm, "open_path": v.panel.open_path,
                         "target": v.target, "layout": v.layout, "camera_eye": list(sc.camera.eye),
