@@ -2,7 +2,16 @@
 
 A *target* is ``"scene"`` (``render.blend``, every object without an override)
 or an object index (``objects[i].blend``, that object's override, None when it
-has none). Every edit goes through :meth:`viewer.state.Session.edit`, so the
+has none); a preset may also go to ``"transparent"``: every transparent object
+(:func:`is_transparent`) gets it as its own override, and the opaque ones keep
+the scene's state.
+
+Presets say what they do: :func:`preset_name` names the preset a state is
+(whatever fields it leaves unset), so the panel shows the active state by
+name; :func:`opaque_note` explains what a state does to opaque objects when it
+is not their own colour at alpha 1 (``additive``: each object is added to
+what is behind it, and the image turns white), since a blend state applies to
+every object that uses it, opaque or not, as in OpenGL. Every edit goes through :meth:`viewer.state.Session.edit`, so the
 strict scene reader checks it like any other; the panel's widgets and the
 script actions (``["blend", "scene", "dst", "one"]``, ``["blend_override", 2,
 true]``, ``["blend_preset", "scene", "additive"]``) call the same functions.
@@ -22,7 +31,9 @@ SEPARATE_FIELDS = ("src_alpha", "dst_alpha", "equation_alpha")   # None: the sam
 BLEND_FIELDS = tuple(f.name for f in fields(BlendState))
 SAME = "(same as colour)"
 
-# Common blend functions, by what they are called (each keeps the blend colour).
+# Common blend functions, by what they are called (each keeps the blend colour; what a preset does not name is
+# unset or "add": PRESET_BASE).
+PRESET_BASE = dict(src_alpha=None, dst_alpha=None, equation="add", equation_alpha=None)
 PRESETS = {
     "over (non-premultiplied)": dict(src="src_alpha", dst="one_minus_src_alpha"),
     "over, alpha = a + (1 - a) Da": dict(src="src_alpha", dst="one_minus_src_alpha", src_alpha="one",
@@ -98,21 +109,96 @@ def set_override(session, index: int, on: bool) -> bool:
     return session.edit(change, f"objects[{index}].blend override {'on' if on else 'off'}")
 
 
+def preset_values(preset: str) -> dict:
+    """Every factor and equation field of ``preset`` (:data:`PRESET_BASE` for what it does not name)."""
+    return {**PRESET_BASE, **PRESETS[preset]}
+
+
+def preset_name(blend: BlendState | None) -> str | None:
+    """The preset ``blend`` is (factors and equations as resolved: an unset separate field is the colour's),
+    or None."""
+    if blend is None:
+        return None
+    have = blend.resolved()
+    return next((name for name in PRESETS if replace(blend, **preset_values(name)).resolved() == have), None)
+
+
+def is_transparent(obj) -> bool:
+    """The object lets what is behind it through: ``alpha < 1`` or an alpha that varies (``alpha_mode``)."""
+    return obj.alpha < 1.0 or obj.alpha_mode != "constant"
+
+
+def transparent_objects(scene) -> list[int]:
+    return [i for i, o in enumerate(scene.objects) if is_transparent(o)]
+
+
 def apply_preset(session, target, preset: str) -> bool:
-    """Set the blend state ``target`` to one of :data:`PRESETS` (keeping its blend colour)."""
+    """Set the blend state ``target`` to one of :data:`PRESETS` (keeping its blend colour).
+
+    ``target = "transparent"``: every transparent object gets the preset as its own override (starting from
+    its override or the scene's state, so it keeps that blend colour); one undo step.
+    """
     if preset not in PRESETS:
         session.report("error", f"unknown blend preset {preset!r}; valid: {', '.join(PRESETS)}")
         return False
+    values = preset_values(preset)
+    if target == "transparent":
+        which = transparent_objects(session.scene)
+        if not which:
+            session.report("error", f"blend preset {preset}: the scene has no transparent objects (alpha < 1); "
+                                    "apply it to the scene's state (every object) instead")
+            return False
+
+        def change_all(sc):
+            for i in which:
+                o = sc.objects[i]
+                o.blend = replace(o.blend if o.blend is not None else sc.render.blend, **values)
+        ok = session.edit(change_all, f"transparent objects' blend = {preset}")
+        if ok:
+            session.report("info", f"{preset} applied to the {len(which)} transparent object(s) "
+                                   f"({', '.join(map(str, which))}); the opaque ones keep the scene's blend state")
+        return ok
     if target != "scene" and blend_of(session.scene, target) is None:
         session.report("error", f"object {target} has no blend override (turn it on first)")
         return False
-    values = {n: None for n in SEPARATE_FIELDS}
-    values.update(PRESETS[preset])
 
     def change(sc):
         blend = blend_of(sc, target)
         set_path(sc, blend_path(target), replace(blend, **values))
     return session.edit(change, f"{blend_path(target)} = {preset}")
+
+
+# The factors' values for a source of alpha 1 (an opaque fragment), where they do not depend on the colours.
+_AT_ALPHA_1 = {"zero": 0.0, "one": 1.0, "src_alpha": 1.0, "one_minus_src_alpha": 0.0}
+
+
+def opaque_note(scene, target) -> str | None:
+    """Why opaque objects do not show their own colour under the blend state ``target`` (``"scene"``: for the
+    opaque objects without an override; an index: that object, if opaque), or None when they do."""
+    if target == "scene":
+        users = [o for o in scene.objects if o.blend is None and not is_transparent(o)]
+        blend = scene.render.blend
+    else:
+        o = scene.objects[int(target)]
+        users = [o] if o.blend is not None and not is_transparent(o) else []
+        blend = o.blend
+    if not users or blend is None:
+        return None
+    src, dst, _, _, eq, _ = blend.resolved()
+    who = "every object here is opaque" if len(users) == len(scene.objects) else \
+        f"{len(users)} opaque object(s) blend with it too"
+    if eq in ("min", "max"):
+        return (f"{eq} ignores the factors: {who}, and each shows {eq}(S, D) with what is behind it "
+                "(the background included) instead of its own colour")
+    fs, fd = _AT_ALPHA_1.get(src), _AT_ALPHA_1.get(dst)
+    if eq == "add" and fs == 1.0 and fd == 0.0:
+        return None  # at alpha 1: S * 1 + D * 0, the object's own colour
+    if eq == "add" and fs == 1.0 and dst in ("one", "src_alpha"):
+        return (f"{who} (alpha 1): S + D adds each one onto what is behind it, so over the light background "
+                "and where objects overlap the colours add up and clip to white; apply the preset to the "
+                "transparent objects only, or give the opaque ones their own state")
+    return (f"{who} (alpha 1): with this state they show {src} x S {'+' if eq == 'add' else eq} {dst} x D, "
+            "not their own colour; apply the preset to the transparent objects only")
 
 
 def equation_lines(blend: BlendState) -> list[str]:

@@ -495,7 +495,35 @@ def dataclass_widgets(session, view, obj, path: str, skip=()) -> None:
 
 # -- blending ----------------------------------------------------------------------
 
-_PRESET_PROMPT = "preset..."
+_PRESET_CUSTOM = "(custom: no preset)"
+_PRESET_MIXED = "(mixed: not one preset)"
+
+
+def _preset_combo(label: str, current: str | None, mixed: bool = False) -> str | None:
+    """A preset combo that shows the preset in effect (never a prompt that snaps back); the preset chosen now."""
+    first = _PRESET_MIXED if mixed else _PRESET_CUSTOM
+    names = [first] + list(blending.PRESETS)
+    k = names.index(current) if current in blending.PRESETS else 0
+    changed, j = imgui.combo(label, k, names)
+    return names[j] if changed and j > 0 and j != k else None
+
+
+def transparent_preset(session, view) -> None:
+    """One preset for every transparent object (each gets it as its own override; opaque ones keep the scene's)."""
+    s = session
+    sc = s.scene
+    which = blending.transparent_objects(sc)
+    if not which:
+        imgui.text_disabled("no transparent objects (alpha < 1): the scene's preset below applies to every object")
+        return
+    names = {blending.preset_name(blending.effective_blend(sc, i)) for i in which}
+    current = next(iter(names)) if len(names) == 1 else None
+    chosen = _preset_combo(f"transparent ({len(which)})##tpreset", current, mixed=len(names) > 1)
+    if imgui.is_item_hovered():
+        imgui.set_tooltip("a preset for the transparent objects only: each gets it as its own blend state "
+                          f"(objects {', '.join(map(str, which))}); the opaque objects keep the scene's")
+    if chosen is not None:
+        blending.apply_preset(s, "transparent", chosen)
 
 
 def blend_panel(session, view) -> None:
@@ -511,6 +539,8 @@ def blend_panel(session, view) -> None:
         imgui.set_tooltip(registered()[cur].describe())
     if changed and methods[k] != cur:
         s.edit(lambda x, m=methods[k]: set_path(x, "render.transparency", m), "render.transparency")
+    imgui.separator_text("preset for the transparent objects")
+    transparent_preset(session, view)
     imgui.separator_text("scene (render.blend)")
     blend_widgets(session, view, "scene", sc.render.blend)
     if not sc.objects:
@@ -534,10 +564,16 @@ def blend_widgets(session, view, target, blend) -> None:
     """Combos for the factors and equations, the blend colour, a preset, the equation per channel."""
     s = session
     imgui.push_id(f"blend-{target}")
-    presets = [_PRESET_PROMPT] + list(blending.PRESETS)
-    changed, k = imgui.combo("##preset", 0, presets)
-    if changed and k > 0:
-        blending.apply_preset(s, target, presets[k])
+    chosen = _preset_combo("preset##preset", blending.preset_name(blend))
+    if imgui.is_item_hovered():
+        imgui.set_tooltip("the preset this state is, by name; choosing one sets this state ("
+                          + ("every object without its own state, opaque ones too" if target == "scene"
+                             else f"object {target}'s own") + ")")
+    if chosen is not None:
+        blending.apply_preset(s, target, chosen)
+    note = blending.opaque_note(s.scene, target)
+    if note:
+        _text_colored("warning", note)
     for name in blending.FACTOR_FIELDS + blending.EQUATION_FIELDS:
         values = blending.allowed(name)
         labels = [blending.SAME if v is None else v for v in values]

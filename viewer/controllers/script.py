@@ -269,7 +269,11 @@ def state_dump(app) -> dict:
            "fragments": None, "fragments_error": st.fragments_error, "selected_fragment": None,
            "selected_equation": None, "soft_pixel": None,
            "blend": {"scene": blending.equation_lines(sc.render.blend), "object_index": None,
-                     "object_override": None, "object": None},
+                     "object_override": None, "object": None,
+                     "scene_preset": blending.preset_name(sc.render.blend),
+                     "scene_note": blending.opaque_note(sc, "scene"),
+                     "presets": [blending.preset_name(blending.effective_blend(sc, i))
+                                 for i in range(len(sc.objects))]},
            "grid": None,
            "edit": {"selected_object": s.selected_object, "objects": [o.name for o in sc.objects],
                     "overlay": v.edit.overlay.show, "outline_segments": len(v.edit.overlay.outline)},
