@@ -27,6 +27,7 @@ from dataclasses import replace
 from softrender import budget
 from softrender.algorithms import variants
 from softrender.errors import SceneError
+from softrender.scene.collada_scene import read_scene as read_collada_scene
 from softrender.scene.geometry import object_meshes
 from softrender.scene.model import TEXTURE_FILTERS, TEXTURE_KEYS, TEXTURE_WRAPS, Object, Scene, TextureSpec
 from softrender.scene.shapes import SHAPES, make_shape
@@ -150,28 +151,35 @@ def parse_scene(data: dict, file: str | None = None, expand_parts: bool = True) 
 
 
 def load_scene(path: str | os.PathLike) -> Scene:
-    """Read a scene file (TOML, see ``scenes/README.md``) and resolve it: the scene, ready to render.
+    """Read a scene file and resolve it: the scene, ready to render.
 
-    A mesh file (``.obj``, ``.ply``, ``.stl``, ``.gltf``, ``.glb``, ``.dae``: by its
-    extension) becomes the default scene around it
-    (:func:`softrender.scene.model_scene.scene_for_mesh`). Any other file is
-    read as TOML whatever its extension; one that is not TOML and not named
-    ``.toml`` is reported as neither a scene nor a mesh file.
+    A path ending in ``.dae`` is a Collada scene (``softrender.scene.collada_scene.read_scene``: one that
+    ``softrender export`` wrote, or another tool's, its cameras and lights mapped). A model file (``.obj``,
+    ``.ply``, ``.stl``, ``.gltf``, ``.glb``: by its extension) becomes the default scene around it
+    (:func:`softrender.scene.model_scene.scene_for_mesh`). Anything else is TOML (see ``scenes/README.md``)
+    whatever its extension; one that is not TOML text and not named ``.toml`` is reported as neither a
+    scene nor a mesh file.
     """
-    from softrender.scene.loaders import MESH_EXTENSIONS
-    from softrender.scene.model_scene import is_mesh_file, scene_for_mesh
+    from softrender.scene.model_scene import MODEL_EXTENSIONS, is_model_file, scene_for_mesh
 
-    if is_mesh_file(path):
+    if is_collada(path):
+        return resolve_scene(read_collada_scene(path))
+    if is_model_file(path):
         return resolve_scene(scene_for_mesh(path))
     try:
         data = toml_of_file(path)
     except SceneError as e:
         if os.path.splitext(str(path))[1].lower() != ".toml" and e.message.startswith(("malformed TOML",
                                                                                        "is not UTF-8")):
-            raise SceneError(f"is neither a scene file (TOML) nor a mesh file ({', '.join(MESH_EXTENSIONS)})",
-                             str(path)) from None
+            raise SceneError(f"is neither a scene file (TOML, or Collada .dae) nor a mesh file "
+                             f"({', '.join(MODEL_EXTENSIONS)})", str(path)) from None
         raise
     return parse_scene(data, str(path))
+
+
+def is_collada(path: str | os.PathLike) -> bool:
+    """Whether ``path`` names a Collada scene (its extension is ``.dae``, in any case)."""
+    return str(path).lower().endswith(".dae")
 
 
 def loads_scene(text: str, file: str | None = None) -> Scene:

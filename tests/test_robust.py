@@ -366,3 +366,49 @@ time.sleep(60)
     p.send_signal(signal.SIGTERM)
     p.communicate(timeout=60)
     assert p.returncode == 143 and list(tmp_path.iterdir()) == []
+
+
+def test_junk_gltf_names_the_users_file(tmp_path, capsys):
+    """A .gltf that is not JSON made trimesh look for a file it invented and report "FileNotFoundError:
+    model.gltf"; the error is the file's own."""
+    (tmp_path / "junk.gltf").write_bytes(bytes(range(256)) * 4)
+    rc, lines = run_cli(["render", scene(tmp_path, BASE + "[[objects]]\nmesh = 'junk.gltf'\n"), "-o",
+                         tmp_path / "o.png"], capsys)
+    assert_one_line_error(rc, lines, "junk.gltf' cannot be read: it is not a glTF file")
+    assert "model.gltf" not in lines[0]
+
+
+def test_export_error_names_the_users_path_not_the_temporary_file(tmp_path, monkeypatch):
+    """A failed rename's OSError names both the temporary file and the target; the error names the target only."""
+    import errno
+
+    from softrender.errors import SceneError
+    from softrender.scene import export
+    from softrender.scene.shapes import make_shape
+
+    def failing_replace(src, dst):
+        raise OSError(errno.ENOSPC, "No space left on device", src, None, dst)
+
+    monkeypatch.setattr(export.os, "replace", failing_replace)
+    with pytest.raises(SceneError) as e:
+        export.export_meshes([(make_shape("cube", {}), np.eye(4), (1, 1, 1, 1), "cube")], tmp_path / "out.glb")
+    assert "out.glb" in str(e.value) and "No space left" in str(e.value)
+    assert ".tmp" not in str(e.value), e.value
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_every_output_follows_the_umask(tmp_path, capsys):
+    """render, compare (its three PNGs) and export under umask 022: 0644 each (not mkstemp's 0600). (blendgrid and
+    the viewer's screenshots write through the same ``save_png``.)"""
+    s = scene(tmp_path, BASE + CUBE)
+    old = os.umask(0o022)
+    try:
+        for args in (["render", s, "-o", tmp_path / "r.png"], ["compare", s, "--out", tmp_path / "cmp"],
+                     ["export", s, tmp_path / "e.glb"]):
+            rc, lines = run_cli(args, capsys)
+            assert rc in (0, 1), (args, lines)  # compare may fail its tolerance: its images are written all the same
+    finally:
+        os.umask(old)
+    outputs = [tmp_path / "r.png", tmp_path / "e.glb", *sorted((tmp_path / "cmp").iterdir())]
+    assert {p.name for p in outputs} >= {"r.png", "e.glb", "soft.png", "gl.png", "diff.png"}
+    assert {p.name: stat.S_IMODE(p.stat().st_mode) for p in outputs} == {p.name: 0o644 for p in outputs}
