@@ -166,36 +166,21 @@ def get_context():
     return _ctx
 
 
-def _egl():
+def proc_address(name: str) -> int:
+    """The address of the GL function ``name`` for the current context (0 when there is none).
+
+    It never makes a context: creating glref's headless one would make it
+    current under a caller that draws into its own, such as the viewer's
+    window (created through EGL), whose draws would then go to the headless
+    context (GL_INVALID_FRAMEBUFFER_OPERATION, a stale window). OSMesa's
+    loader when glref made an OSMesa context, else EGL's.
+    """
+    if _kind == "osmesa":
+        return _osmesa.load_opengl_function(name)
     egl = ctypes.CDLL("libEGL.so.1")
     egl.eglGetProcAddress.restype = ctypes.c_void_p
     egl.eglGetProcAddress.argtypes = [ctypes.c_char_p]
-    egl.eglGetCurrentContext.restype = ctypes.c_void_p
-    return egl
-
-
-def _egl_current() -> bool:
-    """An EGL context is current on this thread (one glref did not make: the viewer's window)."""
-    try:
-        return bool(_egl().eglGetCurrentContext())
-    except OSError:  # no libEGL
-        return False
-
-
-def proc_address(name: str) -> int:
-    """The address of the GL function ``name`` in the context glref draws with (0 when there is none).
-
-    That is glref's own headless context once it has one; before that, an EGL
-    context current on this thread (the viewer draws with glref into its
-    window's context) is used as it is: making a headless context here would
-    make that one current instead, and the caller's next GL calls would go to it.
-    """
-    if _ctx is None and _egl_current():
-        return _egl().eglGetProcAddress(name.encode()) or 0
-    get_context()
-    if _kind == "osmesa":
-        return _osmesa.load_opengl_function(name)
-    return _egl().eglGetProcAddress(name.encode()) or 0
+    return egl.eglGetProcAddress(name.encode()) or 0
 
 
 def context_kind() -> str:

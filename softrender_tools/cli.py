@@ -2,12 +2,13 @@
 
 ::
 
-    softrender render SCENE [-o OUT.png] [--backend soft|gl] [--size WxH]     (SCENE: a .toml or .dae file, or a name)
+    softrender render SCENE [-o OUT.png] [--backend soft|gl] [--size WxH]     (SCENE: a .toml or .dae file, or a name;
+                                               a model .obj .ply .stl .gltf .glb: the default scene around it)
     softrender compare SCENE [--out DIR] [--size WxH]
     softrender bench [--scenes cube,torus,helix,bunny] [--size 800x600,1920x1080] [--seconds S] [--rounds N] [--json]
     softrender warmup
     softrender export SCENE OUT.(dae|gltf|glb)
-    softrender view [SCENE] [--frames N] [--screenshot OUT.png] [--bench SECONDS]
+    softrender view [SCENE|MODEL] [--frames N] [--screenshot OUT.png] [--script ACTIONS.json] [--bench SECONDS]
     softrender pack --task N [--variant POINT=NAME ...] -o DIR  |  softrender pack --check DIR
     softrender course init|build|grade COURSE_DIR ...   (the staff's; see softrender_tools/course/)
 
@@ -341,7 +342,39 @@ def cmd_view(args) -> int:
         print(f"softrender: error: the viewer needs its extras (pip install -e '.[viewer]'): {e}", file=sys.stderr)
         return 2
     scene = scene_file(args.scene) if args.scene else None
-    return run(scene, frames=args.frames, screenshot=args.screenshot, size=args.size, bench=args.bench)
+    script = read_script(args.script) if args.script else None
+    if script is not None and args.frames is None and not args.screenshot:
+        raise SceneError("needs --frames N or --screenshot (a script runs in a scripted session)", key="--script")
+    return run(scene, frames=args.frames, screenshot=args.screenshot, size=args.size, bench=args.bench,
+               script=script)
+
+
+def read_script(path: str) -> list:
+    """The viewer actions in the JSON file ``path`` (``--script``): a list of lists, each naming an action of
+    ``viewer.controllers.script.ACTIONS`` first; anything else is a :class:`SceneError` naming the file."""
+    import json
+
+    from viewer.controllers.script import ACTIONS
+
+    try:
+        with open(path, encoding="utf-8") as f:
+            actions = json.load(f)
+    except FileNotFoundError:
+        raise SceneError("no such file", path, "--script") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise SceneError(f"cannot be read ({getattr(e, 'strerror', None) or e})", path, "--script") from None
+    except json.JSONDecodeError as e:
+        raise SceneError(f"is not JSON: {e}", path, "--script") from None
+    if not isinstance(actions, list):
+        raise SceneError(f"must be a JSON list of actions, got {type(actions).__name__}", path, "--script")
+    for i, action in enumerate(actions):
+        if not (isinstance(action, list) and action and isinstance(action[0], str)):
+            raise SceneError(f"action {i} must be a list that starts with the action's name, got {action!r}",
+                             path, "--script")
+        if action[0] not in ACTIONS:
+            raise SceneError(f"action {i}: unknown action {action[0]!r} (valid: {', '.join(ACTIONS)})", path,
+                             "--script")
+    return actions
 
 
 def _shader_module_option(parser) -> None:
@@ -438,6 +471,10 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--frames", type=int, help="render this many frames, then exit")
     v.add_argument("--screenshot", help="with --frames: write the window to this PNG before exiting")
     v.add_argument("--size", type=_size, help="WIDTHxHEIGHT of the renders, overrides the scene's size")
+    v.add_argument("--script", metavar="ACTIONS.json",
+                   help="with --frames: run these scripted actions first, one per frame (a JSON list of lists, "
+                        "e.g. [[\"add_shape\", \"cube\"], [\"screenshot\", \"out/a.png\"]]; "
+                        "see viewer/controllers/script.py)")
     v.add_argument("--bench", type=_seconds, metavar="SECONDS",
                    help="measure the viewer: a scripted orbit drag of SECONDS and a slider change in the real "
                         "window, then one JSON line (software_fps, max_edits_behind, slider_latency_ms, "

@@ -270,9 +270,9 @@ class App:
         self.touch()
         if not self._imgui_wants_mouse():
             glfw, w = self.glfw, self.window
-            if glfw.get_key(w, glfw.KEY_LEFT_CONTROL) == glfw.PRESS or \
-                    glfw.get_key(w, glfw.KEY_RIGHT_CONTROL) == glfw.PRESS:
-                self.objects.scrolled(dy)  # Ctrl + wheel scales the selected object
+            if glfw.get_key(w, glfw.KEY_LEFT_SHIFT) == glfw.PRESS or \
+                    glfw.get_key(w, glfw.KEY_RIGHT_SHIFT) == glfw.PRESS:
+                self.objects.scrolled(dy)  # Shift + wheel scales the selected object
             else:
                 self.camera.scrolled(dy)
 

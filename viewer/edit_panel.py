@@ -87,5 +87,5 @@ def panel(session, view) -> None:
     _, ov.show = imgui.checkbox("outline, axes and lights over the images (G)", ov.show)
     if imgui.is_item_hovered():
         imgui.set_tooltip("drawn by the viewer over both images; never part of the compared images")
-    imgui.text_disabled("click an image to select; Ctrl + drag moves, Ctrl + right drag turns, Ctrl + wheel scales")
+    imgui.text_disabled("click an image to select; Ctrl + drag moves, Ctrl + right drag turns, Shift + wheel scales")
     imgui.pop_id()

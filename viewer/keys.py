@@ -27,7 +27,7 @@ HELP = (
     ("left click", "select the object under the cursor (either image)"),
     ("Ctrl + left drag", "move the selected object in the image's plane (it follows the cursor)"),
     ("Ctrl + right drag", "turn the selected object (about the camera's up and right axes)"),
-    ("Ctrl + wheel", "scale the selected object"),
+    ("Shift + wheel", "scale the selected object"),
     ("R", "reset the camera to the scene's"),
     ("W A S D", "move the target forward / left / back / right (camera axes)"),
     ("Q E", "move the target down / up"),

@@ -7,6 +7,7 @@ real window through the scripted harness (and the command line) under Xvfb.
 from __future__ import annotations
 
 import copy
+import json
 import os
 import shutil
 import subprocess
@@ -285,7 +286,7 @@ def test_editing_in_the_window(tmp_path, viewer_runner, small_scene_text, gl):
         ["click_image", "gl", 2, 2], ["wait", 1], d("background"),
         ["drag", "left", 40, 0, 4, "ctrl"], ["wait", 3], d("moved"),
         ["drag", "right", 0, 30, 4, "ctrl"], ["wait", 3], d("turned"),
-        ["scroll", 2, "ctrl"], ["wait", 2], d("scaled"),
+        ["scroll", 2, "shift"], ["wait", 2], d("scaled"),
         ["key", "D", "ctrl"], ["wait", 2], d("duplicated"),
         ["key", "DELETE"], ["wait", 2], d("deleted"),
         ["key", "Z", "ctrl"], ["wait", 2], d("undone"),
@@ -296,8 +297,6 @@ def test_editing_in_the_window(tmp_path, viewer_runner, small_scene_text, gl):
     assert "internal error" not in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
 
     def state(name):
-        import json
-
         return json.loads((tmp_path / f"{name}.json").read_text())
 
     def scene_of(name):
@@ -329,3 +328,17 @@ def test_editing_in_the_window(tmp_path, viewer_runner, small_scene_text, gl):
     assert is_outline(soft) == 0 and is_outline(gl_img) == 0
     ref = gl.render(scene_of("shot"))[..., :3].astype(int)  # OpenGL here, on the scene the window showed
     assert np.abs(ref - gl_img).max() <= 1
+
+
+def test_view_script_option_checks_its_file(tmp_path, small_scene):
+    bad = tmp_path / "bad.json"
+    for text, what in (("[[\"add_shape\", \"cube\"], [\"teleport\"]]", "action 1: unknown action 'teleport'"),
+                       ("{\"a\": 1}", "must be a JSON list of actions"), ("[[", "is not JSON")):
+        bad.write_text(text)
+        proc = run_cli("view", small_scene, "--frames", "2", "--script", bad)
+        assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and what in proc.stderr, proc.stderr
+    good = tmp_path / "good.json"
+    good.write_text(json.dumps([["add_shape", "cylinder", {"segments": 12}], ["dump", str(tmp_path / "d.json")]]))
+    proc = run_cli("view", small_scene, "--frames", "2", "--script", good)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((tmp_path / "d.json").read_text())["edit"]["objects"] == ["torus", "cylinder"]

@@ -4,7 +4,7 @@
   :mod:`viewer.controllers.camera`) in either image selects the object under
   the cursor (:func:`viewer.editing.pick`); on the background it keeps the selection;
 - Ctrl + left drag moves the selected object in the plane of the image, so it
-  follows the cursor; Ctrl + right (or middle) drag turns it; Ctrl + wheel scales it.
+  follows the cursor; Ctrl + right (or middle) drag turns it; Shift + wheel scales it.
 
 As with the camera, the motion of a frame is collected and applied once
 (:meth:`ObjectController.apply_drag`), and a whole drag (or a burst of wheel
@@ -112,7 +112,7 @@ class ObjectController:
         self.session.edit(change, f"{kind} object", merge)
 
     def scrolled(self, steps: float) -> None:
-        """Ctrl + wheel: scale the selected object (wheel steps half a second apart or less are one undo step)."""
+        """Shift + wheel: scale the selected object (wheel steps half a second apart or less are one undo step)."""
         i = self._selected()
         if i is None or not steps:
             return

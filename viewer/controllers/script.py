@@ -20,9 +20,9 @@ first when the scene has unsaved edits. Editing: ``["add_shape", "torus",
 {"minor": 0.2}]``, ``["add_mesh", PATH]``, ``["remove_object", i]``,
 ``["duplicate", i]``, ``["shape_param", i, NAME, VALUE]``, ``["click", x,
 y]`` (window pixels: picks the object there), ``["click_image", "gl", col,
-row]`` (the centre of an image pixel), ``["drag", "left", dx, dy, steps,
+row]`` (the centre of an image pixel; ``"mouse_image"``: the cursor there), ``["drag", "left", dx, dy, steps,
 "ctrl"]`` (moves the selected object; ``"right"``: turns it), ``["scroll",
-steps, "ctrl"]`` (scales it) and ``["overlay", false]``. :data:`HANDLERS` maps
+steps, "shift"]`` (scales it) and ``["overlay", false]``. :data:`HANDLERS` maps
 each name to a function ``(app, *args)``; :data:`ACTIONS` lists them.
 
 The :class:`ScriptRunner` runs one action per frame, unless a screenshot or a
@@ -87,8 +87,15 @@ def _click(app, x, y):
     app.camera.mouse_button("left", False, x, y)
 
 
+def _add_shape(app, shape, params=None):
+    """What the panel's "add shape" does: its shape and parameter fields set (as shown), then the shape added."""
+    e = app.view.edit
+    e.shape, e.shape_params = shape, dict(params or {})
+    editing.add_shape(app.session, shape, dict(e.shape_params))
+
+
 def _scroll(app, steps, *mods):
-    if "ctrl" in mods:
+    if "shift" in mods:
         app.objects.scrolled(float(steps))
     else:
         app.camera.scrolled(float(steps))
@@ -157,7 +164,8 @@ HANDLERS = {
     "scroll": _scroll,
     "click": _click,
     "click_image": lambda app, source, col, row: _click(app, *_image_point(app, source, col, row)),
-    "add_shape": lambda app, shape, params=None: editing.add_shape(app.session, shape, params or {}),
+    "mouse_image": lambda app, source, col, row: app.camera.cursor_moved(*_image_point(app, source, col, row)),
+    "add_shape": _add_shape,
     "add_mesh": lambda app, path: editing.add_mesh(app.session, path),
     "remove_object": lambda app, i: editing.remove_object(app.session, int(i)),
     "duplicate": lambda app, i: editing.duplicate_object(app.session, int(i)),
