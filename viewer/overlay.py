@@ -182,9 +182,9 @@ def lights(scene, selected: int | None = None) -> list:
     return out
 
 
-def compute(state: OverlayState, session) -> None:
-    """Fill ``state`` for the session's scene and selection (once per scene generation)."""
-    sc = session.scene
+def compute(state: OverlayState, session, view=None) -> None:
+    """Fill ``state`` for the session's scene and selection (once per scene generation and image size)."""
+    sc = session.scene if view is None else shown_scene(session, view)
     key = (session.generation, session.selected_object, session.selected_light, sc.render.size)
     if state.key == key:
         return
@@ -199,9 +199,22 @@ def compute(state: OverlayState, session) -> None:
 # -- drawing ---------------------------------------------------------------------------------------
 
 
+def image_origin(p) -> tuple[float, float]:
+    """The window point of placement ``p``'s image's top left corner: its ``origin`` where the images zoom and
+    pan inside their panes, else the corner of the rectangle it is drawn in."""
+    return tuple(getattr(p, "origin", (p.rect.x, p.rect.y)))
+
+
+def shown_scene(session, view):
+    """The session's scene at the size its images are rendered at (``view.rendered``: the pane's size while the
+    render size follows the window), the size image pixels and projections are counted in."""
+    rendered = getattr(view, "rendered", None)
+    return rendered(session.scene) if rendered is not None else session.scene
+
+
 def image_to_window(p, xy: np.ndarray) -> np.ndarray:
     """Image pixel coordinates -> window pixels of placement ``p``."""
-    return np.asarray(xy, np.float64) * p.scale + np.array([p.rect.x, p.rect.y], np.float64)
+    return np.asarray(xy, np.float64) * p.scale + np.array(image_origin(p), np.float64)
 
 
 def draw(state: OverlayState, session, view, ratio: float) -> None:
@@ -210,7 +223,7 @@ def draw(state: OverlayState, session, view, ratio: float) -> None:
         return
     from imgui_bundle import imgui
 
-    compute(state, session)
+    compute(state, session, view)
     dl = imgui.get_background_draw_list()
     col = lambda c: imgui.color_convert_float4_to_u32(imgui.ImVec4(*c))
     vec = lambda q: imgui.ImVec2(float(q[0]) / ratio, float(q[1]) / ratio)

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import time
 
-from .. import editing
+from .. import editing, overlay
 
 
 class ObjectController:
@@ -51,10 +51,11 @@ class ObjectController:
         p = v.placement_at(x, y)
         if p is None:
             return None
-        px = p.image_pixel(x, y, s.scene.render.size)
+        shown = overlay.shown_scene(s, v)  # image pixels count in the size the images are rendered at
+        px = p.image_pixel(x, y, shown.render.size)
         if px is None:
             return None
-        i = editing.pick(s.scene, *px)
+        i = editing.pick(shown, *px)
         if i is None:
             s.report("info", f"nothing at pixel {px}: the selection stays")
             return None
@@ -78,7 +79,9 @@ class ObjectController:
         if self._selected() is None:
             return True
         self.drag = ("move" if button == "left" else "turn", button, x, y)
-        self._kind, self._height, self._applied = self.drag[0], p.rect.h, False
+        # the image's height on screen: one window pixel there is one image pixel / scale
+        self._height = p.scale * overlay.shown_scene(self.session, self.view).render.size[1]
+        self._kind, self._applied = self.drag[0], False
         self.view.cursor = (x, y)
         return True
 

@@ -39,7 +39,7 @@ from pathlib import Path
 
 from softrender.image_io import save_png
 
-from .. import blending, editing
+from .. import blending, editing, overlay
 from .. import grid as bgrid
 from ..fields import set_path
 from ..state import scene_for_file
@@ -76,7 +76,8 @@ def _image_point(app, source, col, row):
     p = next((q for q in app.view.placements if q.source == source), None)
     if p is None:
         raise ValueError(f"no {source!r} image in the layout {app.view.layout!r}")
-    return p.rect.x + (float(col) + 0.5) * p.scale, p.rect.y + (float(row) + 0.5) * p.scale
+    x0, y0 = overlay.image_origin(p)
+    return x0 + (float(col) + 0.5) * p.scale, y0 + (float(row) + 0.5) * p.scale
 
 
 def _click(app, x, y):
