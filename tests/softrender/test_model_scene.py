@@ -89,3 +89,25 @@ def test_the_teapot_is_framed():
     rows, cols = np.nonzero(covered)
     assert covered.sum() > 0.08 * covered.size
     assert rows.min() > 0 and cols.min() > 0 and rows.max() < 119 and cols.max() < 159  # whole, with a border
+
+
+def test_render_and_compare_take_a_model_file(tmp_path):
+    """The command line's render and compare build the same default scene around a model as the viewer."""
+    import os
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[2]
+    obj = tmp_path / "quad.obj"
+    obj.write_text("v 0 0 0\nv 2 0 0\nv 2 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\n")
+    run = lambda *a: subprocess.run([sys.executable, "-m", "softrender_tools.cli", *map(str, a)], cwd=tmp_path,
+                                    capture_output=True, text=True, timeout=600,
+                                    env={**os.environ, "PYTHONPATH": str(root)})
+    r = run("render", obj, "-o", tmp_path / "q.png", "--size", "64x48")
+    assert r.returncode == 0 and "wrote" in r.stdout, r.stderr
+    c = run("compare", obj, "--out", tmp_path / "cmp", "--size", "64x48")
+    assert c.returncode == 0 and "PASS" in c.stdout, c.stdout + c.stderr
+    notes = tmp_path / "notes.txt"
+    notes.write_text("[ not toml")
+    bad = run("render", notes)
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "neither a scene file" in bad.stderr
