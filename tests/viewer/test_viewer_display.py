@@ -43,6 +43,7 @@ def session_run(tmp_path_factory, viewer_runner, small_scene_text):
     broken.write_text("[render]\nsize = [160, 120]\n[camera]\nfov_y = 0.0\n")
     shot = lambda name: ["screenshot", str(d / f"{name}.png")]
     script = [
+        ["overlay", False],  # the window's images alone: the editing overlay draws over them (test_edit.py)
         shot("s0"),
         ["drag", "left", 40, -20], shot("orbit"),
         ["shader", 0, "blinn_phong"], ["param", 0, "shininess", 300.0], shot("shader"),
