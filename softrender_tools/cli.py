@@ -342,6 +342,10 @@ def cmd_view(args) -> int:
         print(f"softrender: error: the viewer needs its extras (pip install -e '.[viewer]'): {e}", file=sys.stderr)
         return 2
     scene = scene_file(args.scene) if args.scene else None
+    if scene is not None and scene.lower().endswith(".dae"):
+        from softrender.resolve import load_scene
+
+        load_scene(scene)  # a bad Collada file: one line and exit 2 here, before any window opens
     script = read_script(args.script) if args.script else None
     if script is not None and args.frames is None and not args.screenshot:
         raise SceneError("needs --frames N or --screenshot (a script runs in a scripted session)", key="--script")
