@@ -514,7 +514,9 @@ def transparent_preset(session, view) -> None:
     sc = s.scene
     which = blending.transparent_objects(sc)
     if not which:
-        imgui.text_disabled("no transparent objects (alpha < 1): the scene's preset below applies to every object")
+        imgui.push_style_color(imgui.Col_.text, imgui.get_color_u32(imgui.Col_.text_disabled))
+        imgui.text_wrapped("no transparent objects (alpha < 1): the scene's preset below applies to every object")
+        imgui.pop_style_color()
         return
     names = {blending.preset_name(blending.effective_blend(sc, i)) for i in which}
     current = next(iter(names)) if len(names) == 1 else None
