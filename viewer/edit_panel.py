@@ -31,6 +31,15 @@ def param_widget(p, value, label: str):
     return changed, float(min(max(v, p.min), p.max))
 
 
+def _wrapped(text: str, disabled: bool = False) -> None:
+    """A line wrapped at the panel's edge (never cut off), greyed when ``disabled``."""
+    if disabled:
+        imgui.push_style_color(imgui.Col_.text, imgui.get_color_u32(imgui.Col_.text_disabled))
+    imgui.text_wrapped(text)
+    if disabled:
+        imgui.pop_style_color()
+
+
 def _tip(p) -> None:
     if imgui.is_item_hovered():
         imgui.set_tooltip(f"{p.doc} (default {p.default}, {p.allowed()})")
@@ -67,25 +76,26 @@ def panel(session, view) -> None:
     if objs:
         i = min(s.selected_object, len(objs) - 1)
         o = objs[i]
-        imgui.text(f"selected: {i}: {o.name or o.shape or o.mesh}")
-        imgui.same_line()
+        _wrapped(f"selected: {i}: {o.name or o.shape or o.mesh}")
         if imgui.small_button("duplicate"):
             editing.duplicate_object(s, i)
         imgui.same_line()
         if imgui.small_button("remove"):
             editing.remove_object(s, i)
         elif o.shape is not None and SHAPES[o.shape].params:
-            imgui.text_disabled(f"{o.shape} parameters")
+            _wrapped(f"{o.shape} parameters", disabled=True)
             for p in SHAPES[o.shape].params:
                 changed, v = param_widget(p, o.shape_params.get(p.name, p.default), f"{p.name}##sel{i}")
                 _tip(p)
                 if changed:
                     editing.set_shape_param(s, i, p.name, v)
     else:
-        imgui.text_disabled("no objects: add a shape or a mesh")
+        _wrapped("no objects: add a shape or a mesh", disabled=True)
     ov = e.overlay
-    _, ov.show = imgui.checkbox("outline, axes and lights over the images (G)", ov.show)
+    _, ov.show = imgui.checkbox("overlay (G)", ov.show)
     if imgui.is_item_hovered():
-        imgui.set_tooltip("drawn by the viewer over both images; never part of the compared images")
-    imgui.text_disabled("click an image to select; Ctrl + drag moves, Ctrl + right drag turns, Shift + wheel scales")
+        imgui.set_tooltip("the selected object's outline, the axes and the lights, drawn by the viewer over both "
+                          "images; never part of the compared images")
+    _wrapped("click an image to select; Ctrl + drag moves, Ctrl + right drag turns, Shift + wheel scales",
+             disabled=True)
     imgui.pop_id()
