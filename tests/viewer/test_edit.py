@@ -279,6 +279,8 @@ def test_editing_in_the_window(tmp_path, viewer_runner, small_scene_text, gl):
     torus_px = next((c, r) for c in range(0, 160, 4) for r in (60,) if editing.pick(s.scene, c, r) == 0)
     assert editing.pick(s.scene, *cube_px) == 1
     d = lambda name: ["dump", str(tmp_path / f"{name}.json")]
+    tri = tmp_path / "tri.obj"
+    tri.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
     script = [
         ["add_shape", "cube", {"size": 0.5}], ["wait", 2], d("added"),
         ["click_image", "soft", *torus_px], ["wait", 1], d("torus"),
@@ -290,6 +292,7 @@ def test_editing_in_the_window(tmp_path, viewer_runner, small_scene_text, gl):
         ["key", "D", "ctrl"], ["wait", 2], d("duplicated"),
         ["key", "DELETE"], ["wait", 2], d("deleted"),
         ["key", "Z", "ctrl"], ["wait", 2], d("undone"),
+        ["add_mesh", str(tri)], ["wait", 2], d("mesh"),
     ]
     out = tmp_path / "shot.png"
     proc = viewer_runner(scene, script=script, frames=2, screenshot=out, timeout=400)
@@ -319,6 +322,9 @@ def test_editing_in_the_window(tmp_path, viewer_runner, small_scene_text, gl):
     assert state("deleted")["edit"]["objects"] == ["torus", "cube"]
     assert state("undone")["edit"]["objects"] == ["torus", "cube", "cube copy"]
     assert state("undone")["edit"]["outline_segments"] > 0
+    m = state("mesh")
+    assert m["edit"]["objects"] == ["torus", "cube", "cube copy", "tri"] and m["edit"]["selected_object"] == 3
+    assert Path(scene_of("mesh").objects[3].mesh).name == "tri.obj"
     # the overlay: in the window, not in the images that are compared
     window, soft, gl_img = (_load_png(tmp_path / n)[..., :3].astype(int)
                             for n in ("shot.png", "shot-soft.png", "shot-gl.png"))
