@@ -8,6 +8,7 @@ through imgui-bundle's own C++ GLFW and OpenGL3 backends.
 :class:`App` holds the session (:class:`viewer.state.Session`, the scene), the
 view state (:class:`viewer.view.ViewState`, plain data) and one controller per
 concern (:mod:`viewer.controllers`): ``camera`` (drags, wheel, movement keys),
+``objects`` (a click picks an object, Ctrl + drags and Shift + wheel move it),
 ``renderers`` (the software worker and glref), ``shots`` (screenshots),
 ``inspector``, ``grid`` (the blend grid) and ``script`` (scripted actions, a
 table of handlers). GLFW's callbacks turn input into calls on them.
@@ -17,7 +18,8 @@ A frame::
     events (mouse and keys edit the session) -> file watch -> script step -> one camera edit for the drag
     -> scene changed? submit a snapshot to the software worker; draw it with glref into the GL framebuffer
     -> a new software frame finished? upload it; both at the same generation? compare, heat map
-    -> panels (imgui widgets edit the session and the view, and record intents) -> the intents run
+    -> panels (imgui widgets edit the session and the view, and record intents) -> the overlay (the selection's
+    outline, the axes, the lights: imgui lines over the images) -> the intents run
     -> compositor draws the layout -> (screenshot: cut out the images) -> imgui draws over it
     -> (screenshot: the window) -> swap
 

@@ -4,8 +4,9 @@ The scene under edit is the :class:`viewer.state.Session`'s. Everything else
 the interface holds is here, in plain dataclasses grouped by concern:
 :class:`ViewState` (layout, keyboard target, steps, panels shown) holds one
 :class:`Shown` (the frames on screen and their times), one
-:class:`InspectorState`, one :class:`GridState` and one :class:`PanelState`
-(text typed in the panels, lists they cache). The controllers
+:class:`InspectorState`, one :class:`GridState`, one :class:`PanelState`
+(text typed in the panels, lists they cache) and one :class:`EditState` (the
+object editor's fields and the overlay). The controllers
 (:mod:`viewer.controllers`) change these; the panels (:mod:`viewer.panels`)
 read them, change the view's own choices (a layout, a checkbox) and record
 *intents*, the script actions (:mod:`viewer.controllers.script`) that the
