@@ -282,6 +282,7 @@ def test_editing_in_the_window(tmp_path, viewer_runner, small_scene_text, gl):
     tri = tmp_path / "tri.obj"
     tri.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
     script = [
+        ["zoom", 2],  # a whole zoom: 2 window pixels per image pixel
         ["add_shape", "cube", {"size": 0.5}], ["wait", 2], d("added"),
         ["click_image", "soft", *torus_px], ["wait", 1], d("torus"),
         ["click_image", "gl", *cube_px], ["wait", 1], d("cube"),

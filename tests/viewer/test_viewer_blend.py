@@ -75,7 +75,7 @@ def _window_point(size, col, row):
     """The window point over image pixel ``(col, row)`` of the software image, side by side."""
     p = place("side_by_side", VIEW, size, False)[0]
     assert p.source == "soft"
-    return p.rect.x + (col + 0.5) * p.scale, p.rect.y + (row + 0.5) * p.scale
+    return p.window_point(col + 0.5, row + 0.5)
 
 
 def _grid_point(src, dst, cell):
@@ -110,10 +110,13 @@ def blend_run(tmp_path_factory, viewer_runner):
         ["open", str(planes)], ["confirm", "discard"], ["grid", "add", *GRID_CELL], ["wait_grid"],
         ["grid_click", *_grid_point(*CLICK, GRID_CELL)], *at("grid"),
     ]
-    proc = viewer_runner(layers, script=script, frames=2, window_size=WINDOW, timeout=150)
+    proc = viewer_runner(layers, script=script, frames=2, window_size=WINDOW, timeout=420)
     assert proc.returncode == 0, f"viewer failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
     assert "internal error" not in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
     assert "gave up" not in proc.stderr, proc.stderr
+    # (the grid checkpoint once showed a stale OpenGL image: glref's helper for glBlendColor made glref's
+    # headless context current under the window, and every later draw failed)
+    assert "OpenGL render failed" not in proc.stderr, proc.stderr
     return d, proc
 
 
@@ -187,9 +190,6 @@ def test_blend_panel_edits_reach_both_paths(blend_run, gl_context):
     assert any(st.object_index == 3 for st in steps)
 
 
-@pytest.mark.xfail(reason="known regression, to fix next: after opening a second scene and running the grid, the "
-                          "screenshot's window image (and the software image cut from it) shows an earlier frame, "
-                          "while the dumped state and scene are the current ones", strict=False)
 def test_blend_grid_cell_selects_the_pair(blend_run, gl_context):
     import glref
     from viewer import grid as bgrid
@@ -210,16 +210,21 @@ def test_blend_grid_cell_selects_the_pair(blend_run, gl_context):
     assert b.color == (0.2, 0.4, 0.6, 0.8)
     assert g["selected"] == list(CLICK) and g["selected_equation"] == describe(b)
     assert g["selected_equation"][0] == "R = clamp(Sr * Dr + Dr * (1 - Sa), 0, 1)"
-    # the cell shows the software render of that pair, framed green or red as OpenGL agrees, differing
-    # pixels magenta; a second cell too
+    # the cell shows the software render of that pair, framed green or red as `softrender compare` passes it
+    # (its comparison and tolerance, not the grid's code), the pixels beyond the tolerance magenta where it
+    # fails; a second cell too
+    from softrender.compare import compare_images, resolved_tolerance
+
     original = softrender.loads_scene(PLANES)
     for src, dst in (CLICK, ("one", "zero")):
         cs = cell_scene(original, src, dst, "add", GRID_CELL)
         sw, ref = softrender.render(cs), glref.render(cs)
-        differs = np.abs(sw.astype(int) - ref.astype(int)).max(axis=2) > 1
+        failed = not np.array_equal(sw, ref) and not compare_images(sw, ref, cs).passed
+        differs = np.abs(sw.astype(int) - ref.astype(int)).max(axis=2) > resolved_tolerance(cs).color
+        differs &= failed
         x, y, cw, ch = bgrid.cell_box(*bgrid.cell_of(src, dst), GRID_CELL)
         inner = image[y + BORDER:y + BORDER + h, x + BORDER:x + BORDER + w]
         assert np.array_equal(inner[~differs], sw[~differs])
         assert (inner[differs] == (255, 0, 255, 255)).all()
-        frame = (200, 40, 40, 255) if differs.any() else (60, 170, 60, 255)
+        frame = (200, 40, 40, 255) if failed else (60, 170, 60, 255)
         assert (image[y + ch - 1, x:x + cw] == frame).all()

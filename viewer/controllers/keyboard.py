@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import time
 
-from .. import editing
-from ..keys import LAYOUT_KEYS, MOVE_KEYS, TARGETS
+from .. import editing, zoom
+from ..keys import LAYOUT_KEYS, MOVE_KEYS, TARGETS, ZOOM_KEYS
 from . import unsaved
 
 
@@ -63,6 +63,16 @@ def _toggle_overlay(app, name, shift) -> None:
     o.show = not o.show
 
 
+def _zoom(app, name, shift) -> None:
+    what = ZOOM_KEYS[name]
+    if what == "fit":
+        zoom.fit(app.view)
+    elif what == "1:1":
+        zoom.one_to_one(app.view)
+    else:
+        zoom.zoom_by(app.view, 1 if what == "in" else -1)
+
+
 def _cycle_target(app, name, shift) -> None:
     v = app.view
     v.target = TARGETS[(TARGETS.index(v.target) + 1) % len(TARGETS)]
@@ -83,6 +93,7 @@ KEY_HANDLERS = {
     "ESCAPE": lambda app, name, shift: unsaved.request(app, "quit"),
     "DELETE": _remove_selected,
     "G": _toggle_overlay,
+    **{k: _zoom for k in ZOOM_KEYS},
 }
 
 
