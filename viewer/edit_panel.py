@@ -48,9 +48,10 @@ def _tip(p) -> None:
 def panel(session, view) -> None:
     """Add a shape or a mesh; duplicate or remove the selected object; the selected shape's parameters."""
     s, e = session, view.edit
+    style = imgui.get_style()
     imgui.push_id("edit-objects")
     k = SHAPE_NAMES.index(e.shape) if e.shape in SHAPE_NAMES else 0
-    imgui.set_next_item_width(140)
+    imgui.set_next_item_width(imgui.calc_text_size("cylinder").x + imgui.get_frame_height() + 4 * style.frame_padding.x)
     changed, k = imgui.combo("##newshape", k, list(SHAPE_NAMES))
     if changed and SHAPE_NAMES[k] != e.shape:
         e.shape, e.shape_params = SHAPE_NAMES[k], {}
@@ -64,7 +65,9 @@ def panel(session, view) -> None:
         _tip(p)
         if changed:
             e.shape_params[p.name] = v
-    imgui.set_next_item_width(-90)
+    # the field leaves room for the button beside it (at any interface scale)
+    imgui.set_next_item_width(-(imgui.calc_text_size("add mesh").x + 2 * style.frame_padding.x
+                                + style.item_spacing.x))
     _, e.mesh_path = imgui.input_text_with_hint("##meshpath", "path/to/model" + MESH_EXTENSIONS[0], e.mesh_path)
     if imgui.is_item_hovered():
         imgui.set_tooltip(f"a mesh file ({', '.join(MESH_EXTENSIONS)}), relative to the folder the viewer was "

@@ -75,6 +75,7 @@ def look_run(tmp_path_factory, viewer_runner):
     at = lambda name: [["screenshot", str(d / f"{name}.png")], ["dump", str(d / f"{name}.json")]]
     dump = lambda name: [["dump", str(d / f"{name}.json")]]
     script = [
+        ["overlay", False],  # the window's images alone: the editing overlay draws over them (test_edit.py)
         ["check_text"], ["expand_panels"],
         ["mouse", x, y], ["wait_fragments"], ["wait", 2], *at("fit"),
         ["zoom_by", 2, x, y], ["wait", 1], *at("zoomed"),
