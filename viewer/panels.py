@@ -914,7 +914,8 @@ def fragments_section(session, view) -> None:
         imgui.text_wrapped(step)
     soft = view.shown.soft
     note = ""
-    if soft is not None and soft.image is not None and soft.generation == f.generation:
+    if soft is not None and soft.image is not None and soft.generation == f.generation \
+            and soft.scale == 1.0:  # (a reduced drag frame has other pixels)
         shown = tuple(int(v) for v in soft.image[f.row, f.col])
         note = "  (= software image)" if shown == f.final else \
             f"  (software image: {fmt_rgba8(shown)}: {s.scene.render.transparency} does not composite " \

@@ -349,3 +349,41 @@ def test_view_script_option_checks_its_file(tmp_path, small_scene):
     proc = run_cli("view", small_scene, "--frames", "2", "--script", good)
     assert proc.returncode == 0, proc.stderr
     assert json.loads((tmp_path / "d.json").read_text())["edit"]["objects"] == ["torus", "cylinder"]
+
+
+def test_the_mouse_through_the_window_system(tmp_path, viewer_runner, small_scene_text):
+    """A click, a Ctrl + drag and Shift + wheel through the X server (XTEST): GLFW's callbacks and key state
+    route them to the object, not the camera."""
+    scene = tmp_path / "small.toml"
+    scene.write_text(small_scene_text)
+    s = Session(softrender.load_scene(str(scene)), str(scene))
+    editing.add_shape(s, "cube", {"size": 0.5})
+    torus_px = next((c, 60) for c in range(0, 160, 4) if editing.pick(s.scene, c, 60) == 0)
+    d = lambda name: ["dump", str(tmp_path / f"{name}.json")]
+    c, r = torus_px
+    script = [
+        ["zoom", 2], ["add_shape", "cube", {"size": 0.5}], ["wait", 2], d("added"),
+        ["x_move_image", "gl", c, r], ["wait", 3], ["x_button", 1, True], ["wait", 2], ["x_button", 1, False],
+        ["wait", 3], d("clicked"),
+        ["x_key", "Control_L", True], ["wait", 3], ["x_button", 1, True], ["wait", 2],
+        *[a for k in range(1, 5) for a in (["x_move_image", "gl", c + 3 * k, r], ["wait", 2])],
+        ["x_button", 1, False], ["wait", 2], ["x_key", "Control_L", False], ["wait", 3], d("dragged"),
+        ["x_key", "Shift_L", True], ["wait", 3], ["x_button", 4, True], ["x_button", 4, False], ["wait", 3],
+        ["x_key", "Shift_L", False], ["wait", 3], d("scaled"),
+    ]
+    proc = viewer_runner(scene, script=script, frames=2, timeout=300)
+    assert proc.returncode == 0, f"viewer failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
+    assert "internal error" not in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+    state = lambda name: json.loads((tmp_path / f"{name}.json").read_text())
+    scene_of = lambda name: softrender.load_scene(str(tmp_path / f"{name}-scene.toml"))
+    assert state("added")["edit"]["selected_object"] == 1
+    clicked = state("clicked")
+    assert clicked["edit"]["selected_object"] == 0 and clicked["document"]["undo"] == 1  # a pick, no orbit
+    before, after = scene_of("clicked"), scene_of("dragged")
+    assert after.camera == before.camera                                      # the camera stayed
+    assert after.objects[0].translate != before.objects[0].translate         # the torus moved
+    assert after.objects[1] == before.objects[1] and state("dragged")["document"]["undo"] == 2
+    moved = _image_xy(after, np.array(after.objects[0].translate)) - _image_xy(before, np.zeros(3))
+    assert moved[0] == pytest.approx(12.0, abs=0.6) and abs(moved[1]) < 0.6  # 4 x 3 image pixels right
+    scaled = scene_of("scaled")
+    assert scaled.camera == before.camera and scaled.objects[0].scale == pytest.approx((1.1, 1.1, 1.1))

@@ -286,6 +286,7 @@ HANDLERS = {
     "x_move": _x_action("move"),                                         # through the X server (XTEST)
     "x_button": _x_action("button"),                                     # number (4, 5: the wheel), pressed
     "x_key": _x_action("key"),                                           # X keysym ("Control_L"), pressed
+    "x_move_image": lambda app, source, col, row: _x_action("move")(app, *_image_point(app, source, col, row)),
 }
 ACTIONS = tuple(HANDLERS)
 
@@ -378,7 +379,8 @@ def state_dump(app) -> dict:
             out["selected_fragment"] = k
             out["selected_equation"] = list(f.steps[k].equation)
         soft = v.shown.soft
-        if soft is not None and soft.image is not None and soft.generation == f.generation:
+        if soft is not None and soft.image is not None and soft.generation == f.generation \
+                and soft.scale == 1.0:
             out["soft_pixel"] = [int(x) for x in soft.image[f.row, f.col]]
     out["view"] = {"zoom": v.zoom, "center": list(v.center) if v.center is not None else None,
                    "follow_window": v.follow_window, "render_size": list(v.render_size) if v.render_size else None,
