@@ -200,16 +200,14 @@ def compute(state: OverlayState, session, view=None) -> None:
 
 
 def image_origin(p) -> tuple[float, float]:
-    """The window point of placement ``p``'s image's top left corner: its ``origin`` where the images zoom and
-    pan inside their panes, else the corner of the rectangle it is drawn in."""
-    return tuple(getattr(p, "origin", (p.rect.x, p.rect.y)))
+    """The window point of placement ``p``'s image's top left corner (the images zoom and pan in their panes)."""
+    return tuple(p.origin)
 
 
 def shown_scene(session, view):
     """The session's scene at the size its images are rendered at (``view.rendered``: the pane's size while the
     render size follows the window), the size image pixels and projections are counted in."""
-    rendered = getattr(view, "rendered", None)
-    return rendered(session.scene) if rendered is not None else session.scene
+    return view.rendered(session.scene)
 
 
 def image_to_window(p, xy: np.ndarray) -> np.ndarray:
