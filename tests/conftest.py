@@ -8,13 +8,16 @@ from pathlib import Path
 
 import pytest
 from support import (  # noqa: F401
+    COSTS,
     MODELS,
     OUTPUT,
     ROOT,
     SCENES,
     assert_matches_gl,
     dump_images,
+    start_early_jobs,
     start_kernel_warmer,
+    stop_early_jobs,
     stop_kernel_warmer,
 )
 
@@ -27,8 +30,19 @@ def pytest_sessionstart(session):
         start_kernel_warmer()
 
 
+def pytest_collection_finish(session):
+    """Start the long child-process work of the collected tests' module fixtures beside the suite (support.py)."""
+    start_early_jobs(session.items)
+
+
+def pytest_terminal_summary(terminalreporter):
+    for name, (wall, cpu, children) in COSTS.items():
+        terminalreporter.write_line(f"early job {name}: {wall:.1f} s, CPU {cpu:.1f} s + children {children:.1f} s")
+
+
 def pytest_sessionfinish(session):
     stop_kernel_warmer()
+    stop_early_jobs()
 
 
 def pytest_collection_modifyitems(config, items):

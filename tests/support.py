@@ -114,11 +114,12 @@ def start_kernel_warmer() -> None:
 
 
 def wait_for_kernel_warmer() -> None:
-    """Let the warming process finish: for tests that watch the cache."""
+    """Let the warming process, and the early jobs (below), finish: for tests that watch the cache."""
     global _warmer
     if _warmer is not None:
         _warmer.wait()
         _warmer = None
+    wait_for_early_jobs()
 
 
 def stop_kernel_warmer() -> None:
@@ -129,3 +130,125 @@ def stop_kernel_warmer() -> None:
         _warmer.terminate()
         _warmer.wait()
         _warmer = None
+
+
+# -- long subprocess work started early, on the second core --------------------------------------------------------
+#
+# A few module fixtures are minutes of child processes that depend on nothing else the suite does: the course's
+# grading (a class built, submitted and graded, each submission in its own process) and the handouts that compile
+# their own kernels (their own sources, their own cache). On a 2-core machine the suite's own process keeps about
+# one core busy; these can run on the other from the start. A test module registers such a fixture's work with
+# ``@early("FIXTURE")``: a function of a new empty folder that returns what the tests assert on (JSON data), and
+# the module fixture FIXTURE returns ``result("FIXTURE")``. Once the session has collected its tests, one more Python
+# runs the functions whose fixture a selected test uses, in the order the tests come; ``result`` waits for the
+# function's data, or calls it here when it was not started (a run of a single test, ``SOFTRENDER_TEST_EARLY=0``).
+# An exception in the function fails the fixture with its traceback.
+
+JOBS = {}  # fixture name -> (test module's file, function name, function)
+
+RUN_JOBS = """
+import importlib.util, json, os, resource, sys, time, traceback
+folder, jobs = sys.argv[1], sys.argv[2:]
+sys.path[:0] = [os.path.join(os.getcwd(), "tests")]
+modules = {}
+for job in jobs:
+    name, path, function = job.split("|")
+    out = os.path.join(folder, name)
+    os.makedirs(out)
+    wall, cpu = time.monotonic(), [sum(resource.getrusage(w)[:2]) for w in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)]
+    try:
+        if path not in modules:
+            spec = importlib.util.spec_from_file_location(os.path.basename(path)[:-3], path)
+            modules[path] = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(modules[path])
+        data = {"result": getattr(modules[path], function)(out)}
+    except BaseException:
+        data = {"error": traceback.format_exc()}
+    # what it cost (seconds): the time it took; the CPU time of this process, and of its children
+    data["wall_s"] = time.monotonic() - wall
+    data["cpu_s"] = [sum(resource.getrusage(w)[:2]) - c for w, c in zip((resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN), cpu)]
+    with open(out + ".tmp", "w") as f:
+        json.dump(data, f)
+    os.replace(out + ".tmp", out + ".json")  # whole, or not there
+"""
+
+_jobs = None  # (process, folder, names) while the session's early jobs run
+_folders = []  # the folders of jobs run in the test's own process
+COSTS = {}  # fixture name -> (wall s, CPU s of the jobs' process, CPU s of its children), for the run's summary
+
+
+def early(fixture: str):
+    """Register ``function(folder) -> data`` as the work of the module fixture named ``fixture`` (a decorator)."""
+    def register(function):
+        JOBS[fixture] = (str(Path(function.__code__.co_filename).resolve()), function.__name__, function)
+        return function
+    return register
+
+
+def start_early_jobs(items) -> None:
+    """Start, in one more Python, the registered functions whose fixture one of ``items`` uses (in their order)."""
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    global _jobs
+    if _jobs is not None or os.environ.get("SOFTRENDER_TEST_EARLY") == "0":
+        return
+    wanted = []
+    for item in items:
+        for name in getattr(item, "fixturenames", ()):
+            if name in JOBS and name not in wanted and str(Path(str(item.path)).resolve()) == JOBS[name][0]:
+                wanted.append(name)
+    if wanted:
+        folder = tempfile.mkdtemp(prefix="softrender-test-jobs-")
+        jobs = [f"{n}|{JOBS[n][0]}|{JOBS[n][1]}" for n in wanted]
+        process = subprocess.Popen([sys.executable, "-c", RUN_JOBS, folder, *jobs], cwd=ROOT, start_new_session=True,
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        _jobs = (process, folder, wanted)
+
+
+def result(name: str):
+    """What the function registered for the fixture ``name`` returned: its early job's data, or a call of it here."""
+    import json
+    import tempfile
+    import time
+
+    if _jobs is None or name not in _jobs[2]:
+        _folders.append(tempfile.mkdtemp(prefix=f"softrender-test-{name}-"))
+        return JOBS[name][2](_folders[-1])
+    process, folder, _ = _jobs
+    done = Path(folder) / f"{name}.json"
+    while not done.exists():
+        if process.poll() is not None and not done.exists():
+            pytest.fail(f"the early jobs' process ended (status {process.returncode}) before {name} did")
+        time.sleep(0.2)
+    data = json.loads(done.read_text())
+    COSTS[name] = (data["wall_s"], *data["cpu_s"])
+    if "error" in data:
+        pytest.fail(f"{name}, run early in another process, failed:\n{data['error']}", pytrace=False)
+    return data["result"]
+
+
+def stop_early_jobs() -> None:
+    """End the early jobs' process (and what it started) and remove the jobs' folders, at the end of the session."""
+    import os
+    import shutil
+    import signal
+
+    global _jobs
+    if _jobs is not None:
+        process, folder, _ = _jobs
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+        process.wait()
+        _folders.append(folder)
+        _jobs = None
+    while _folders:
+        shutil.rmtree(_folders.pop(), ignore_errors=True)
+
+
+def wait_for_early_jobs() -> None:
+    """Let the early jobs finish: for tests that watch the kernel cache (the jobs' command lines read it)."""
+    if _jobs is not None:
+        _jobs[0].wait()

@@ -7,6 +7,11 @@ infinite loop, of three students with the same algorithms, so that grading
 compiles one set of kernels (one run folder) and the loop costs the time
 limit only. The report is opened in headless Chromium where it is
 installed (``make system-deps``), else that test is skipped with the reason.
+
+Grading (a class of its own, built, submitted and graded) and the task-3
+handout's renders are minutes of child processes: they start with the
+session, beside the suite (``early`` in tests/support.py), and their tests
+assert on what they returned.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
+from support import early, result
 
 from softrender.algorithms import variants
 from softrender_tools import pack
@@ -60,9 +66,8 @@ def graded_students(folder: Path) -> list[str]:
     return next(ids[:3] for ids in by_line.values() if len(ids) >= 3)
 
 
-@pytest.fixture(scope="module")
-def klass(tmp_path_factory):
-    base = tmp_path_factory.mktemp("course")
+def make_class(base: Path) -> Path:
+    """A course of 12 students in ``base/class`` with task 1's handouts built, with the command line."""
     folder = base / "class"
     r = cli("course", "init", str(folder), "--roster", str(write_roster(base / "roster.csv", IDS)), "--salt", "t")
     assert r.returncode == 0, r.stderr
@@ -75,6 +80,11 @@ def klass(tmp_path_factory):
     r = cli("course", "build", str(folder), "--task", "1")
     assert r.returncode == 0, r.stderr
     return folder
+
+
+@pytest.fixture(scope="module")
+def klass(tmp_path_factory):
+    return make_class(tmp_path_factory.mktemp("course"))
 
 
 # ---------------------------------------------------------------------------
@@ -229,9 +239,9 @@ def test_no_handout_holds_a_later_task_s_solution_or_another_algorithm(klass, tm
         assert "GLSL twins" in readme and "bytecode" in readme
 
 
-@pytest.mark.slow
-def test_a_task_3_handout_renders_with_its_compiled_modules():
-    """The later tasks' compiled code works: task 3's code put back, a textured scene renders as the project's.
+@early("task_3_renders")
+def render_in_a_task_3_handout(folder) -> dict:
+    """A task-3 handout with task 3's code put back renders a textured scene; the project renders it too.
 
     The handout is built in a fixed place, so that its kernels stay cached from one run to the next.
     """
@@ -247,9 +257,22 @@ def test_a_task_3_handout_renders_with_its_compiled_modules():
              "except (OSError, TypeError):\n    print('no source')\n")
     env = {**os.environ, "PYTHONPATH": str(out), "NUMBA_CACHE_DIR": str(WORK / "numba-cache-task3")}
     r = subprocess.run([sys.executable, "-c", render + "\n" + probe], cwd=out, capture_output=True, text=True, env=env)
-    assert r.returncode == 0, r.stderr[-2000:]
     expected = subprocess.run([sys.executable, "-c", render], cwd=ROOT, capture_output=True, text=True)
-    assert r.stdout.split("\n")[:2] == [expected.stdout.strip(), "no source"]
+    return {"returncode": r.returncode, "stdout": r.stdout, "stderr": r.stderr[-2000:],
+            "expected": expected.stdout.strip()}
+
+
+@pytest.fixture(scope="module")
+def task_3_renders():
+    return result("task_3_renders")
+
+
+@pytest.mark.slow
+def test_a_task_3_handout_renders_with_its_compiled_modules(task_3_renders):
+    """The later tasks' compiled code works: task 3's code put back, a textured scene renders as the project's."""
+    r = task_3_renders
+    assert r["returncode"] == 0, r["stderr"]
+    assert r["stdout"].split("\n")[:2] == [r["expected"], "no source"]
 
 
 # ---------------------------------------------------------------------------
@@ -267,9 +290,13 @@ def _submit(folder: Path) -> Path:
     return next(folder.glob("submission-*-task1.zip"))
 
 
-@pytest.fixture(scope="module")
-def graded(klass, tmp_path_factory):
-    subs, desk = tmp_path_factory.mktemp("subs"), tmp_path_factory.mktemp("desk")
+@early("graded")
+def grade_a_class(folder) -> dict:
+    """A class built, three of its students' submissions made (``make submit``) and graded, with the command line."""
+    klass = make_class(Path(folder))
+    subs, desk = Path(folder) / "subs", Path(folder) / "desk"
+    subs.mkdir()
+    desk.mkdir()
     good, stub, loop = graded_students(klass)
     g = _student_copy(klass, good, desk)
     mine = [f for f in (g / "softrender" / "algorithms").glob("line_*.py") if "TODO task 1" in f.read_text()][0]
@@ -293,7 +320,13 @@ def graded(klass, tmp_path_factory):
     report = klass / "reports" / "task-1"
     with (report / "grades.csv").open() as f:
         rows = {row["student"]: row for row in csv.DictReader(f)}
-    return {"good": good, "stub": stub, "loop": loop, "rows": rows, "report": report, "zip_names": names}
+    return {"good": good, "stub": stub, "loop": loop, "rows": rows, "report": str(report), "zip_names": names}
+
+
+@pytest.fixture(scope="module")
+def graded():
+    data = result("graded")
+    return {**data, "report": Path(data["report"])}
 
 
 def test_a_submission_holds_the_edited_files_the_manifest_and_checksums(graded):
