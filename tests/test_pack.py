@@ -2,7 +2,10 @@
 
 One handout (task 1, a non-default line algorithm) is built into a temporary
 folder for the whole module; the tests run a small subset of its test suite
-there, so that this file stays quick.
+there, so that this file stays quick. The runs in a handout (its own sources
+compile their kernels into its own cache: minutes) are made in a second such
+handout, which starts with the session beside the suite (``early`` in
+tests/support.py); their tests assert on what they printed.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from support import early, result
 
 from softrender.algorithms import variants
 from softrender_tools import pack
@@ -82,16 +86,48 @@ def test_the_algorithms_not_chosen_are_gone_without_a_trace(handout):
     assert f'line = "{LINE}"' in info and "task = 1" in info
 
 
-@pytest.mark.slow  # the handout compiles its own kernels (its own sources, its own cache)
-def test_the_handout_imports_and_fails_only_its_task_s_tests(handout):
-    r = subprocess.run([sys.executable, "-c", "import softrender; from softrender.algorithms import variants; "
-                        "print(softrender.__file__, variants.names('line'))"],
-                       capture_output=True, text=True, cwd=handout, env=env_for(handout))
+def _ran(r: subprocess.CompletedProcess) -> dict:
+    return {"returncode": r.returncode, "stdout": r.stdout, "stderr": r.stderr}
+
+
+@early("handout_runs")
+def run_in_a_handout(folder) -> dict:
+    """A handout built; Python and its tests run in it; then ``pack --check`` on it, before and after it is written.
+
+    The checks run a quick pass (one task test instead of the task's). The handout compiles its kernels in its
+    own cache, once for all these runs.
+    """
+    out = Path(folder) / "handout"
+    r = cli("pack", "--task", "1", "--variant", f"line={LINE}", "-o", str(out))
     assert r.returncode == 0, r.stderr
-    assert str(handout) in r.stdout and f"['{LINE}']" in r.stdout
-    r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-rA", "--tb=line", "-p", "no:cacheprovider",
-                        TASK_TEST, *OTHER_TESTS], capture_output=True, text=True, cwd=handout, env=env_for(handout))
-    out = r.stdout
+    runs = {"handout": str(out)}
+    runs["import"] = _ran(subprocess.run(
+        [sys.executable, "-c", "import softrender; from softrender.algorithms import variants; "
+         "print(softrender.__file__, variants.names('line'))"], capture_output=True, text=True, cwd=out,
+        env=env_for(out)))
+    runs["tests"] = _ran(subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-rA", "--tb=line", "-p", "no:cacheprovider", TASK_TEST, *OTHER_TESTS],
+        capture_output=True, text=True, cwd=out, env=env_for(out)))
+    info = (out / pack.HANDOUT_FILE).read_text()
+    (out / pack.HANDOUT_FILE).write_text(re.sub(r"tests = \[.*\]", f'tests = ["{TASK_TEST}"]', info))  # quick
+    runs["check_todo"] = _ran(cli("pack", "--check", str(out), "--scenes", "lines_grid"))
+    name = f"line_{LINE}.py"
+    shutil.copy(ROOT / "softrender" / "algorithms" / name, out / "softrender" / "algorithms" / name)  # "written"
+    runs["check_written"] = _ran(cli("pack", "--check", str(out), "--scenes", "lines_grid,cube"))
+    return runs
+
+
+@pytest.fixture(scope="module")
+def handout_runs():
+    return result("handout_runs")
+
+
+@pytest.mark.slow  # the handout compiles its own kernels (its own sources, its own cache)
+def test_the_handout_imports_and_fails_only_its_task_s_tests(handout_runs):
+    r, handout = handout_runs["import"], handout_runs["handout"]
+    assert r["returncode"] == 0, r["stderr"]
+    assert handout in r["stdout"] and f"['{LINE}']" in r["stdout"]
+    out = handout_runs["tests"]["stdout"]
     assert re.search(rf"FAILED {re.escape(TASK_TEST)}\[{LINE}\]", out), out[-2000:]
     assert "TODO task 1" in out
     assert "PASSED tests/softrender/test_transform.py" in out and "PASSED tests/softrender/test_projection.py" in out
@@ -155,15 +191,12 @@ def test_every_marker_of_the_project_belongs_to_a_task_and_every_task_has_code_a
 
 
 @pytest.mark.slow  # two gradings, each a pytest and a render in the handout
-def test_check_grades_the_handout_before_and_after_it_is_written(handout):
-    """Run last on the module's handout (in place, so that its compiled kernels are reused)."""
-    info = (handout / pack.HANDOUT_FILE).read_text()
-    (handout / pack.HANDOUT_FILE).write_text(re.sub(r"tests = \[.*\]", f'tests = ["{TASK_TEST}"]', info))  # quick
-    r = cli("pack", "--check", str(handout), "--scenes", "lines_grid")
-    assert r.returncode == 1 and "verdict: FAIL" in r.stdout and "still TODO: softrender/algorithms" in r.stdout
-    name = f"line_{LINE}.py"
-    shutil.copy(ROOT / "softrender" / "algorithms" / name, handout / "softrender" / "algorithms" / name)  # "written"
-    r = cli("pack", "--check", str(handout), "--scenes", "lines_grid,cube")
-    assert r.returncode == 0, r.stdout + r.stderr
-    assert "task tests: PASS" in r.stdout and "still TODO: nothing" in r.stdout
-    assert "lines_grid.toml" in r.stdout and "2 identical" in r.stdout and "verdict: PASS" in r.stdout
+def test_check_grades_the_handout_before_and_after_it_is_written(handout_runs):
+    r = handout_runs["check_todo"]
+    assert r["returncode"] == 1 and "verdict: FAIL" in r["stdout"], r["stdout"] + r["stderr"]
+    assert "still TODO: softrender/algorithms" in r["stdout"]
+    r = handout_runs["check_written"]
+    assert r["returncode"] == 0, r["stdout"] + r["stderr"]
+    out = r["stdout"]
+    assert "task tests: PASS" in out and "still TODO: nothing" in out
+    assert "lines_grid.toml" in out and "2 identical" in out and "verdict: PASS" in out
