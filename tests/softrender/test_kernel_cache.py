@@ -53,13 +53,13 @@ def test_kernels_are_cached_in_a_user_cache_folder(tmp_path):
     assert done.stdout.strip() == str(tmp_path / "softrender" / "numba")
 
 
-@pytest.mark.slow  # two processes, each compiling the (uncached) line kernel once per line algorithm
+@pytest.mark.slow  # a process that compiles the (uncached) line kernel once per line algorithm
 @pytest.mark.last
-def test_a_second_process_adds_nothing_to_the_kernel_cache():
+def test_a_second_process_adds_nothing_to_the_kernel_cache(monkeypatch):
     wait_for_kernel_warmer()  # no other process writes the cache while this test counts its entries
-    run = lambda: subprocess.run([sys.executable, "-c", RENDER], cwd=ROOT, check=True, capture_output=True)
-    run()  # compiles (or loads) whatever these frames need
+    monkeypatch.chdir(ROOT)
+    exec(RENDER, {})  # this process compiles (or loads) whatever these frames need: the first process
     before = cache_entries()
     assert before, "no kernel in the cache folder"
-    run()
+    subprocess.run([sys.executable, "-c", RENDER], cwd=ROOT, check=True, capture_output=True)
     assert cache_entries() - before == set()
