@@ -2,7 +2,9 @@
 
 Most checks call :func:`softrender_tools.cli.main` in this process (quick); a few run
 ``python -m softrender_tools.cli`` as a subprocess to see the real exit status and
-that no traceback reaches stderr.
+that no traceback reaches stderr. The benchmark of every transparency method (a
+process per method and path: half a minute) runs beside the suite from its start
+(``early`` in tests/support.py).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support import early, result
 
 from softrender.image_io import load_png
 from softrender_tools import cli
@@ -341,14 +344,24 @@ def test_bench_transparent_draws_each_path_with_its_own_exact_method():
     assert {o.alpha for o in scene.objects} == {0.5}
 
 
+@early("bench_transparent")
+def bench_every_transparency_method(folder) -> dict:
+    r = run_cli("bench", "--transparent", "--scenes", "cube", "--size", "32x24", "--seconds", "0.05", cwd=ROOT)
+    return {"returncode": r.returncode, "stdout": r.stdout, "stderr": r.stderr}
+
+
+@pytest.fixture(scope="module")
+def bench_transparent():
+    return result("bench_transparent")
+
+
 @pytest.mark.gl
-def test_bench_transparent_prints_every_method_of_each_path(capsys, gl_context):
+def test_bench_transparent_prints_every_method_of_each_path(gl_context, bench_transparent):
     """Table 6.1: one row per scene, an fps figure for each (path, method); weighted's error as figures; BSP
     build times apart."""
     from softrender_tools.bench import TRANSPARENT_METHODS
 
-    rc, stdout, stderr = main(capsys, "bench", "--transparent", "--scenes", "cube", "--size", "32x24",
-                              "--seconds", "0.05")
+    rc, stdout, stderr = (bench_transparent[k] for k in ("returncode", "stdout", "stderr"))
     assert rc == 0, stderr
     lines = stdout.strip().splitlines()
     lines = lines[next(i for i, line in enumerate(lines) if line.startswith("every transparency method")):]
