@@ -19,6 +19,7 @@ from support import (  # noqa: F401
     start_kernel_warmer,
     stop_early_jobs,
     stop_kernel_warmer,
+    uses_early_jobs,
 )
 
 
@@ -32,7 +33,8 @@ def pytest_sessionstart(session):
 
 def pytest_collection_finish(session):
     """Start the long child-process work of the collected tests' module fixtures beside the suite (support.py)."""
-    start_early_jobs(session.items)
+    if not session.config.option.collectonly:
+        start_early_jobs(session.items)
 
 
 def pytest_terminal_summary(terminalreporter):
@@ -47,12 +49,16 @@ def pytest_sessionfinish(session):
 
 def pytest_collection_modifyitems(config, items):
     """The viewer under Xvfb is a fresh Python (imports, kernels, a window) per test: labelled slow (they still run).
-    Tests marked ``last`` (they watch the kernel cache, which the warming process writes) move to the end, where
-    the warming process is done and waiting for it holds nothing up."""
+    Test modules that use early jobs (support.py) come after the others, so that the suite runs its own tests
+    while the jobs run; tests marked ``last`` (they watch the kernel cache, which the warming process and the jobs'
+    command lines write) move to the very end, where those processes are done and waiting for them holds nothing
+    up."""
     for item in items:
         if "viewer_runner" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.slow)
-    items.sort(key=lambda item: item.get_closest_marker("last") is not None)  # stable: the rest keep their order
+    later = {item.path for item in items if uses_early_jobs(item)}  # whole modules: their module fixtures stay one
+    # stable: the rest keep their order
+    items.sort(key=lambda item: 2 if item.get_closest_marker("last") else 1 if item.path in later else 0)
 
 
 def _gl_problem() -> str | None:

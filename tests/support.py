@@ -183,9 +183,10 @@ for job in jobs:
     os.replace(out + ".tmp", out + ".json")  # whole, or not there
 """
 
-_jobs = None  # (process, folder, names) while the session's early jobs run
+_jobs = None  # (folder, {name: the process that runs it}) while the session's early jobs run
 _folders = []  # the folders of jobs run in the test's own process
 COSTS = {}  # fixture name -> (wall s, CPU s of the jobs' process, CPU s of its children), for the run's summary
+WORKERS = 2  # processes that run the jobs: with the suite's own, 3 on 2 cores, as the jobs are most of the CPU time
 
 
 def early(fixture: str):
@@ -196,8 +197,15 @@ def early(fixture: str):
     return register
 
 
+def uses_early_jobs(item) -> bool:
+    """Whether the test ``item`` uses a fixture whose work is an early job of its module."""
+    path = str(Path(str(item.path)).resolve())
+    return any(n in JOBS and JOBS[n][0] == path for n in getattr(item, "fixturenames", ()))
+
+
 def start_early_jobs(items) -> None:
-    """Start, in one more Python, the registered functions whose fixture one of ``items`` uses (in their order)."""
+    """Start the registered functions whose fixture one of ``items`` uses: in the order the tests come, dealt in
+    turn to the worker processes."""
     import os
     import subprocess
     import sys
@@ -208,15 +216,18 @@ def start_early_jobs(items) -> None:
         return
     wanted = []
     for item in items:
-        for name in getattr(item, "fixturenames", ()):
-            if name in JOBS and name not in wanted and str(Path(str(item.path)).resolve()) == JOBS[name][0]:
-                wanted.append(name)
+        if uses_early_jobs(item):
+            wanted += [n for n in item.fixturenames if n in JOBS and n not in wanted]
     if wanted:
         folder = tempfile.mkdtemp(prefix="softrender-test-jobs-")
-        jobs = [f"{n}|{JOBS[n][0]}|{JOBS[n][1]}" for n in wanted]
-        process = subprocess.Popen([sys.executable, "-c", RUN_JOBS, folder, *jobs], cwd=ROOT, start_new_session=True,
-                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        _jobs = (process, folder, wanted)
+        runs = {}
+        for w in range(min(WORKERS, len(wanted))):
+            mine = wanted[w::WORKERS]
+            process = subprocess.Popen([sys.executable, "-c", RUN_JOBS, folder,
+                                        *(f"{n}|{JOBS[n][0]}|{JOBS[n][1]}" for n in mine)], cwd=ROOT,
+                                       start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            runs.update(dict.fromkeys(mine, process))
+        _jobs = (folder, runs)
 
 
 def result(name: str):
@@ -225,14 +236,14 @@ def result(name: str):
     import tempfile
     import time
 
-    if _jobs is None or name not in _jobs[2]:
+    if _jobs is None or name not in _jobs[1]:
         _folders.append(tempfile.mkdtemp(prefix=f"softrender-test-{name}-"))
         return JOBS[name][2](_folders[-1])
-    process, folder, _ = _jobs
+    folder, runs = _jobs
     done = Path(folder) / f"{name}.json"
     while not done.exists():
-        if process.poll() is not None and not done.exists():
-            pytest.fail(f"the early jobs' process ended (status {process.returncode}) before {name} did")
+        if runs[name].poll() is not None and not done.exists():
+            pytest.fail(f"the early jobs' process ended (status {runs[name].returncode}) before {name} did")
         time.sleep(0.2)
     data = json.loads(done.read_text())
     COSTS[name] = (data["wall_s"], *data["cpu_s"])
@@ -242,17 +253,18 @@ def result(name: str):
 
 
 def stop_early_jobs() -> None:
-    """End the early jobs' process (and what it started) and remove the jobs' folders, at the end of the session."""
+    """End the early jobs' processes (and what they started) and remove the jobs' folders, at the end of the session."""
     import os
     import shutil
     import signal
 
     global _jobs
     if _jobs is not None:
-        process, folder, _ = _jobs
-        if process.poll() is None:
-            os.killpg(process.pid, signal.SIGKILL)
-        process.wait()
+        folder, runs = _jobs
+        for process in set(runs.values()):
+            if process.poll() is None:
+                os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
         _folders.append(folder)
         _jobs = None
     while _folders:
@@ -262,4 +274,5 @@ def stop_early_jobs() -> None:
 def wait_for_early_jobs() -> None:
     """Let the early jobs finish: for tests that watch the kernel cache (the jobs' command lines read it)."""
     if _jobs is not None:
-        _jobs[0].wait()
+        for process in set(_jobs[1].values()):
+            process.wait()

@@ -444,3 +444,37 @@ def test_a_child_over_its_memory_limit_stops_with_an_error(tmp_path):
     status, code, output, _ = run_limited([sys.executable, "-c", "x = bytearray(3 << 30)"], tmp_path,
                                           dict(os.environ), 60, 512)
     assert status == "ok" and code != 0 and "MemoryError" in output
+
+
+def test_a_child_dies_with_its_grader(tmp_path):
+    """A grader ended by a signal (the command line exits at once) leaves no submission running."""
+    import signal
+    import time
+
+    pidfile = tmp_path / "child"
+    child = f"import os, time; open({str(pidfile)!r}, 'w').write(str(os.getpid())); time.sleep(600)"
+    grader = ("import os, sys\nfrom softrender_tools.course.grade import run_limited\n"
+              f"run_limited([sys.executable, '-c', {child!r}], '.', dict(os.environ), 600, None)\n")
+    p = subprocess.Popen([sys.executable, "-c", grader], cwd=ROOT)
+    for _ in range(600):
+        if pidfile.exists() and pidfile.read_text():
+            break
+        time.sleep(0.1)
+    pid = int(pidfile.read_text())
+    p.kill()
+    p.wait()
+    try:
+        for _ in range(100):
+            try:
+                if Path(f"/proc/{pid}/stat").read_text().split()[2] == "Z":
+                    break
+            except FileNotFoundError:
+                break
+            time.sleep(0.1)
+        else:
+            raise AssertionError(f"the submission's process {pid} still runs")
+    finally:
+        try:
+            os.kill(pid, signal.SIGKILL)  # when the test fails: not left behind
+        except ProcessLookupError:
+            pass

@@ -105,10 +105,19 @@ class Grade:
                 "touched": " ".join(self.touched), "message": self.messages[0][:200] if self.messages else ""}
 
 
-def _limits(memory_mb: int):
+def _limits(memory_mb: int | None):
+    prctl = None
+    if sys.platform.startswith("linux"):  # looked up here: the child only calls it (no import after fork)
+        import ctypes
+
+        prctl = ctypes.CDLL(None).prctl
+
     def apply():  # in the child, before exec: its own address-space limit (the process group is its own)
-        limit = int(memory_mb) * 1024 * 1024
-        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+        if memory_mb:
+            limit = int(memory_mb) * 1024 * 1024
+            resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+        if prctl is not None:  # killed when the grader dies (a signal ends it at once): no submission runs on alone
+            prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
     return apply
 
 
@@ -116,7 +125,7 @@ def run_limited(cmd, cwd, env, seconds: float | None, memory_mb: int | None) -> 
     """Run ``cmd`` in its own process group with the limits: ('ok' | 'timeout', exit status, output tail, seconds)."""
     t0 = time.monotonic()
     p = subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                         start_new_session=True, preexec_fn=_limits(memory_mb) if memory_mb else None)
+                         start_new_session=True, preexec_fn=_limits(memory_mb))
     try:
         out, _ = p.communicate(timeout=seconds)
         status = "ok"
