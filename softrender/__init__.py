@@ -40,6 +40,13 @@ os.environ["NUMBA_CACHE_DIR"] = kernel_cache_dir()
 if "numba.core.config" in sys.modules:
     sys.modules["numba.core.config"].CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]
 
+# The kernels' threads wait for work by sleeping, not spinning (libgomp reads this when numba first loads its
+# OpenMP layer). With spinning (libgomp's default), a thread that finished its share burns the core that the
+# other thread, the viewer's interface or llvmpipe needs: on this 2-core machine with any other work running, a
+# parallel loop over 24 points took 12 ms (median of 200) instead of 0.013 ms, and a frame of
+# scenes/default.toml 100-108 ms instead of 70-80 ms. A user's own setting wins.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
 from softrender.errors import SceneError  # noqa: E402
 from softrender.scene.model import Camera, Light, Object, RenderState, Scene, Tolerance  # noqa: E402
 from softrender.scene.toml_io import dumps_scene, save_scene  # noqa: E402
