@@ -209,6 +209,18 @@ class GLRenderer:
         data = fbo.read(components=1, attachment=-1, dtype="f4", alignment=1)
         return np.frombuffer(data, np.float32).reshape(height, width)[::-1].astype(np.float64)
 
+    def read_depth24(self, scene, fbo=None) -> np.ndarray:
+        """The depth buffer of the last frame drawn into ``fbo`` (default: the renderer's own) as the stored 24-bit
+        unorm integers, (H, W) uint32, row 0 at the top.
+
+        Read as ``GL_UNSIGNED_INT``, which carries the 24 bits in its top bits (reading it as float would round
+        the values to float32 on the way, ``read_depth``, and lose the last bit near 1).
+        """
+        width, height = scene.render.size
+        fbo = fbo or self.framebuffer(width, height)
+        data = fbo.read(components=1, attachment=-1, dtype="u4", alignment=1)
+        return (np.frombuffer(data, np.uint32).reshape(height, width)[::-1] >> 8).astype(np.uint32)
+
 
 def set_uniforms(prog, uniforms: dict) -> None:
     """Write every uniform the program uses; matrices go column-major, as GLSL reads them.

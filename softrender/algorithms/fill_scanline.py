@@ -108,7 +108,7 @@ def _spans(X, Y, t, row_lo, row_hi, width, out_y, out_x0, out_x1):
 
 
 @nb.njit(parallel=True, cache=True, nogil=True)
-def _scanline_kernel(X, Y, Z, area2, band_rows, band_start, band_tris, bound, write, fill,
+def _scanline_kernel(X, Y, P, area2, band_rows, band_start, band_tris, bound, write, fill,
                      offsets, counts, out_pixel, out_tri, out_b1, out_b2, out_depth,
                      vis_tri, vis_depth, vis_b1, vis_b2):
     """Every band's triangles in submission order, span by span.
@@ -129,7 +129,7 @@ def _scanline_kernel(X, Y, Z, area2, band_rows, band_start, band_tris, bound, wr
         n = 0
         for j in range(band_start[band], band_start[band + 1]):
             t = band_tris[j]
-            e = _setup(X, Y, Z, area2, t, True, True)
+            e = _setup(X, Y, P, area2, t, True, True)
             for s in range(_spans(X, Y, t, row_lo, row_hi, width, span_y, span_x0, span_x1)):
                 y = span_y[s]
                 py = y * FIXED_ONE + FIXED_ONE // 2
@@ -137,7 +137,7 @@ def _scanline_kernel(X, Y, Z, area2, band_rows, band_start, band_tris, bound, wr
                 r1 = e[4] * (FIXED_ONE // 2) + e[5] * py + e[6]
                 r2 = e[8] * (FIXED_ONE // 2) + e[9] * py + e[10]
                 for x in range(span_x0[s], span_x1[s] + 1):
-                    l1, l2, d = _sample(e, x, r1, r2)
+                    l1, l2, d = _sample(e, x, y, r1, r2)
                     if fill:
                         if d < vis_depth[y, x]:
                             vis_depth[y, x] = d
@@ -182,7 +182,7 @@ def fill(tris, vis, band_rows: int = BAND_ROWS) -> None:
     height, width = vis.tri.shape
     start, band_tris = _bands(tris, width, height, band_rows)
     n_bands = len(start) - 1
-    compiled(lambda: _scanline_kernel(tris.x, tris.y, tris.z, tris.area2, band_rows, start, band_tris, vis.depth,
+    compiled(lambda: _scanline_kernel(tris.x, tris.y, tris.zplane, tris.area2, band_rows, start, band_tris, vis.depth,
                                       False, True, np.zeros(n_bands, np.int64), np.zeros(n_bands, np.int64),
                                       _E64, _E32, _EF, _EF, _EU, vis.tri, vis.depth, vis.b1, vis.b2), _probe)
 
@@ -195,7 +195,7 @@ def stream(tris, bound, cap, band_rows: int = BAND_ROWS) -> FragmentStream:
     if len(tris) == 0:
         return FragmentStream(_E64, _E32, _EF, _EF, _EU, np.zeros(n_bands + 1, np.int64))
     start, band_tris = _bands(tris, width, height, band_rows)
-    args = (tris.x, tris.y, tris.z, tris.area2, band_rows, start, band_tris, bound)
+    args = (tris.x, tris.y, tris.zplane, tris.area2, band_rows, start, band_tris, bound)
     vis = (_E2I, _E2U, _E2F, _E2F)
     compiled(lambda: _scanline_kernel(*args, False, False, np.zeros(n_bands, np.int64), counts, _E64, _E32, _EF, _EF,
                                       _EU, *vis), _probe)

@@ -135,7 +135,7 @@ def batch(draws: list[Draw], order) -> Batch:
                              cat(lambda d: d.screen.inv_w), cat(lambda d: d.screen.prim),
                              cat(lambda d: d.screen.area2),
                              cat(lambda d: d.screen.window) if all(d.screen.window is not None for d in parts)
-                             else None)
+                             else None, cat(lambda d: d.screen.zplane))
     return Batch(screen, np.concatenate([np.full(len(draws[i].screen), i, np.int64) for i in order]),
                  cat(lambda d: d.triangles.weights[d.screen.prim]), cat(lambda d: d.triangles.source[d.screen.prim]),
                  cat(lambda d: d.triangles.edges[d.screen.prim]))

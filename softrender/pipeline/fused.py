@@ -218,7 +218,7 @@ def _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source,
 
 
 @nb.njit(parallel=True, cache=True, nogil=True)
-def _fused_kernel(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
+def _fused_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
                   rasterize, vis_tri, vis_depth, vis_b1, vis_b2, inv_w, weights, source, tri_draw, kind, tri_base,
                   indices, varyings, params, ambient, eye, lights, light_start, color, clear, clear_rgba):
     height = vis_tri.shape[0]
@@ -231,7 +231,7 @@ def _fused_kernel(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_tr
                 if clear:
                     vis_depth[y, :] = DEPTH_MAX
                     color[y, :] = clear_rgba
-            _fill_band(X, Y, Z, area2, x0, x1, y0, y1, row_lo, row_hi, band_tris[band_start[band]:band_start[band + 1]],
+            _fill_band(X, Y, P, area2, x0, x1, y0, y1, row_lo, row_hi, band_tris[band_start[band]:band_start[band + 1]],
                        tie_left_pos, tie_horiz_pos, vis_tri, vis_depth, vis_b1, vis_b2)
         _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source, tri_draw, kind, tri_base, indices,
                     varyings, params, ambient, eye, lights, light_start, color)
@@ -286,7 +286,7 @@ def run(b, vis, table: DrawTable, color: np.ndarray, rasterize: bool, clear=None
 def _arguments(b, vis, table, color, rasterize, x0, x1, y0, y1, start, band_tris):
     s = b.screen
     height, width = vis.tri.shape
-    return (s.x if rasterize else _EMPTY_XY, s.y if rasterize else _EMPTY_XY, s.z, s.area2, x0, x1, y0, y1,
+    return (s.x if rasterize else _EMPTY_XY, s.y if rasterize else _EMPTY_XY, s.zplane, s.area2, x0, x1, y0, y1,
             BAND_ROWS, start, band_tris, TIE_LEFT_A_POSITIVE, TIE_HORIZONTAL_B_POSITIVE, rasterize,
             vis.tri, vis.depth, vis.b1, vis.b2, s.inv_w, b.weights, b.source, b.draw, table.kind,
             table.tri_base, table.indices, table.varyings, table.params, table.ambient, table.eye,

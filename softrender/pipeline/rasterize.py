@@ -20,8 +20,10 @@ window coordinates with y up, an edge owns its pixels when ``A > 0`` (a left
 edge) or ``A == 0 and B > 0`` (a horizontal edge at the bottom of the
 triangle).
 
-Depth is interpolated linearly in window space from the barycentrics,
-converted to a 24-bit unorm and tested ``LESS``; a fragment that passes writes
+Depth is the triangle's depth plane (``ScreenTriangles.zplane``, set up in
+float32 from the unsnapped window positions as llvmpipe does, ``planes``)
+at the pixel, converted to a 24-bit unorm as llvmpipe converts it and
+tested ``LESS``; a fragment that passes writes
 its depth, its triangle and its barycentrics: the visibility buffer. Colours
 are shaded afterwards for the surviving fragments only (``fragment``), which
 gives the very image forward shading would, since shading has no side effects.
@@ -45,6 +47,8 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
+from softrender.pipeline import planes
+from softrender.pipeline.planes import depth_of
 from softrender.pipeline.viewport import FIXED_ONE, SUBPIXEL_BITS, ScreenTriangles
 
 DEPTH_BITS = 24
@@ -129,14 +133,17 @@ def _span(A, r, lo, hi):
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
-def _setup(X, Y, Z, area2, t, tie_left_pos, tie_horiz_pos):
-    """Triangle setup: the three edge functions (edge i opposite vertex i), |area2| and the depth plane."""
+def _setup(X, Y, P, area2, t, tie_left_pos, tie_horiz_pos):
+    """Triangle setup: the three edge functions (edge i opposite vertex i), |area2| and the depth plane.
+
+    ``P`` (k, 3) float32: the triangles' depth planes (``ScreenTriangles.zplane``).
+    """
     s = 1 if area2[t] > 0 else -1
     A0, B0, C0, t0 = _edge(X[t, 1], Y[t, 1], X[t, 2], Y[t, 2], s, tie_left_pos, tie_horiz_pos)
     A1, B1, C1, t1 = _edge(X[t, 2], Y[t, 2], X[t, 0], Y[t, 0], s, tie_left_pos, tie_horiz_pos)
     A2, B2, C2, t2 = _edge(X[t, 0], Y[t, 0], X[t, 1], Y[t, 1], s, tie_left_pos, tie_horiz_pos)
     return (A0, B0, C0, t0, A1, B1, C1, t1, A2, B2, C2, t2,
-            float(area2[t] * s), Z[t, 0], Z[t, 1] - Z[t, 0], Z[t, 2] - Z[t, 0])
+            float(area2[t] * s), P[t, 0], P[t, 1], P[t, 2])
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
@@ -157,25 +164,25 @@ def _row(e, y, xlo, xhi):
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
-def _sample(e, x, r1, r2):
-    """Barycentrics of vertices 1 and 2 and the 24-bit depth at pixel x of a row."""
+def _sample(e, x, y, r1, r2):
+    """Barycentrics of vertices 1 and 2 and the 24-bit depth at pixel (x, y) (r1, r2: the row's, ``_row``)."""
     area = e[12]
     l1 = (e[4] * (x * FIXED_ONE) + r1) / area
     l2 = (e[8] * (x * FIXED_ONE) + r2) / area
-    return l1, l2, _depth24(e[13] + l1 * e[14] + l2 * e[15])
+    return l1, l2, depth_of(e[13], e[14], e[15], x, y)
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
-def _fill_band(X, Y, Z, area2, x0, x1, y0, y1, row_lo, row_hi, tris, tie_left_pos, tie_horiz_pos,
+def _fill_band(X, Y, P, area2, x0, x1, y0, y1, row_lo, row_hi, tris, tie_left_pos, tie_horiz_pos,
                vis_tri, vis_depth, vis_b1, vis_b2):
     """Rasterize ``tris`` (one band's triangles, in submission order) into rows ``row_lo..row_hi`` of ``vis``."""
     ### BEGIN SOLUTION (fill=barycentric)
     for t in tris:
-        e = _setup(X, Y, Z, area2, t, tie_left_pos, tie_horiz_pos)
+        e = _setup(X, Y, P, area2, t, tie_left_pos, tie_horiz_pos)
         for y in range(max(y0[t], row_lo), min(y1[t], row_hi) + 1):
             r1, r2, xa, xb = _row(e, y, x0[t], x1[t])
             for x in range(xa, xb + 1):
-                l1, l2, d = _sample(e, x, r1, r2)
+                l1, l2, d = _sample(e, x, y, r1, r2)
                 if d < vis_depth[y, x]:
                     vis_depth[y, x] = d
                     vis_tri[y, x] = t
@@ -185,18 +192,18 @@ def _fill_band(X, Y, Z, area2, x0, x1, y0, y1, row_lo, row_hi, tris, tie_left_po
 
 
 @nb.njit(parallel=True, cache=True, nogil=True)
-def _fill_kernel(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
+def _fill_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
                  vis_tri, vis_depth, vis_b1, vis_b2):
     height = vis_tri.shape[0]
     for band in nb.prange(band_start.shape[0] - 1):
         row_lo = band * band_rows
-        _fill_band(X, Y, Z, area2, x0, x1, y0, y1, row_lo, min(height, row_lo + band_rows) - 1,
+        _fill_band(X, Y, P, area2, x0, x1, y0, y1, row_lo, min(height, row_lo + band_rows) - 1,
                    band_tris[band_start[band]:band_start[band + 1]], tie_left_pos, tie_horiz_pos,
                    vis_tri, vis_depth, vis_b1, vis_b2)
 
 
 @nb.njit(parallel=True, cache=True, nogil=True)
-def _stream_kernel(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
+def _stream_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
                    bound, write, offsets, counts, out_pixel, out_tri, out_b1, out_b2, out_depth):
     """Every fragment (no depth test, except against ``bound``: fragments at or behind it cannot pass LESS).
 
@@ -213,11 +220,11 @@ def _stream_kernel(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_t
         n = 0
         for j in range(band_start[band], band_start[band + 1]):
             t = band_tris[j]
-            e = _setup(X, Y, Z, area2, t, tie_left_pos, tie_horiz_pos)
+            e = _setup(X, Y, P, area2, t, tie_left_pos, tie_horiz_pos)
             for y in range(max(y0[t], row_lo), min(y1[t], row_hi) + 1):
                 r1, r2, xa, xb = _row(e, y, x0[t], x1[t])
                 for x in range(xa, xb + 1):
-                    l1, l2, d = _sample(e, x, r1, r2)
+                    l1, l2, d = _sample(e, x, y, r1, r2)
                     if d >= bound[y, x]:
                         continue
                     if write:
@@ -233,7 +240,7 @@ def _stream_kernel(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_t
 
 
 @nb.njit(parallel=True, cache=True, nogil=True)
-def _span_counts(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
+def _span_counts(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
                  height, counts):
     """Each band's covered pixels before any depth test (row spans only): an upper bound of its fragments."""
     for band in nb.prange(band_start.shape[0] - 1):
@@ -242,7 +249,7 @@ def _span_counts(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_tri
         n = 0
         for j in range(band_start[band], band_start[band + 1]):
             t = band_tris[j]
-            e = _setup(X, Y, Z, area2, t, tie_left_pos, tie_horiz_pos)
+            e = _setup(X, Y, P, area2, t, tie_left_pos, tie_horiz_pos)
             for y in range(max(y0[t], row_lo), min(y1[t], row_hi) + 1):
                 _, _, xa, xb = _row(e, y, x0[t], x1[t])
                 n += max(xb - xa + 1, 0)
@@ -315,7 +322,7 @@ def rasterize_fill(tris: ScreenTriangles, vis: VisibilityBuffer, band_rows: int 
     height, width = vis.tri.shape
     x0, x1, y0, y1 = pixel_bounds(tris, width, height)
     start, band_tris = bin_by_band(y0, y1, (x0 > x1) | (y0 > y1), band_rows, height)
-    _fill_kernel(tris.x, tris.y, tris.z, tris.area2, x0, x1, y0, y1, band_rows, start, band_tris,
+    _fill_kernel(tris.x, tris.y, tris.zplane, tris.area2, x0, x1, y0, y1, band_rows, start, band_tris,
                  tie_left_pos, tie_horiz_pos, vis.tri, vis.depth, vis.b1, vis.b2)
 
 
@@ -371,7 +378,7 @@ def fragment_stream(tris: ScreenTriangles, bound: np.ndarray, cap: int, band_row
         return FragmentStream(empty_i64, empty_i32, empty_f32, empty_f32, empty_u32, np.zeros(n_bands + 1, np.int64))
     x0, x1, y0, y1 = pixel_bounds(tris, width, height)
     start, band_tris = bin_by_band(y0, y1, (x0 > x1) | (y0 > y1), band_rows, height)
-    args = (tris.x, tris.y, tris.z, tris.area2, x0, x1, y0, y1, band_rows, start, band_tris,
+    args = (tris.x, tris.y, tris.zplane, tris.area2, x0, x1, y0, y1, band_rows, start, band_tris,
             TIE_LEFT_A_POSITIVE, TIE_HORIZONTAL_B_POSITIVE)
     # One rasterizing pass: room for every covered pixel of each band (row spans are cheap to count), then the
     # bands' fragments that pass ``bound`` are packed together if the depth test dropped any.
@@ -444,8 +451,7 @@ def rasterize_reference(tris: ScreenTriangles, width: int, height: int,
                 if not inside:
                     continue
                 l1, l2 = e[1] / area, e[2] / area
-                z = tris.z[t, 0] + l1 * (tris.z[t, 1] - tris.z[t, 0]) + l2 * (tris.z[t, 2] - tris.z[t, 0])
-                d = to_depth24(z)
+                d = int(planes.depth24(planes.evaluate(tris.zplane[t:t + 1], [x], [y]))[0])
                 if d < vis.depth[y, x]:
                     vis.depth[y, x], vis.tri[y, x], vis.b1[y, x], vis.b2[y, x] = d, t, l1, l2
     return vis

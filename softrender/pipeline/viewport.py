@@ -6,6 +6,11 @@ the bottom row), ``z = (ndc.z + 1) / 2`` (depth range [0, 1]).
 Positions are then snapped to 1/256 of a pixel (8 sub-pixel bits, round to
 nearest, like Mesa llvmpipe), and everything after this stage computes coverage
 with exact integer arithmetic on the snapped positions.
+
+Depth is not interpolated from the snapped positions: each triangle carries
+the plane equation llvmpipe sets its depth up with, in float32 from the
+unsnapped window positions (``planes``), so that the depth buffer equals
+OpenGL's bit for bit.
 """
 
 from __future__ import annotations
@@ -14,6 +19,8 @@ from dataclasses import dataclass
 
 import numba as nb
 import numpy as np
+
+from softrender.pipeline.planes import depth_planes, plane_coefficients, setup_order
 
 SUBPIXEL_BITS = 8
 FIXED_ONE = 1 << SUBPIXEL_BITS
@@ -38,6 +45,10 @@ class ScreenTriangles:
     window : (k, 3, 2) float32 or None
         The unsnapped window x, y in pixels, computed in single precision as OpenGL does: line
         rasterizers that follow OpenGL set up from these (None: use the snapped ones).
+    zplane : (k, 3) float32
+        The depth plane ``(z_0, dz/dx, dz/dy)`` as llvmpipe sets it up (``planes.depth_planes``):
+        the depth at pixel ``(x, y)`` is ``planes.depth_at(zplane, t, x, y)``. When not given, it
+        is set up from the snapped positions and ``z``.
     """
 
     x: np.ndarray
@@ -47,6 +58,14 @@ class ScreenTriangles:
     prim: np.ndarray
     area2: np.ndarray
     window: np.ndarray | None = None
+    zplane: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.zplane is None:
+            order = setup_order(self.area2)
+            pick = lambda v: np.take_along_axis(np.asarray(v), order, axis=1).astype(np.float32)
+            object.__setattr__(self, "zplane", plane_coefficients(pick(self.x / FIXED_ONE), pick(self.y / FIXED_ONE),
+                                                                  pick(self.z)))
 
     def __len__(self) -> int:
         return len(self.prim)
@@ -56,7 +75,8 @@ class ScreenTriangles:
         if keep.dtype == np.bool_ and keep.all():
             return self
         return ScreenTriangles(self.x[keep], self.y[keep], self.z[keep], self.inv_w[keep],
-                               self.prim[keep], self.area2[keep], None if self.window is None else self.window[keep])
+                               self.prim[keep], self.area2[keep], None if self.window is None else self.window[keep],
+                               self.zplane[keep])
 
 
 def signed_area2(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -65,13 +85,21 @@ def signed_area2(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def to_window(clip: np.ndarray, width: int, height: int) -> ScreenTriangles:
-    """Divide and map ``(k, 3, 4)`` clip-space triangles (already clipped, so w > 0) to the window."""
+    """Divide and map ``(k, 3, 4)`` clip-space triangles (already clipped, so w > 0) to the window.
+
+    Each triangle's depth plane is set up from its clip positions rounded to
+    float32 (``planes.depth_planes``): for a triangle that needed no clipping
+    these are the vertex shader's, as in OpenGL; a piece made by clipping has
+    this clipper's vertices, which can differ from llvmpipe's in the last bit.
+    """
     k = len(clip)
     x, y = np.empty((k, 3), np.int64), np.empty((k, 3), np.int64)
     z, inv_w = np.empty((k, 3)), np.empty((k, 3))
     window = np.empty((k, 3, 2), np.float32)
     _to_window(np.asarray(clip, np.float64), width, height, x, y, z, inv_w, window)
-    return ScreenTriangles(x, y, z, inv_w, np.arange(k, dtype=np.int64), signed_area2(x, y), window)
+    area2 = signed_area2(x, y)
+    zplane = depth_planes(np.asarray(clip, np.float32), area2, width, height)
+    return ScreenTriangles(x, y, z, inv_w, np.arange(k, dtype=np.int64), area2, window, zplane)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")

@@ -320,17 +320,38 @@ def normalize(v: np.ndarray) -> np.ndarray:
     return _normalize(v)
 
 
+def transform_points(m: np.ndarray, xyz: np.ndarray, w) -> np.ndarray:
+    """``m @ (x, y, z, w)`` for points ``xyz`` (n, 3), (n, 4) float32, as the GLSL twins compute it on llvmpipe.
+
+    GLSL's ``mat4 * vec4`` is the sum of the columns weighted by the components,
+    ``((m0 x + m1 y) + m2 z) + m3 w``, each product and sum rounded to float32
+    (no fused multiply-add: checked against OpenGL's ``gl_Position`` through
+    transform feedback). Doing the same here makes the clip coordinates, and
+    everything set up from them, equal to OpenGL's bit for bit. ``w`` is a
+    scalar 1 (``vec4(p, 1.0)``, whose last product the compiler drops) or (n,).
+    """
+    m = np.asarray(m, np.float32)
+    x, y, z = xyz[:, 0:1], xyz[:, 1:2], xyz[:, 2:3]
+    out = m[:, 0] * x + m[:, 1] * y
+    out += m[:, 2] * z
+    if np.ndim(w) == 0 and w == 1.0:
+        out += m[:, 3]
+    else:
+        out += m[:, 3] * np.asarray(w, np.float32)[:, None]
+    return out
+
+
 def _vertex_common(u: dict, mesh):
     """World positions, unit world normals, unlit colour (base times vertex colour), clip positions."""
-    model = u["model"].astype(np.float64)
-    pos = mesh.positions.astype(np.float64)
-    world = pos @ model[:3, :3].T + model[:3, 3]
-    clip = world @ u["view_proj"][:, :3].T.astype(np.float64) + u["view_proj"][:, 3].astype(np.float64)
+    pos = np.asarray(mesh.positions, np.float32)
+    world4 = transform_points(u["model"], pos, np.float32(1.0))
+    world = world4[:, :3]
+    clip = transform_points(u["view_proj"], world, world4[:, 3])
     normals = _normalize((mesh.normals @ u["normal_matrix"].T).astype(np.float32))
     color = np.broadcast_to(u["base_color"], (len(pos), 3))
     if mesh.colors is not None:
         color = color * mesh.colors
-    return world.astype(np.float32), normals, color.astype(np.float32), clip.astype(np.float32)
+    return np.ascontiguousarray(world), normals, color.astype(np.float32), clip
 
 
 class ColorShader(Shader):
