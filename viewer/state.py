@@ -24,6 +24,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import os
+import stat
 import time
 from collections import deque
 from dataclasses import dataclass, replace
@@ -299,13 +300,20 @@ class Session:
     # -- files -------------------------------------------------------------
 
     def _file_stamp(self):
+        """What is watched: the file the path resolves to (symlinks followed) and its kind, time and size.
+
+        A symlink pointed elsewhere is a change even when the new target has the old one's time and size;
+        the reload then reads through the scene reader, which takes regular files only (a FIFO or a device
+        behind the link is an error on the status line, never a read that blocks).
+        """
         if not self.path:
             return None
         try:
-            st = os.stat(self.path)
-        except OSError:
+            st = os.stat(self.path)  # follows the symlinks
+            resolved = os.path.realpath(self.path)
+        except (OSError, ValueError):
             return None
-        return (st.st_mtime_ns, st.st_size)
+        return (resolved, st.st_dev, st.st_ino, stat.S_IFMT(st.st_mode), st.st_mtime_ns, st.st_size)
 
     def open(self, path: str) -> bool:
         """Load ``path``; on failure report it and keep the current scene."""
@@ -363,14 +371,19 @@ class Session:
         return self.reload()
 
     def save(self, path: str | None = None) -> bool:
-        """Write the scene to TOML (default: its own file)."""
+        """Write the scene to its file (default: its own): Collada for a ``.dae`` path, else TOML."""
         path = str(Path(path).expanduser()) if path else self.path
         if not path:
             self.report("error", "save: no file name given")
             return False
         try:
             scene = scene_for_file(self.scene, path)  # mesh paths stay valid from the new folder
-            softrender.save_scene(scene, path)
+            if path.lower().endswith(".dae"):  # a Collada scene stays one (TOML text would not read back)
+                from softrender.scene.collada_scene import write_scene
+
+                write_scene(scene, path)
+            else:
+                softrender.save_scene(scene, path)
         except (OSError, TypeError, ValueError) as e:
             self.report("error", f"save to {path} failed: {e}")
             return False
