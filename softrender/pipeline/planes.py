@@ -126,7 +126,43 @@ def plane_coefficients(x: np.ndarray, y: np.ndarray, a: np.ndarray) -> np.ndarra
 
 
 def depth_planes(clip: np.ndarray, area2: np.ndarray, width: int, height: int) -> np.ndarray:
-    """The depth plane ``(z_0, dzdx, dzdy)`` (k, 3) float32 of triangles with clip-space vertices ``clip`` (k, 3, 4)."""
+    """The depth plane ``(z_0, dzdx, dzdy)`` (k, 3) float32 of triangles with clip-space vertices ``clip`` (k, 3, 4).
+
+    Compiled (:func:`_depth_planes`); :func:`reference_depth_planes` is the same arithmetic in numpy (tested equal).
+    """
+    out = np.empty((len(clip), 3), F32)
+    _depth_planes(np.ascontiguousarray(clip, F32), np.asarray(area2, np.int64), width, height, out)
+    return out
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _depth_planes(clip, area2, width, height, out):
+    hw, hh, hz = np.float32(width / 2), np.float32(height / 2), np.float32(0.5)
+    half = np.float32(0.5)
+    x = np.empty(3, np.float32)
+    y = np.empty(3, np.float32)
+    z = np.empty(3, np.float32)
+    for t in range(clip.shape[0]):
+        for i in range(3):
+            j = i if area2[t] <= 0 else (1, 0, 2)[i]  # setup_order
+            oow = np.float32(1.0) / clip[t, j, 3]
+            x[i] = fma32_jit(clip[t, j, 0] * oow, hw, hw)
+            y[i] = fma32_jit(clip[t, j, 1] * oow, hh, hh)
+            z[i] = fma32_jit(clip[t, j, 2] * oow, hz, hz)
+        dx01, dy01 = x[0] - x[1], y[0] - y[1]
+        dx20, dy20 = x[2] - x[0], y[2] - y[0]
+        ooa = np.float32(1.0) / (dx01 * dy20 - dy01 * dx20)
+        dy20_ooa, dy01_ooa, dx20_ooa, dx01_ooa = dy20 * ooa, dy01 * ooa, dx20 * ooa, dx01 * ooa
+        da01, da20 = z[0] - z[1], z[2] - z[0]
+        dadx = da01 * dy20_ooa - da20 * dy01_ooa
+        dady = da20 * dx01_ooa - da01 * dx20_ooa
+        out[t, 0] = z[0] - (dadx * (x[0] - half) + dady * (y[0] - half))
+        out[t, 1] = dadx
+        out[t, 2] = dady
+
+
+def reference_depth_planes(clip: np.ndarray, area2: np.ndarray, width: int, height: int) -> np.ndarray:
+    """:func:`depth_planes` in numpy, operation for operation as the module docstring states."""
     if len(clip) == 0:
         return np.zeros((0, 3), F32)
     x, y, z, _ = window_positions(clip, width, height)
