@@ -20,6 +20,16 @@ def to_unorm8(x) -> np.ndarray:
     return (np.clip(np.asarray(x, np.float32), 0.0, 1.0) * np.float32(255.0) + np.float32(0.5)).astype(np.uint8)
 
 
+def fragment_to_unorm8(x) -> np.ndarray:
+    """A fragment colour's conversion for an RGBA8 target as llvmpipe stores it: clamp to [0, 1], times 255 in
+    float32, round to nearest, ties to even (``lp_bld_conv.c``: multiply, then ``lp_build_iround``).
+
+    Not the same as :func:`to_unorm8` (the clear colour's) at ties: 0.3 of a flat colour is 76.5 times 255 in
+    float32 and is stored as 76.
+    """
+    return np.rint(np.clip(np.asarray(x, np.float32), 0.0, 1.0) * np.float32(255.0)).astype(np.uint8)
+
+
 def packed_rgba8(rgba) -> np.uint32:
     """An RGBA colour as the uint32 of its four unorm8 bytes in memory order (R first)."""
     return to_unorm8(rgba).view(np.uint32)[0]
@@ -50,7 +60,7 @@ class Framebuffer:
         self.depth.fill(DEPTH_MAX)
 
     def write(self, pixels: np.ndarray, rgba: np.ndarray) -> None:
-        """Store float RGBA (P, 4) at the flat pixel indices ``pixels``, converted with :func:`to_unorm8`."""
+        """Store float RGBA (P, 4) at the flat pixel indices ``pixels``, converted with :func:`fragment_to_unorm8`."""
         _write_unorm8(self.color.reshape(-1, 4), pixels, rgba)
 
     def image(self) -> np.ndarray:
@@ -67,4 +77,4 @@ def _write_unorm8(color, pixels, rgba):
     for p in nb.prange(pixels.shape[0]):
         for c in range(4):
             v = min(max(rgba[p, c], np.float32(0.0)), np.float32(1.0))
-            color[pixels[p], c] = np.uint8(v * np.float32(255.0) + np.float32(0.5))
+            color[pixels[p], c] = np.uint8(np.rint(v * np.float32(255.0)))

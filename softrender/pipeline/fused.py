@@ -160,9 +160,9 @@ def draw_table(draws, order) -> DrawTable | None:
 
 @nb.njit(cache=True, nogil=True, inline="always")
 def _unorm8(v):
-    """``framebuffer.to_unorm8`` of one float32 value: clamp, scale and round in float32."""
+    """``framebuffer.fragment_to_unorm8`` of one float32 value: clamp, scale in float32, round to even."""
     v = min(max(v, np.float32(0.0)), np.float32(1.0))
-    return np.uint32(np.uint8(v * np.float32(255.0) + np.float32(0.5)))
+    return np.uint32(np.uint8(np.rint(v * np.float32(255.0))))
 
 
 @nb.njit(cache=True, nogil=True, inline="always")

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from softrender.pipeline.draw import opaque_frame
-from softrender.pipeline.framebuffer import to_unorm8
+from softrender.pipeline.framebuffer import fragment_to_unorm8
 from softrender.pipeline.merge import BLEND, WRITE_DEPTH, blend_into
 from softrender.pipeline.rasterize import DEPTH_MAX
 from softrender.scene.blend import describe
@@ -76,7 +76,7 @@ def pixel_fragments(scene, x: int, y: int) -> tuple[tuple, list[FragmentStep]]:
             if flags[d] & BLEND:
                 blend_into(pixel, 0, rgba[f], codes[d], constant[d])
             else:  # an opaque draw after a transparent one: it replaces
-                pixel[0] = to_unorm8(rgba[f])
+                pixel[0] = fragment_to_unorm8(rgba[f])
             if in_order and flags[d] & WRITE_DEPTH:
                 z = int(frags.depth[f])
         steps.append(FragmentStep(draws[d].object_index, float(frags.depth[f]) / DEPTH_MAX,
