@@ -31,7 +31,7 @@ import numpy as np
 from softrender.algorithms.variants import selected
 from softrender.budget import check_frame
 from softrender.memory import keep_freed_memory
-from softrender.pipeline import fused
+from softrender.pipeline import fused, planes
 from softrender.pipeline.clip import ClippedTriangles
 from softrender.pipeline.drawlist import draw_list, drawing_order
 from softrender.pipeline.fragment import (
@@ -50,6 +50,8 @@ from softrender.scene.mesh import Mesh
 from softrender.scene.model import Scene
 from softrender.shading.shaders import Shader
 from softrender.transparency.registry import get_method, software_of
+
+_NO_PIXELS = np.zeros(0, np.int64)  # planes.interpolate: the rows are the pixels
 
 keep_freed_memory()  # frames reuse the blocks the previous frame freed (see ``memory``)
 
@@ -135,13 +137,16 @@ def batch(draws: list[Draw], order) -> Batch:
                              cat(lambda d: d.screen.inv_w), cat(lambda d: d.screen.prim),
                              cat(lambda d: d.screen.area2),
                              cat(lambda d: d.screen.window) if all(d.screen.window is not None for d in parts)
-                             else None, cat(lambda d: d.screen.zplane))
+                             else None, cat(lambda d: d.screen.zplane),
+                             cat(lambda d: d.screen.winpos) if all(d.screen.winpos is not None for d in parts)
+                             else None)
     return Batch(screen, np.concatenate([np.full(len(draws[i].screen), i, np.int64) for i in order]),
                  cat(lambda d: d.triangles.weights[d.screen.prim]), cat(lambda d: d.triangles.source[d.screen.prim]),
                  cat(lambda d: d.triangles.edges[d.screen.prim]))
 
 
-def shade(draws: list[Draw], b: Batch, index, tri, b1, b2, pixel=None, width: int = 0, coverage=None):
+def shade(draws: list[Draw], b: Batch, index, tri, b1, b2, pixel=None, width: int = 0, coverage=None,
+          lines: bool = False):
     """Run the fragment shaders over fragments ``index`` (rows of ``tri``, ``b1``, ``b2``; ``tri < 0`` is none).
 
     ``pixel`` maps rows to flat pixel indices (None: the rows are pixel
@@ -151,6 +156,12 @@ def shade(draws: list[Draw], b: Batch, index, tri, b1, b2, pixel=None, width: in
     it takes screen-space derivatives (texture level of detail) the way a GPU
     does. ``coverage`` (rows' pixel coverage, anti-aliased lines; None: full)
     multiplies the shaded alpha.
+
+    Filled triangles' varyings are interpolated as llvmpipe interpolates
+    them, from plane equations at the pixel (``planes.interpolate``), so that
+    they equal OpenGL's; lines (``lines``, whose setup in llvmpipe is its own)
+    keep the barycentric interpolation of ``fragment.interpolate`` along the
+    edge.
 
     Yields ``(rows, rgba)`` per draw: the fragments' rows and their float RGBA (n, 4).
     """
@@ -162,6 +173,21 @@ def shade(draws: list[Draw], b: Batch, index, tri, b1, b2, pixel=None, width: in
         if len(rows) == 0:
             continue
         draw = draws[d]
+        if not lines and b.screen.winpos is not None:
+            pix = _NO_PIXELS if pixel is None else pixel
+            at_pixel = lambda which, t, p, dx, dy: draw.shader.split(planes.interpolate(
+                which, t, p, width, dx, dy, b.screen.winpos, b.screen.area2, b.weights, b.source,
+                draw.mesh.indices, draw.varyings))
+            v = at_pixel(rows, tri, pix, -1, -1)
+            if getattr(draw.shader, "quad", False):
+                t, px = tri[rows], rows if pixel is None else pixel[rows]
+                local = np.arange(len(rows))
+                v["quad"] = tuple(at_pixel(local, t, px, dx, dy) for dx, dy in ((0, 0), (1, 0), (0, 1)))
+            rgba = draw.shader.fragment(draw.uniforms, v)
+            if coverage is not None:
+                rgba = np.concatenate([rgba[:, :3], rgba[:, 3:] * coverage[rows, None]], axis=1)
+            yield rows, rgba
+            continue
         at = lambda which, t, l1, l2: draw.shader.split(interp(
             which, t, l1, l2, b.screen.inv_w, b.weights, b.source, draw.mesh.indices, draw.varyings))
         v = at(rows, tri, b1, b2)
@@ -214,7 +240,8 @@ def opaque_pass(scene: Scene, draws: list[Draw], order, fb: Framebuffer, clear=N
                                                               np.iinfo(np.int64).max), vis)
         else:
             fill.fill(b.screen, vis)
-        if table is not None and not fused.run(b, vis, table, fb.color, rasterize=False):
+        if table is not None and not fused.run(b, vis, table, fb.color, rasterize=False,
+                                               at_pixels=scene.render.mode != "line"):
             table = None
     if table is not None and table.complete:
         return
@@ -222,7 +249,8 @@ def opaque_pass(scene: Scene, draws: list[Draw], order, fb: Framebuffer, clear=N
     pixels = covered_pixels(tri)
     if table is not None:  # what the kernel left: the draws without a fused fragment function
         pixels = pixels[table.kind[b.draw[tri[pixels]]] == fused.NOT_FUSED]
-    for pixels, rgba in shade(draws, b, pixels, tri, vis.b1.ravel(), vis.b2.ravel(), width=width):
+    for pixels, rgba in shade(draws, b, pixels, tri, vis.b1.ravel(), vis.b2.ravel(), width=width,
+                              lines=scene.render.mode == "line"):
         fb.write(pixels, rgba)
 
 

@@ -9,8 +9,9 @@ module does the same with one compiled kernel per frame: each thread owns a
 band of rows; it rasterizes the band's triangles into the band's part of the
 visibility buffer (``rasterize._fill_band``, the very code of the array
 path), then walks the band's pixels once more while they are in its cache:
-the perspective-correct weights (``fragment.source_weights``), the
-varyings, the shader's compiled fragment function, and the RGBA8 store.
+the varyings from their plane equations at the pixel, as llvmpipe
+interpolates them (``planes.setup_varyings``, once per run of one
+triangle), the shader's compiled fragment function, and the RGBA8 store.
 
 A built-in shader declares its compiled fragment function with the class
 attribute ``fused`` (``Shader.fused``):
@@ -32,8 +33,8 @@ pixels of draws whose declaration does not cover their uniforms; the kernel
 leaves those pixels for it.
 
 Every operation is the array path's, in the same order and precision
-(float64 weights and lighting, varyings and colours rounded to float32 where
-the array path stores them, float32 unorm conversion), so the two paths give
+(the same compiled plane helpers, float64 lighting, colours rounded to
+float32 where the array path stores them, float32 unorm conversion), so the two paths give
 the same image bit for bit (``tests/softrender/test_fused.py``). The
 environment variable ``SOFTRENDER_FUSED=0`` selects the array path, the
 readable reference.
@@ -48,6 +49,7 @@ import numba as nb
 import numpy as np
 
 from softrender.pipeline.fragment import source_weights
+from softrender.pipeline.planes import setup_varyings, varying_at, w_at
 from softrender.pipeline.rasterize import (
     BAND_ROWS,
     DEPTH_MAX,
@@ -172,13 +174,20 @@ def _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, c):
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
-def _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source, tri_draw, kind, tri_base, indices,
-                varyings, params, ambient, eye, lights, light_start, color):
-    """Shade the covered pixels of rows ``row_lo..row_hi`` whose draw is fused, writing ``color`` (H, W) uint32."""
+def _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source, winpos, area2, at_pixels, tri_draw,
+                kind, tri_base, indices, varyings, params, ambient, eye, lights, light_start, color):
+    """Shade the covered pixels of rows ``row_lo..row_hi`` whose draw is fused, writing ``color`` (H, W) uint32.
+
+    ``at_pixels``: the varyings from their planes at the pixel (``planes.interpolate``, filled triangles);
+    otherwise from the visibility buffer's barycentrics (``fragment.interpolate``, lines).
+    """
     width = vis_tri.shape[1]
-    last = -1  # the triangle whose draw, vertices and alpha are loaded (pixels come in runs of one triangle)
+    last = -1  # the triangle whose draw, vertices, planes and alpha are loaded (pixels come in runs of one triangle)
     d = k = v0 = v1 = v2 = 0
     alpha = np.float32(0.0)
+    C = np.empty((VARYINGS + 1, 3), np.float32)
+    a = np.empty(3, np.float32)
+    val = np.empty(VARYINGS, np.float32)
     for y in range(row_lo, row_hi + 1):
         for x in range(width):
             t = vis_tri[y, x]
@@ -191,27 +200,28 @@ def _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source,
                 src = tri_base[d] + source[t]
                 v0, v1, v2 = indices[src, 0], indices[src, 1], indices[src, 2]
                 alpha = np.float32(params[d, 0])
+                if at_pixels and k != NOT_FUSED:
+                    setup_varyings(C, a, winpos, area2, weights, t, v0, v1, v2, varyings,
+                                   3 if k == FRAGMENT_UNLIT else VARYINGS)
             if k == NOT_FUSED:
                 continue
-            lam0, lam1, lam2 = source_weights(np.float64(vis_b1[y, x]), np.float64(vis_b2[y, x]), inv_w, weights, t)
-            if k == FRAGMENT_UNLIT:  # the interpolated colour, as interpolate() rounds it
-                r = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 0)
-                g = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 1)
-                b = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 2)
-            else:  # FRAGMENT_LIT: world, normal, colour interpolated and rounded to float32, then lit
-                rr, gg, bb = light_one(np.int64(params[d, 3]),
-                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 0),
-                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 1),
-                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 2),
-                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 3),
-                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 4),
-                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 5),
-                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 6),
-                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 7),
-                                       _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 8),
-                                       (ambient[d, 0], ambient[d, 1], ambient[d, 2]), lights, light_start[d],
-                                       light_start[d + 1], (eye[d, 0], eye[d, 1], eye[d, 2]), params[d, 1],
-                                       params[d, 2])
+            n = 3 if k == FRAGMENT_UNLIT else VARYINGS
+            if at_pixels:
+                w = w_at(C, x, y)
+                for c in range(n):
+                    val[c] = varying_at(C, c, x, y, w)
+            else:
+                lam0, lam1, lam2 = source_weights(np.float64(vis_b1[y, x]), np.float64(vis_b2[y, x]), inv_w,
+                                                  weights, t)
+                for c in range(n):
+                    val[c] = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, c)
+            if k == FRAGMENT_UNLIT:  # the interpolated colour
+                r, g, b = val[0], val[1], val[2]
+            else:  # FRAGMENT_LIT: world, normal, colour, then lit
+                rr, gg, bb = light_one(np.int64(params[d, 3]), val[0], val[1], val[2], val[3], val[4], val[5],
+                                       val[6], val[7], val[8], (ambient[d, 0], ambient[d, 1], ambient[d, 2]), lights,
+                                       light_start[d], light_start[d + 1], (eye[d, 0], eye[d, 1], eye[d, 2]),
+                                       params[d, 1], params[d, 2])
                 r, g, b = np.float32(rr), np.float32(gg), np.float32(bb)
             # RGBA8 little-endian in one store
             color[y, x] = _unorm8(r) | (_unorm8(g) << 8) | (_unorm8(b) << 16) | (_unorm8(alpha) << 24)
@@ -219,8 +229,9 @@ def _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source,
 
 @nb.njit(parallel=True, cache=True, nogil=True)
 def _fused_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
-                  rasterize, vis_tri, vis_depth, vis_b1, vis_b2, inv_w, weights, source, tri_draw, kind, tri_base,
-                  indices, varyings, params, ambient, eye, lights, light_start, color, clear, clear_rgba):
+                  rasterize, vis_tri, vis_depth, vis_b1, vis_b2, inv_w, weights, source, winpos, at_pixels, tri_draw,
+                  kind, tri_base, indices, varyings, params, ambient, eye, lights, light_start, color, clear,
+                  clear_rgba):
     height = vis_tri.shape[0]
     for band in nb.prange((height + band_rows - 1) // band_rows):
         row_lo = band * band_rows
@@ -233,18 +244,19 @@ def _fused_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_tr
                     color[y, :] = clear_rgba
             _fill_band(X, Y, P, area2, x0, x1, y0, y1, row_lo, row_hi, band_tris[band_start[band]:band_start[band + 1]],
                        tie_left_pos, tie_horiz_pos, vis_tri, vis_depth, vis_b1, vis_b2)
-        _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source, tri_draw, kind, tri_base, indices,
-                    varyings, params, ambient, eye, lights, light_start, color)
+        _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source, winpos, area2, at_pixels,
+                    tri_draw, kind, tri_base, indices, varyings, params, ambient, eye, lights, light_start, color)
 
 
 _EMPTY = np.zeros(0, np.int64)
 _EMPTY_XY = np.zeros((0, 3), np.int64)
+_EMPTY_WINPOS = np.zeros((0, 3, 3), np.float32)
 
 
 _unavailable: list[str] = []  # why the kernel could not be compiled, once it could not
 
 
-def run(b, vis, table: DrawTable, color: np.ndarray, rasterize: bool, clear=None) -> bool:
+def run(b, vis, table: DrawTable, color: np.ndarray, rasterize: bool, clear=None, at_pixels: bool = True) -> bool:
     """Shade batch ``b``'s fused draws into ``color`` (H, W, 4) uint8; with ``rasterize``, fill ``vis`` first.
 
     ``rasterize`` True: each band's triangle ids are cleared, then the band is
@@ -252,7 +264,9 @@ def run(b, vis, table: DrawTable, color: np.ndarray, rasterize: bool, clear=None
     with ``clear`` (packed RGBA8, ``framebuffer.packed_rgba8``) the band's
     colour and depth (``vis.depth``) are cleared first too. False: ``vis`` is
     already resolved (line mode, another fill algorithm) and only the
-    shading is fused.
+    shading is fused. ``at_pixels``: the varyings come from their planes at
+    the pixel, as for filled triangles (``planes.interpolate``); False (line
+    mode): from the visibility buffer's barycentrics.
 
     Returns False, having done nothing, when the kernel cannot be compiled: in
     a course handout the helpers it shares with the array path are a TODO,
@@ -275,7 +289,7 @@ def run(b, vis, table: DrawTable, color: np.ndarray, rasterize: bool, clear=None
         x0 = x1 = y0 = y1 = band_tris = _EMPTY
         start = np.zeros((height + BAND_ROWS - 1) // BAND_ROWS + 1, np.int64)
     try:
-        _fused_kernel(*_arguments(b, vis, table, color, rasterize, x0, x1, y0, y1, start, band_tris),
+        _fused_kernel(*_arguments(b, vis, table, color, rasterize, x0, x1, y0, y1, start, band_tris, at_pixels),
                       clear is not None, np.uint32(0 if clear is None else clear))
     except TypingError as e:
         _unavailable.append(str(e).splitlines()[0])
@@ -283,11 +297,13 @@ def run(b, vis, table: DrawTable, color: np.ndarray, rasterize: bool, clear=None
     return True
 
 
-def _arguments(b, vis, table, color, rasterize, x0, x1, y0, y1, start, band_tris):
+def _arguments(b, vis, table, color, rasterize, x0, x1, y0, y1, start, band_tris, at_pixels):
     s = b.screen
     height, width = vis.tri.shape
     return (s.x if rasterize else _EMPTY_XY, s.y if rasterize else _EMPTY_XY, s.zplane, s.area2, x0, x1, y0, y1,
             BAND_ROWS, start, band_tris, TIE_LEFT_A_POSITIVE, TIE_HORIZONTAL_B_POSITIVE, rasterize,
-            vis.tri, vis.depth, vis.b1, vis.b2, s.inv_w, b.weights, b.source, b.draw, table.kind,
+            vis.tri, vis.depth, vis.b1, vis.b2, s.inv_w, b.weights, b.source,
+            _EMPTY_WINPOS if s.winpos is None or not at_pixels else s.winpos, s.winpos is not None and at_pixels,
+            b.draw, table.kind,
             table.tri_base, table.indices, table.varyings, table.params, table.ambient, table.eye,
             table.lights, table.light_start, color.view(np.uint32).reshape(height, width))

@@ -130,35 +130,137 @@ def depth_planes(clip: np.ndarray, area2: np.ndarray, width: int, height: int) -
 
     Compiled (:func:`_depth_planes`); :func:`reference_depth_planes` is the same arithmetic in numpy (tested equal).
     """
-    out = np.empty((len(clip), 3), F32)
-    _depth_planes(np.ascontiguousarray(clip, F32), np.asarray(area2, np.int64), width, height, out)
-    return out
+    return depth_setup(clip, area2, width, height)[0]
+
+
+def depth_setup(clip: np.ndarray, area2: np.ndarray, width: int, height: int):
+    """``(zplane, winpos)``: :func:`depth_planes` and the window ``x, y, 1 / w`` (k, 3, 3) float32 of each
+    triangle's vertices in llvmpipe's setup order, from which :func:`interpolate` sets the varyings up."""
+    out, winpos = np.empty((len(clip), 3), F32), np.empty((len(clip), 3, 3), F32)
+    _depth_planes(np.ascontiguousarray(clip, F32), np.asarray(area2, np.int64), width, height, out, winpos)
+    return out, winpos
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def setup_vertex(area2, t, i):
+    """The triangle vertex that is vertex ``i`` of llvmpipe's setup (:func:`setup_order`)."""
+    return i if area2[t] <= 0 else (1, 0, 2)[i]
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def triangle_setup(winpos, t):
+    """``init_args`` of triangle ``t`` (``winpos`` (k, 3, 3) float32, setup order): the pixel-centre origin of
+    vertex 0 and the edge vectors over the doubled area, what :func:`coefficients` takes."""
+    x0, y0 = winpos[t, 0, 0], winpos[t, 0, 1]
+    dx01, dy01 = x0 - winpos[t, 1, 0], y0 - winpos[t, 1, 1]
+    dx20, dy20 = winpos[t, 2, 0] - x0, winpos[t, 2, 1] - y0
+    ooa = np.float32(1.0) / (dx01 * dy20 - dy01 * dx20)
+    return x0 - np.float32(0.5), y0 - np.float32(0.5), dy20 * ooa, dy01 * ooa, dx20 * ooa, dx01 * ooa
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def coefficients(g, a0, a1, a2):
+    """``calc_coef4``: ``(a_0, dadx, dady)`` of the values ``a0, a1, a2`` at the setup's vertices (float32)."""
+    x0c, y0c, dy20_ooa, dy01_ooa, dx20_ooa, dx01_ooa = g
+    da01, da20 = a0 - a1, a2 - a0
+    dadx = da01 * dy20_ooa - da20 * dy01_ooa
+    dady = da20 * dx01_ooa - da01 * dx20_ooa
+    return a0 - (dadx * x0c + dady * y0c), dadx, dady
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def value_at(a_0, dadx, dady, x, y):
+    """A plane at pixel (x, y): ``fma(dady, y, fma(dadx, x, a_0))`` (``interp_attrib_linear``)."""
+    return fma32_jit(dady, np.float32(y), fma32_jit(dadx, np.float32(x), a_0))
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _depth_planes(clip, area2, width, height, out):
+def _depth_planes(clip, area2, width, height, out, winpos):
     hw, hh, hz = np.float32(width / 2), np.float32(height / 2), np.float32(0.5)
-    half = np.float32(0.5)
-    x = np.empty(3, np.float32)
-    y = np.empty(3, np.float32)
     z = np.empty(3, np.float32)
     for t in range(clip.shape[0]):
         for i in range(3):
-            j = i if area2[t] <= 0 else (1, 0, 2)[i]  # setup_order
+            j = setup_vertex(area2, t, i)
             oow = np.float32(1.0) / clip[t, j, 3]
-            x[i] = fma32_jit(clip[t, j, 0] * oow, hw, hw)
-            y[i] = fma32_jit(clip[t, j, 1] * oow, hh, hh)
+            winpos[t, i, 0] = fma32_jit(clip[t, j, 0] * oow, hw, hw)
+            winpos[t, i, 1] = fma32_jit(clip[t, j, 1] * oow, hh, hh)
+            winpos[t, i, 2] = oow
             z[i] = fma32_jit(clip[t, j, 2] * oow, hz, hz)
-        dx01, dy01 = x[0] - x[1], y[0] - y[1]
-        dx20, dy20 = x[2] - x[0], y[2] - y[0]
-        ooa = np.float32(1.0) / (dx01 * dy20 - dy01 * dx20)
-        dy20_ooa, dy01_ooa, dx20_ooa, dx01_ooa = dy20 * ooa, dy01 * ooa, dx20 * ooa, dx01 * ooa
-        da01, da20 = z[0] - z[1], z[2] - z[0]
-        dadx = da01 * dy20_ooa - da20 * dy01_ooa
-        dady = da20 * dx01_ooa - da01 * dx20_ooa
-        out[t, 0] = z[0] - (dadx * (x[0] - half) + dady * (y[0] - half))
-        out[t, 1] = dadx
-        out[t, 2] = dady
+        out[t, 0], out[t, 1], out[t, 2] = coefficients(triangle_setup(winpos, t), z[0], z[1], z[2])
+
+
+@nb.njit(parallel=True, cache=True, nogil=True)
+def interpolate(rows, tri, pixel, width, dx, dy, winpos, area2, weights, source, indices, varyings):
+    """Varyings (P, c) float32 at fragments, interpolated as llvmpipe interpolates them (perspective-correct).
+
+    Fragment ``p`` is row ``r = rows[p]`` of ``tri`` (its triangle) and of
+    ``pixel`` (its flat pixel index ``y * width + x``; an empty ``pixel``: the
+    row is the pixel). With ``dx >= 0`` the varyings are taken at pixel
+    ``(x0 + dx, y0 + dy)`` of the fragment's 2 x 2 quad instead (``x0, y0``
+    even), the planes extended beyond the triangle as a GPU's helper pixels
+    see them. ``winpos``, ``area2``: the ``ScreenTriangles``' ; ``weights``,
+    ``source``: each triangle's clip weights on its source triangle (k, 3, 3)
+    and the source (k,); ``indices`` (m, 3) and ``varyings`` (n, c) the mesh's.
+
+    Per triangle (``lp_state_setup.c``): each vertex's varying is multiplied
+    by its ``1 / w`` and set up as a plane, as is ``1 / w`` itself; per
+    fragment (``lp_bld_interp.c``): ``w = 1 / (1/w plane at the pixel)`` and
+    each varying is its plane at the pixel times ``w``, all in float32.
+    Fragments come in runs of one triangle (a fragment stream) or change
+    triangle often (a visibility buffer); the planes are set up once per run.
+    """
+    P = rows.shape[0]
+    c = varyings.shape[1]
+    out = np.empty((P, c), np.float32)
+    chunk = 4096
+    for ch in nb.prange((P + chunk - 1) // chunk):
+        C = np.empty((c + 1, 3), np.float32)  # the 1/w plane, then each varying's
+        a = np.empty(3, np.float32)
+        last = -1
+        for p in range(ch * chunk, min(P, (ch + 1) * chunk)):
+            r = rows[p]
+            t = tri[r]
+            if t != last:
+                last = t
+                src = source[t]
+                setup_varyings(C, a, winpos, area2, weights, t, indices[src, 0], indices[src, 1], indices[src, 2],
+                               varyings, c)
+            q = pixel[r] if pixel.shape[0] > 0 else r
+            x, y = q % width, q // width
+            if dx >= 0:
+                x, y = x - (x & 1) + dx, y - (y & 1) + dy
+            w = w_at(C, x, y)
+            for k in range(c):
+                out[p, k] = varying_at(C, k, x, y, w)
+    return out
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def setup_varyings(C, a, winpos, area2, weights, t, v0, v1, v2, varyings, c):
+    """Set triangle ``t``'s planes up into ``C`` (c + 1, 3): its ``1 / w``, then varyings ``0..c-1`` of the
+    source vertices ``v0, v1, v2`` (``a``: (3,) float32 scratch)."""
+    g = triangle_setup(winpos, t)
+    C[0, 0], C[0, 1], C[0, 2] = coefficients(g, winpos[t, 0, 2], winpos[t, 1, 2], winpos[t, 2, 2])
+    for k in range(c):
+        for i in range(3):
+            j = setup_vertex(area2, t, i)
+            # the vertex's varying (its source vertex's own when it was not clipped), times its 1 / w
+            val = np.float32(weights[t, j, 0] * varyings[v0, k] + weights[t, j, 1] * varyings[v1, k]
+                             + weights[t, j, 2] * varyings[v2, k])
+            a[i] = val * winpos[t, i, 2]
+        C[k + 1, 0], C[k + 1, 1], C[k + 1, 2] = coefficients(g, a[0], a[1], a[2])
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def w_at(C, x, y):
+    """The fragment's ``w``: one over the ``1 / w`` plane at pixel (x, y) (``lp_build_rcp``, a division)."""
+    return np.float32(1.0) / value_at(C[0, 0], C[0, 1], C[0, 2], x, y)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def varying_at(C, k, x, y, w):
+    """Varying ``k`` at pixel (x, y): its plane there times ``w`` (perspective-correct)."""
+    return value_at(C[k + 1, 0], C[k + 1, 1], C[k + 1, 2], x, y) * w
 
 
 def reference_depth_planes(clip: np.ndarray, area2: np.ndarray, width: int, height: int) -> np.ndarray:

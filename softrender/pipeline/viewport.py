@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from softrender.pipeline.planes import depth_planes, plane_coefficients, setup_order
+from softrender.pipeline.planes import depth_setup, plane_coefficients, setup_order
 
 SUBPIXEL_BITS = 8
 FIXED_ONE = 1 << SUBPIXEL_BITS
@@ -49,6 +49,9 @@ class ScreenTriangles:
         The depth plane ``(z_0, dz/dx, dz/dy)`` as llvmpipe sets it up (``planes.depth_planes``):
         the depth at pixel ``(x, y)`` is ``planes.depth_at(zplane, t, x, y)``. When not given, it
         is set up from the snapped positions and ``z``.
+    winpos : (k, 3, 3) float32 or None
+        Window ``x, y`` and ``1 / w`` of the vertices as llvmpipe computes them, in its setup order
+        (``planes.setup_order``): what the varyings' planes are set up from (``planes.interpolate``).
     """
 
     x: np.ndarray
@@ -59,6 +62,7 @@ class ScreenTriangles:
     area2: np.ndarray
     window: np.ndarray | None = None
     zplane: np.ndarray | None = None
+    winpos: np.ndarray | None = None
 
     def __post_init__(self):
         if self.zplane is None:
@@ -76,7 +80,7 @@ class ScreenTriangles:
             return self
         return ScreenTriangles(self.x[keep], self.y[keep], self.z[keep], self.inv_w[keep],
                                self.prim[keep], self.area2[keep], None if self.window is None else self.window[keep],
-                               self.zplane[keep])
+                               self.zplane[keep], None if self.winpos is None else self.winpos[keep])
 
 
 def signed_area2(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -98,8 +102,8 @@ def to_window(clip: np.ndarray, width: int, height: int) -> ScreenTriangles:
     window = np.empty((k, 3, 2), np.float32)
     _to_window(np.asarray(clip, np.float64), width, height, x, y, z, inv_w, window)
     area2 = signed_area2(x, y)
-    zplane = depth_planes(np.asarray(clip, np.float32), area2, width, height)
-    return ScreenTriangles(x, y, z, inv_w, np.arange(k, dtype=np.int64), area2, window, zplane)
+    zplane, winpos = depth_setup(np.asarray(clip, np.float32), area2, width, height)
+    return ScreenTriangles(x, y, z, inv_w, np.arange(k, dtype=np.int64), area2, window, zplane, winpos)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")

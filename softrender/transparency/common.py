@@ -61,7 +61,7 @@ def transparent_fragments(scene, draws, order, fb, bound=None, cap=None, budgete
                          f"the A-buffer's cap of {cap}", scene.path, "render.transparency") from None
     rgba = None
     for rows, colors in shade(draws, b, None, frags.tri, frags.b1, frags.b2, frags.pixel, fb.depth.shape[1],
-                              coverage=frags.coverage):
+                              coverage=frags.coverage, lines=scene.render.mode == "line"):
         if len(rows) == len(frags):  # one draw has them all, in order
             rgba = np.ascontiguousarray(colors, np.float32)
         else:
