@@ -1,9 +1,14 @@
-"""The depth buffer, bit for bit against OpenGL (llvmpipe): every scene, and random soups with near ties.
+"""Depth and images bit for bit against OpenGL (llvmpipe): every scene, and random soups with near ties.
 
 The software path sets each triangle's depth plane up, evaluates it and
 rounds it to 24 bits as llvmpipe does (``softrender.pipeline.planes``), so
 the stored depth of every pixel must *equal* OpenGL's, read back as the
 24-bit integers it stores (``GLRenderer.read_depth24``); no tolerance.
+
+Varyings are interpolated as llvmpipe interpolates them (``planes.interpolate``),
+so unlit scenes are the same image bit for bit, and lit ones differ only
+where the lighting's own arithmetic does (float64 here, float32 and
+llvmpipe's ``pow`` there): by at most 1/255.
 
 Known exceptions, each an expected failure that must keep failing
 (``strict``) until it is fixed, so that a fix shows:
@@ -69,6 +74,30 @@ def test_depth_buffer_equals_opengl(gl, name):
     assert not differ.any(), f"{name}: {differ.sum()} of {differ.size} depth values differ from OpenGL's"
 
 
+UNLIT = ["shader_color", "shader_lambert_gouraud",
+         pytest.param("shared_edges_flat", marks=pytest.mark.xfail(strict=True, reason="clipped triangles"))]
+FILLED = sorted(p.stem for p in SCENES.glob("*.toml")
+                if not p.stem.startswith(("lines", "texture", "shader_texture", "transparency_bsp")))
+
+
+@pytest.mark.parametrize("name", UNLIT)
+def test_unlit_scenes_are_opengls_image_bit_for_bit(gl, name):
+    import softrender
+
+    scene = load_scene(SCENES / f"{name}.toml").with_size(*SIZE)
+    diff = np.abs(softrender.render(scene).astype(int) - gl.render(scene).astype(int)).max(axis=2)
+    assert (diff == 0).all(), f"{name}: {(diff > 0).sum()} pixels differ (largest {diff.max()})"
+
+
+@pytest.mark.parametrize("name", FILLED)
+def test_filled_scenes_are_within_one_step_of_opengl_on_every_pixel(gl, name):
+    import softrender
+
+    scene = load_scene(SCENES / f"{name}.toml").with_size(*SIZE)
+    diff = np.abs(softrender.render(scene).astype(int) - gl.render(scene).astype(int)).max(axis=2)
+    assert diff.max() <= 1, f"{name}: {(diff > 1).sum()} pixels differ by more than 1/255 (largest {diff.max()})"
+
+
 def soup_scene(tris: np.ndarray, colors: np.ndarray, monkeypatch) -> Scene:
     """A scene of flat-coloured triangles given in world space (n, 3, 3), seen from z = 1 down -z."""
     n = len(tris)
@@ -115,12 +144,12 @@ def soups(draw):
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(soups())
 def test_random_soups_with_near_ties_have_opengls_depth_and_image(gl, monkeypatch, soup):
-    """Depth equal to OpenGL's at every pixel; so the same triangle wins every near tie, and no pixel's colour
-    differs by more than 1/255 (the flat colours are equal to the bit where the same triangle wins)."""
+    """Depth equal to OpenGL's at every pixel, so the same triangle wins every near tie, and the image is
+    OpenGL's bit for bit (the colours interpolated as llvmpipe interpolates them)."""
     import softrender
 
     scene = soup_scene(*soup, monkeypatch)
     soft, ref = depth_pair(gl, scene)
     assert (soft == ref).all(), f"{(soft != ref).sum()} depth values differ"
     diff = np.abs(softrender.render(scene).astype(int) - gl.render(scene).astype(int))
-    assert diff.max() <= 1, f"{(diff > 1).any(axis=2).sum()} pixels differ by more than 1/255"
+    assert diff.max() == 0, f"{(diff > 0).any(axis=2).sum()} pixels differ (largest {diff.max()})"
