@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from softrender.pipeline.planes import depth_setup, plane_coefficients, setup_order
+from softrender.pipeline.planes import depth_setup, fma32_jit, plane_coefficients, setup_order
 
 SUBPIXEL_BITS = 8
 FIXED_ONE = 1 << SUBPIXEL_BITS
@@ -118,8 +118,9 @@ def _to_window(clip, width, height, x, y, z, inv_w, window):
             x[t, i] = np.int64(np.rint((clip[t, i, 0] * iw + 1.0) * hw * FIXED_ONE))
             y[t, i] = np.int64(np.rint((clip[t, i, 1] * iw + 1.0) * hh * FIXED_ONE))
             z[t, i] = min(max(clip[t, i, 2] * iw * 0.5 + 0.5, 0.0), 1.0)
-            # What OpenGL's line setup starts from: x_w = (x_c * (1 / w_c)) * (W / 2) + W / 2, in float32.
+            # What OpenGL's line setup starts from: x_w = fma(x_c * (1 / w_c), W / 2, W / 2) in float32, as
+            # llvmpipe's draw module maps positions (``planes.window_positions``).
             r32 = np.float32(1.0) / np.float32(clip[t, i, 3])
-            window[t, i, 0] = (np.float32(clip[t, i, 0]) * r32) * hw32 + hw32
-            window[t, i, 1] = (np.float32(clip[t, i, 1]) * r32) * hh32 + hh32
+            window[t, i, 0] = fma32_jit(np.float32(clip[t, i, 0]) * r32, hw32, hw32)
+            window[t, i, 1] = fma32_jit(np.float32(clip[t, i, 1]) * r32, hh32, hh32)
     ### END SOLUTION
