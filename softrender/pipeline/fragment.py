@@ -10,6 +10,12 @@ triangle's vertices, the weights on the source vertices are ``q @ W``. Every
 varying is interpolated from the source vertices with them. Interpolation is
 a compiled loop over all fragments of a draw; the shader then runs over the
 whole array of fragments at once.
+
+The render loop interpolates filled triangles' varyings from plane
+equations at the pixel instead, as OpenGL on llvmpipe does
+(``planes.interpolate``: the same values, rounded as llvmpipe rounds them);
+the barycentric interpolation here serves the lines, whose fragments carry
+their position along the edge.
 """
 
 from __future__ import annotations
