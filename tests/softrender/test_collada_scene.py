@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import softrender
 from softrender.errors import SceneError
@@ -61,12 +63,23 @@ def assert_same_scene(a, b):
     assert a == b
 
 
+@pytest.fixture(scope="module")
+def collada_schema():
+    """The Collada 1.4.1 XML schema (pycollada ships it)."""
+    from collada.schema import ColladaValidator
+
+    return ColladaValidator().COLLADA_SCHEMA_1_4_1_INSTANCE
+
+
 @pytest.mark.parametrize("path", SCENE_FILES, ids=[p.stem for p in SCENE_FILES])
-def test_every_scene_round_trips_with_the_same_image(tmp_path, path):
+def test_every_scene_round_trips_with_the_same_image(tmp_path, path, collada_schema):
+    from lxml import etree
+
     original = softrender.load_scene(path)
     out = tmp_path / "elsewhere" / f"{path.stem}.dae"  # another folder: mesh and image paths must follow
     out.parent.mkdir()
     export_scene(original, out)
+    assert collada_schema.validate(etree.parse(str(out))), collada_schema.error_log.last_error
     back = softrender.load_scene(out)
     assert back.path == str(out)
     assert_same_scene(original, back)
@@ -94,7 +107,9 @@ def write_obj(path: Path) -> None:
                     "f 1/1 2/2 5/5\nf 2/2 3/3 5/5\nf 3/3 4/4 5/5\nf 4/4 1/1 5/5\nf 1/1 4/4 3/3 2/2\n")
 
 
-def test_mesh_files_and_images_keep_pointing_at_their_files(tmp_path):
+def test_mesh_files_and_images_keep_pointing_at_their_files(tmp_path, collada_schema):
+    from lxml import etree
+
     src = tmp_path / "project"
     (src / "models").mkdir(parents=True)
     write_obj(src / "models" / "pyramid.obj")
@@ -137,6 +152,7 @@ color = 3
     out = tmp_path / "exports" / "deep" / "p.dae"
     out.parent.mkdir(parents=True)
     assert export_scene(original, out) == 1  # the invisible sphere has no geometry in the file
+    assert collada_schema.validate(etree.parse(str(out))), collada_schema.error_log.last_error  # names cleaned
     text = out.read_text()
     assert '"../../project/models/pyramid.obj"' not in text  # a typed param, not TOML text
     assert ">../../project/models/pyramid.obj</param>" in text and ">../../project/checker.png</param>" in text
@@ -527,6 +543,10 @@ BAD = {
                      "'wide' is not of type 'float'"),
     "unknown key": (lambda t: exported(t).replace('<param name="fov_y"', '<param name="fov_x" type="float">1.0</param>'
                                                                         '<param name="fov_y"'), "camera.fov_x: unknown key"),
+    "twice": (lambda t: exported(t).replace('<param name="fov_y"', '<param name="fov_y" type="float">1.0</param>'
+                                                                  '<param name="fov_y"'), "'fov_y' is given twice"),
+    "deep": (lambda t: exported(t).replace('<param name="format"', '<table name="x">' * 70 + '</table>' * 70
+                                           + '<param name="format"'), "nest more than 64 deep"),
     "newer format": (lambda t: exported(t).replace('name="format" type="int">1<', 'name="format" type="int">7<'),
                      "format 7: this softrender reads format 1"),
 }
@@ -584,8 +604,19 @@ def test_export_then_render_the_dae_gives_the_same_png(capsys, tmp_path):
 def test_compare_a_dae(tmp_path, gl_context, capsys):
     out = tmp_path / "d.dae"
     assert cli.main(["export", "default", str(out)]) == 0
-    assert cli.main(["compare", str(out), "--out", str(tmp_path / "cmp"), "--size", "160x120"]) == 0
-    assert "d.dae" in capsys.readouterr().out
+    blender = tmp_path / "blender.dae"
+    blender.write_text(blender_file("Y_UP"))
+    for path in (out, blender):  # both back ends draw them alike (within the lit scenes' tolerance)
+        assert cli.main(["compare", str(path), "--out", str(tmp_path / "cmp"), "--size", "160x90"]) == 0
+        assert f"{path.name}: PASS" in capsys.readouterr().out
+
+
+def test_view_a_bad_dae_is_one_line(capsys, tmp_path):
+    path = tmp_path / "bad.dae"
+    path.write_text("<COLLADA><unfinished")
+    rc = cli.main(["view", str(path), "--frames", "1"])
+    err = capsys.readouterr().err
+    assert rc == 2 and len(err.strip().splitlines()) == 1 and str(path) in err and "not well-formed" in err
 
 
 def test_a_scene_read_from_another_tools_file_is_not_written_over_it(tmp_path):
@@ -611,3 +642,44 @@ def test_large_documents_parse_beyond_the_xml_limits_only_without_entities():
         parse_collada(b'<!DOCTYPE COLLADA [<!ENTITY n "x">]>' + body)
     with pytest.raises(SceneError, match="too large"):
         parse_collada(body.decode().encode("utf-16"))
+
+
+@pytest.fixture(scope="module")
+def seed_files(tmp_path_factory) -> list[bytes]:
+    out = tmp_path_factory.mktemp("seeds") / "cube.dae"
+    export_scene(softrender.load_scene(ROOT / "scenes" / "cube.toml"), out)
+    return [out.read_bytes(), blender_file().encode(), blender_file("Y_UP").encode()]
+
+
+@settings(max_examples=80, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_a_damaged_dae_is_a_scene_or_one_scene_error(tmp_path, seed_files, data):
+    """Bytes changed, cut out or copied elsewhere, in softrender's files and Blender's: nothing but a SceneError."""
+    text = bytearray(data.draw(st.sampled_from(seed_files)))
+    for _ in range(data.draw(st.integers(1, 4))):
+        i = data.draw(st.integers(0, len(text) - 1))
+        how = data.draw(st.sampled_from(["replace", "cut", "copy"]))
+        if how == "replace":
+            text[i] = data.draw(st.sampled_from(b'0123456789-.e<>/ "xyzNnaIf'))
+        elif how == "cut":
+            del text[i:i + data.draw(st.integers(1, 40))]
+        else:
+            j = data.draw(st.integers(0, len(text) - 1))
+            text[i:i] = text[j:j + data.draw(st.integers(1, 60))]
+    path = tmp_path / "damaged.dae"
+    path.write_bytes(bytes(text))
+    try:
+        softrender.load_scene(path)
+    except SceneError as e:
+        assert e.file == str(path) or str(path) in e.message
+
+
+def test_a_fifo_or_a_folder_named_dae_is_one_error_not_a_hang(tmp_path):
+    import os
+
+    os.mkfifo(tmp_path / "pipe.dae")
+    (tmp_path / "folder.dae").mkdir()
+    for name, what in (("pipe.dae", "FIFO"), ("folder.dae", "not a file")):
+        with pytest.raises(SceneError, match=what) as err:
+            softrender.load_scene(tmp_path / name)
+        assert err.value.file == str(tmp_path / name)
