@@ -154,12 +154,27 @@ def load_scene(path: str | os.PathLike) -> Scene:
     """Read a scene file and resolve it: the scene, ready to render.
 
     A path ending in ``.dae`` is a Collada scene (``softrender.scene.collada_scene.read_scene``: one that
-    ``softrender export`` wrote, or another tool's, its cameras and lights mapped); anything else is TOML
-    (see ``scenes/README.md``).
+    ``softrender export`` wrote, or another tool's, its cameras and lights mapped). A model file (``.obj``,
+    ``.ply``, ``.stl``, ``.gltf``, ``.glb``: by its extension) becomes the default scene around it
+    (:func:`softrender.scene.model_scene.scene_for_mesh`). Anything else is TOML (see ``scenes/README.md``)
+    whatever its extension; one that is not TOML text and not named ``.toml`` is reported as neither a
+    scene nor a mesh file.
     """
+    from softrender.scene.model_scene import MODEL_EXTENSIONS, is_model_file, scene_for_mesh
+
     if is_collada(path):
         return resolve_scene(read_collada_scene(path))
-    return parse_scene(toml_of_file(path), str(path))
+    if is_model_file(path):
+        return resolve_scene(scene_for_mesh(path))
+    try:
+        data = toml_of_file(path)
+    except SceneError as e:
+        if os.path.splitext(str(path))[1].lower() != ".toml" and e.message.startswith(("malformed TOML",
+                                                                                       "is not UTF-8")):
+            raise SceneError(f"is neither a scene file (TOML, or Collada .dae) nor a mesh file "
+                             f"({', '.join(MODEL_EXTENSIONS)})", str(path)) from None
+        raise
+    return parse_scene(data, str(path))
 
 
 def is_collada(path: str | os.PathLike) -> bool:

@@ -29,7 +29,7 @@ from dataclasses import replace
 from softrender import load_scene, render
 from softrender_tools.warmup import specializations
 for name in ("cube", "default", "shader_lambert_gouraud", "shader_texture", "texture_normal_map",
-             "transparency_layers", "shared_edges"):
+             "transparency_layers", "shared_edges", "lines_lit"):
     scene = load_scene(f"scenes/{name}.toml").with_size(32, 24)
     for fused in ("1", "0"):
         os.environ["SOFTRENDER_FUSED"] = fused
@@ -37,7 +37,8 @@ for name in ("cube", "default", "shader_lambert_gouraud", "shader_texture", "tex
 counts = specializations()
 print(" ".join(f"{k}={counts.get(k, 0)}" for k in (
     "softrender.shading.lighting.light_points", "softrender.pipeline.fragment.interpolate",
-    "softrender.pipeline.fragment.interpolate_runs", "softrender.pipeline.fused._fused_kernel")))
+    "softrender.pipeline.fragment.interpolate_runs", "softrender.pipeline.planes.interpolate",
+    "softrender.pipeline.fused._fused_kernel")))
 """
 
 
@@ -47,5 +48,7 @@ def test_kernels_fed_arrays_of_one_layout_are_compiled_once():
     import sys
 
     done = subprocess.run([sys.executable, "-c", ONE_EACH], cwd=ROOT, capture_output=True, text=True, check=True)
-    counts = dict(item.split("=") for item in done.stdout.split())
-    assert counts == {k: "1" for k in counts}, counts
+    counts = {k: int(v) for k, v in (item.split("=") for item in done.stdout.split())}
+    assert all(n <= 1 for n in counts.values()), counts  # the array path's interpolation serves lines only
+    for k in ("light_points", "planes.interpolate", "_fused_kernel"):
+        assert next(n for name, n in counts.items() if name.endswith(k)) == 1, counts

@@ -8,6 +8,7 @@ through imgui-bundle's own C++ GLFW and OpenGL3 backends.
 :class:`App` holds the session (:class:`viewer.state.Session`, the scene), the
 view state (:class:`viewer.view.ViewState`, plain data) and one controller per
 concern (:mod:`viewer.controllers`): ``camera`` (drags, wheel, movement keys),
+``objects`` (a click picks an object, Ctrl + drags and Shift + wheel move it),
 ``renderers`` (the software worker and glref), ``shots`` (screenshots),
 ``inspector``, ``grid`` (the blend grid) and ``script`` (scripted actions, a
 table of handlers). GLFW's callbacks turn input into calls on them.
@@ -17,7 +18,8 @@ A frame::
     events (mouse and keys edit the session) -> file watch -> script step -> one camera edit for the drag
     -> scene changed? submit a snapshot to the software worker; draw it with glref into the GL framebuffer
     -> a new software frame finished? upload it; both at the same generation? compare, heat map
-    -> panels (imgui widgets edit the session and the view, and record intents) -> the intents run
+    -> panels (imgui widgets edit the session and the view, and record intents) -> the overlay (the selection's
+    outline, the axes, the lights: imgui lines over the images) -> the intents run
     -> compositor draws the layout -> (screenshot: cut out the images) -> imgui draws over it
     -> (screenshot: the window) -> swap
 
@@ -51,12 +53,15 @@ from pathlib import Path
 
 import numpy as np
 
-from . import zoom
+from softrender import SceneError
+
+from . import overlay, zoom
 from .compositor import LAYOUTS, Compositor, Rect, pane_size, place
 from .controllers import keyboard, unsaved
 from .controllers.camera import CameraController
 from .controllers.grid import GridController
 from .controllers.inspector import Inspector
+from .controllers.objects import ObjectController
 from .controllers.renderers import Renderers
 from .controllers.screenshot import SCREENSHOT_TIMEOUT, Screenshots, screenshot_paths
 from .controllers.script import ScriptRunner, run_action
@@ -73,7 +78,7 @@ NO_DISPLAY = ("softrender view: no display (DISPLAY and WAYLAND_DISPLAY are unse
               "`xvfb-run -a softrender view SCENE --frames N --screenshot OUT.png`")
 KEY_NAMES = ("W", "A", "S", "D", "Q", "E", "C", "O", "L", "R", "P", "TAB", "SPACE", "LEFT_BRACKET",
              "RIGHT_BRACKET", "F1", "F2", "F5", "F12", "ESCAPE", "1", "2", "3", "4", "5", "6", "Z", "Y", "F", "0", "EQUAL",
-             "MINUS", "KP_ADD", "KP_SUBTRACT")
+             "MINUS", "KP_ADD", "KP_SUBTRACT", "G", "DELETE")
 UI_SCALE_ENV = "SOFTRENDER_UI_SCALE"   # overrides the window's content scale (HiDPI; tests fake one with it)
 
 
@@ -104,7 +109,7 @@ def content_scale(glfw, window) -> float:
 
 
 def window_title(session) -> str:
-    name = Path(session.path).name if session.path else "built-in scene"
+    name = Path(session.path or session.origin).name if (session.path or session.origin) else "built-in scene"
     return f"softrender view - {UNSAVED_MARK if session.dirty else ''}{name}"
 
 
@@ -183,6 +188,8 @@ class App:
         self.worker = SoftWorker(on_done=glfw.post_empty_event)  # wakes the loop when a frame is done
         v = self.view
         self.camera = CameraController(session, v)
+        self.objects = ObjectController(session, v)
+        self.camera.on_click = self.objects.click   # a left click on an image picks the object there
         self.renderers = Renderers(self.ctx, session, v, self.worker, self.compositor, interactive)
         self.shots = Screenshots(session, v)
         self.inspector = Inspector(session, v, self.worker)
@@ -291,12 +298,16 @@ class App:
             return
         x, y = glfw.get_cursor_pos(window)
         r = self.view.pixel_ratio
+        if self.objects.mouse_button(names[button], action == glfw.PRESS, x * r, y * r,
+                                     ctrl=bool(mods & glfw.MOD_CONTROL)):
+            return  # a Ctrl drag moves the selected object
         self.camera.mouse_button(names[button], action == glfw.PRESS, x * r, y * r)
 
     def on_cursor_pos(self, window, x, y):
         if not self.camera.dragging or self.camera.drag[0] in ("wipe", "image"):
             self.touch()  # (a drag's motion draws when the worker takes it: see wants_frame)
         r = self.view.pixel_ratio
+        self.objects.cursor_moved(x * r, y * r)
         self.camera.cursor_moved(x * r, y * r)
 
     def on_scroll(self, window, dx, dy):
@@ -306,6 +317,8 @@ class App:
         glfw = self.glfw
         if any(glfw.get_key(window, k) == glfw.PRESS for k in (glfw.KEY_LEFT_CONTROL, glfw.KEY_RIGHT_CONTROL)):
             zoom.zoom_by(self.view, 1 if dy > 0 else -1, self.view.cursor)  # Ctrl + wheel: the images
+        elif any(glfw.get_key(window, k) == glfw.PRESS for k in (glfw.KEY_LEFT_SHIFT, glfw.KEY_RIGHT_SHIFT)):
+            self.objects.scrolled(dy)  # Shift + wheel scales the selected object
         else:
             self.camera.scrolled(dy)
 
@@ -379,9 +392,10 @@ class App:
         self.script.step()
         if not self.interactive or self.renderers.can_take_edit():
             self.camera.apply_drag()  # else the motion waits for the worker (at most one edit behind)
+            self.objects.apply_drag()
 
         self._follow_window()
-        self.renderers.update(urgent=self.shots.pending, dragging=self.camera.dragging)
+        self.renderers.update(urgent=self.shots.pending, dragging=self.camera.dragging or self.objects.dragging)
         if v.layout == "flip" and v.flip_auto and v.frame_index % max(v.flip_every, 1) == 0 and v.frame_index:
             v.flip_shows_gl = not v.flip_shows_gl
         v.placements = place(v.layout, self.view_rect(), v.rendered(s.scene).render.size, v.flip_shows_gl,
@@ -403,6 +417,10 @@ class App:
             self.report_exception("panels", e)
         finally:
             s.merging = False
+        try:  # the outline, the axes and the lights over the images (never in the compared images)
+            overlay.draw(v.edit.overlay, s, v, v.pixel_ratio)
+        except Exception as e:
+            self.report_exception("overlay", e)
         intents, v.intents = v.intents, []
         for action in intents:
             try:
@@ -475,12 +493,12 @@ class App:
         v, r = self.view, self.renderers
         if self._input_frames > 0 or self.script.busy or self.shots.pending:
             return True
-        if self.camera.motion_pending and r.can_take_edit():
+        if (self.camera.motion_pending or self.objects.motion_pending) and r.can_take_edit():
             return True
         if v.layout == "flip" and v.flip_auto:
             return True  # an animation
         if self._drawn_state() != self._drawn or self.session.generation != r.submitted \
-                or r.needs_refine(self.camera.dragging):
+                or r.needs_refine(self.camera.dragging or self.objects.dragging):
             return True
         if v.shown.gl_generation != self.session.generation and now >= r._gl_next:
             return True  # the GL redraw that the drag throttle held back
@@ -597,7 +615,8 @@ def run(scene_path: str | None, frames: int | None = None, screenshot: str | Non
     Returns
     -------
     0 on success, 1 when a requested screenshot could not be written (or the bench could not measure),
-    2 without a display.
+    2 without a display, or for a file that is not a scene (``.toml``) and does not load (a model that
+    fails, a file that is neither a scene nor a mesh: one line on stderr).
     """
     t_launch = time.perf_counter()
     if not has_display():
@@ -605,7 +624,11 @@ def run(scene_path: str | None, frames: int | None = None, screenshot: str | Non
         return 2
     if screenshot and frames is None and bench is None:
         frames = 2
-    session = Session.open_initial(scene_path)
+    try:
+        session = Session.open_initial(scene_path)
+    except SceneError as e:  # a model that does not load, a file that is neither a scene nor a mesh
+        print(f"softrender view: {e}", file=sys.stderr)
+        return 2
     if size is not None:
         session.scene = session.scene.with_size(*size)
     for m in session.messages:

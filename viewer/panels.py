@@ -32,7 +32,7 @@ from imgui_bundle import imgui
 import softrender
 from softrender.scene.model import LIGHT_KINDS
 
-from . import blending
+from . import blending, edit_panel
 from . import grid as bgrid
 from .compositor import LAYOUT_LABELS, LAYOUTS
 from .fields import probe_choices, set_path, specs, widget_range
@@ -191,7 +191,8 @@ def sidebar(session, view) -> None:
         if imgui.small_button("dismiss"):
             view.panel.dismissed = err
         imgui.separator()
-    sections = (("Scene", scene_panel, True), ("View", view_panel, True), ("Objects", objects_panel, True),
+    sections = (("Scene", scene_panel, True), ("View", view_panel, True),
+                ("Add / remove objects", edit_panel.panel, True), ("Objects", objects_panel, True),
                 ("Lights", lights_panel, False), ("Camera", camera_panel, False),
                 ("Render state", render_state_panel, True), ("Blend", blend_panel, True),
                 ("Blend grid", grid_panel, False), ("Frame times", timing_panel, True),
@@ -241,10 +242,13 @@ def scene_panel(session, view) -> None:
     Opening, reloading and quitting with unsaved edits ask first (:func:`unsaved_dialog`).
     """
     s, ps = session, view.panel
-    imgui.text_wrapped(f"file: {s.path or '(built-in, not saved)'}")
+    if s.path or not s.origin:
+        imgui.text_wrapped(f"file: {s.path or '(built-in, not saved)'}")
+    else:  # a scene built around a model file: it has no file of its own yet
+        imgui.text_wrapped(f"model: {s.origin} (Save as writes the scene)")
     if s.dirty:
         _text_colored("warning", f"{UNSAVED_MARK} unsaved edits (Ctrl+S saves, Ctrl+Z undoes)")
-    else:
+    elif s.path:
         imgui.text_disabled("reloads by itself when the file changes")
     files = _scene_list(ps)
     current = _resolved(ps, s.path)
@@ -310,7 +314,7 @@ def unsaved_dialog(session, view) -> None:
         imgui.close_current_popup()
         imgui.end_popup()
         return
-    name = Path(session.path).name if session.path else "the built-in scene"
+    name = Path(session.path or session.origin).name if (session.path or session.origin) else "the built-in scene"
     what = (f"opening {Path(action[1]).name}" if action[0] == "open"
             else {"reload": "reloading the file", "quit": "quitting"}.get(action[0], action[0]))
     imgui.text(f"{name} has unsaved edits.")
@@ -611,7 +615,37 @@ def dataclass_widgets(session, view, obj, path: str, skip=()) -> None:
 
 # -- blending ----------------------------------------------------------------------
 
-_PRESET_PROMPT = "preset..."
+_PRESET_CUSTOM = "(custom: no preset)"
+_PRESET_MIXED = "(mixed: not one preset)"
+
+
+def _preset_combo(label: str, current: str | None, mixed: bool = False) -> str | None:
+    """A preset combo that shows the preset in effect (never a prompt that snaps back); the preset chosen now."""
+    first = _PRESET_MIXED if mixed else _PRESET_CUSTOM
+    names = [first] + list(blending.PRESETS)
+    k = names.index(current) if current in blending.PRESETS else 0
+    changed, j = imgui.combo(label, k, names)
+    return names[j] if changed and j > 0 and j != k else None
+
+
+def transparent_preset(session, view) -> None:
+    """One preset for every transparent object (each gets it as its own override; opaque ones keep the scene's)."""
+    s = session
+    sc = s.scene
+    which = blending.transparent_objects(sc)
+    if not which:
+        imgui.push_style_color(imgui.Col_.text, imgui.get_color_u32(imgui.Col_.text_disabled))
+        imgui.text_wrapped("no transparent objects (alpha < 1): the scene's preset below applies to every object")
+        imgui.pop_style_color()
+        return
+    names = {blending.preset_name(blending.effective_blend(sc, i)) for i in which}
+    current = next(iter(names)) if len(names) == 1 else None
+    chosen = _preset_combo(f"transparent ({len(which)})##tpreset", current, mixed=len(names) > 1)
+    if imgui.is_item_hovered():
+        imgui.set_tooltip("a preset for the transparent objects only: each gets it as its own blend state "
+                          f"(objects {', '.join(map(str, which))}); the opaque objects keep the scene's")
+    if chosen is not None:
+        blending.apply_preset(s, "transparent", chosen)
 
 
 def blend_panel(session, view) -> None:
@@ -627,6 +661,8 @@ def blend_panel(session, view) -> None:
         imgui.set_tooltip(registered()[cur].describe())
     if changed and methods[k] != cur:
         s.edit(lambda x, m=methods[k]: set_path(x, "render.transparency", m), "render.transparency")
+    imgui.separator_text("preset for the transparent objects")
+    transparent_preset(session, view)
     imgui.separator_text("scene (render.blend)")
     blend_widgets(session, view, "scene", sc.render.blend)
     if not sc.objects:
@@ -650,10 +686,16 @@ def blend_widgets(session, view, target, blend) -> None:
     """Combos for the factors and equations, the blend colour, a preset, the equation per channel."""
     s = session
     imgui.push_id(f"blend-{target}")
-    presets = [_PRESET_PROMPT] + list(blending.PRESETS)
-    changed, k = imgui.combo("##preset", 0, presets)
-    if changed and k > 0:
-        blending.apply_preset(s, target, presets[k])
+    chosen = _preset_combo("preset##preset", blending.preset_name(blend))
+    if imgui.is_item_hovered():
+        imgui.set_tooltip("the preset this state is, by name; choosing one sets this state ("
+                          + ("every object without its own state, opaque ones too" if target == "scene"
+                             else f"object {target}'s own") + ")")
+    if chosen is not None:
+        blending.apply_preset(s, target, chosen)
+    note = blending.opaque_note(s.scene, target)
+    if note:
+        _text_colored("warning", note)
     for name in blending.FACTOR_FIELDS + blending.EQUATION_FIELDS:
         values = blending.allowed(name)
         labels = [blending.SAME if v is None else v for v in values]
@@ -872,7 +914,8 @@ def fragments_section(session, view) -> None:
         imgui.text_wrapped(step)
     soft = view.shown.soft
     note = ""
-    if soft is not None and soft.image is not None and soft.generation == f.generation:
+    if soft is not None and soft.image is not None and soft.generation == f.generation \
+            and soft.scale == 1.0:  # (a reduced drag frame has other pixels)
         shown = tuple(int(v) for v in soft.image[f.row, f.col])
         note = "  (= software image)" if shown == f.final else \
             f"  (software image: {fmt_rgba8(shown)}: {s.scene.render.transparency} does not composite " \

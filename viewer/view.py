@@ -4,8 +4,9 @@ The scene under edit is the :class:`viewer.state.Session`'s. Everything else
 the interface holds is here, in plain dataclasses grouped by concern:
 :class:`ViewState` (layout, keyboard target, steps, panels shown) holds one
 :class:`Shown` (the frames on screen and their times), one
-:class:`InspectorState`, one :class:`GridState` and one :class:`PanelState`
-(text typed in the panels, lists they cache). The controllers
+:class:`InspectorState`, one :class:`GridState`, one :class:`PanelState`
+(text typed in the panels, lists they cache) and one :class:`EditState` (the
+object editor's fields and the overlay). The controllers
 (:mod:`viewer.controllers`) change these; the panels (:mod:`viewer.panels`)
 read them, change the view's own choices (a layout, a checkbox) and record
 *intents*, the script actions (:mod:`viewer.controllers.script`) that the
@@ -16,6 +17,8 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
+
+from .overlay import OverlayState
 
 SIDEBAR_W = 390   # framebuffer pixels: the side panel
 UNSAVED_MARK = "*"  # before the scene's name (title, scene panel) while it has unsaved edits
@@ -105,6 +108,17 @@ class PanelState:
 
 
 @dataclass
+class EditState:
+    """The object editor's choices between frames: the shape to add and its parameters, the mesh path typed,
+    and the overlay (outline, axes, lights) with what it computed."""
+
+    shape: str = "cube"
+    shape_params: dict = field(default_factory=dict)   # the values chosen for the next shape (unset: defaults)
+    mesh_path: str = ""
+    overlay: OverlayState = field(default_factory=OverlayState)
+
+
+@dataclass
 class ViewState:
     """How the window shows the session, and what it shows now."""
 
@@ -142,6 +156,7 @@ class ViewState:
     inspector: InspectorState = field(default_factory=InspectorState)
     grid: GridState = field(default_factory=GridState)
     panel: PanelState = field(default_factory=PanelState)
+    edit: EditState = field(default_factory=EditState)
     intents: list = field(default_factory=list)   # script actions recorded by the panels, run after them
 
     def intend(self, *action) -> None:

@@ -9,13 +9,9 @@ module does the same with one compiled kernel per frame: each thread owns a
 band of rows; it rasterizes the band's triangles into the band's part of the
 visibility buffer (``rasterize._fill_band``, the very code of the array
 path), then walks the band's pixels once more while they are in its cache:
-the perspective-correct weights (``fragment.source_weights``), the
-varyings, the shader's compiled fragment function, and the RGBA8 store.
-A row's pixels come in runs of one triangle: a run loads its triangle's
-values once, and a lit run is shaded in two stages (all its varyings, then
-``lighting.light_one`` per pixel and the store), so that the long chains of
-divisions of neighbouring pixels overlap in the processor instead of
-waiting on each other; a pixel's operations and their order stay the same.
+the varyings from their plane equations at the pixel, as llvmpipe
+interpolates them (``planes.setup_varyings``, once per run of one
+triangle), the shader's compiled fragment function, and the RGBA8 store.
 
 A built-in shader declares its compiled fragment function with the class
 attribute ``fused`` (``Shader.fused``):
@@ -37,8 +33,8 @@ pixels of draws whose declaration does not cover their uniforms; the kernel
 leaves those pixels for it.
 
 Every operation is the array path's, in the same order and precision
-(float64 weights and lighting, varyings and colours rounded to float32 where
-the array path stores them, float32 unorm conversion), so the two paths give
+(the same compiled plane helpers, float64 lighting, colours rounded to
+float32 where the array path stores them, float32 unorm conversion), so the two paths give
 the same image bit for bit (``tests/softrender/test_fused.py``). The
 environment variable ``SOFTRENDER_FUSED=0`` selects the array path, the
 readable reference.
@@ -53,6 +49,7 @@ import numba as nb
 import numpy as np
 
 from softrender.pipeline.fragment import frozen, source_weights
+from softrender.pipeline.planes import setup_varyings, varying_at, w_at
 from softrender.pipeline.rasterize import (
     BAND_ROWS,
     DEPTH_MAX,
@@ -60,14 +57,7 @@ from softrender.pipeline.rasterize import (
     TIE_LEFT_A_POSITIVE,
     _fill_band,
 )
-from softrender.shading.lighting import (
-    BLINN,
-    FRAGMENT_LIT,
-    FRAGMENT_UNLIT,
-    LAMBERT,
-    light_one,
-    light_table,
-)
+from softrender.shading.lighting import BLINN, FRAGMENT_LIT, FRAGMENT_UNLIT, LAMBERT, light_one, light_table
 
 NOT_FUSED = -1  # a draw the kernel leaves to the array path
 VARYINGS = 9    # the widest built-in layout: world (3), normal (3), colour (3)
@@ -183,127 +173,65 @@ def _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, c):
     return np.float32(lam0 * varyings[v0, c] + lam1 * varyings[v1, c] + lam2 * varyings[v2, c])
 
 
-MIN_RUN = 4  # shorter runs of one triangle are shaded pixel by pixel (``_shade_pixel``), longer ones in stages
-SCRATCH = VARYINGS  # a band's scratch rows (float32): a lit run's interpolated varyings
-
-
 @nb.njit(cache=True, nogil=True, inline="always")
-def _shade_pixel(kind, y, x, t, d, v0, v1, v2, vis_b1, vis_b2, inv_w, weights, varyings, params, ambient, eye,
-                 lights, light_start, color, alpha):
-    """Shade one pixel of triangle ``t`` (draw ``d``, source vertices ``v0, v1, v2``) into ``color``."""
-    lam0, lam1, lam2 = source_weights(np.float64(vis_b1[y, x]), np.float64(vis_b2[y, x]), inv_w, weights, t)
-    if kind == FRAGMENT_UNLIT:  # the interpolated colour, as interpolate() rounds it
-        r = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 0)
-        g = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 1)
-        b = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 2)
-    else:  # FRAGMENT_LIT: world, normal, colour interpolated and rounded to float32, then lit
-        rr, gg, bb = light_one(np.int64(params[d, 3]),
-                               _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 0),
-                               _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 1),
-                               _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 2),
-                               _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 3),
-                               _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 4),
-                               _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 5),
-                               _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 6),
-                               _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 7),
-                               _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, 8),
-                               (ambient[d, 0], ambient[d, 1], ambient[d, 2]), lights, light_start[d],
-                               light_start[d + 1], (eye[d, 0], eye[d, 1], eye[d, 2]), params[d, 1], params[d, 2])
-        r, g, b = np.float32(rr), np.float32(gg), np.float32(bb)
-    # RGBA8 little-endian in one store
-    color[y, x] = _unorm8(r) | (_unorm8(g) << 8) | (_unorm8(b) << 16) | (_unorm8(alpha) << 24)
-
-
-@nb.njit(cache=True, nogil=True, inline="always")
-def _shade_run_unlit(y, xa, xb, t, v0, v1, v2, vis_b1, vis_b2, inv_w, weights, varyings, color, alpha):
-    """:func:`_shade_pixel` of ``FRAGMENT_UNLIT`` for pixels ``xa..xb - 1`` of row y, all of triangle ``t``.
-
-    The triangle's values are loaded once for the run; every pixel's
-    arithmetic is :func:`_shade_pixel`'s.
-    """
-    r0, g0, b0 = varyings[v0, 0], varyings[v0, 1], varyings[v0, 2]
-    r1, g1, b1 = varyings[v1, 0], varyings[v1, 1], varyings[v1, 2]
-    r2, g2, b2 = varyings[v2, 0], varyings[v2, 1], varyings[v2, 2]
-    a = _unorm8(alpha) << 24
-    for x in range(xa, xb):
-        lam0, lam1, lam2 = source_weights(np.float64(vis_b1[y, x]), np.float64(vis_b2[y, x]), inv_w, weights, t)
-        r = np.float32(lam0 * r0 + lam1 * r1 + lam2 * r2)
-        g = np.float32(lam0 * g0 + lam1 * g1 + lam2 * g2)
-        b = np.float32(lam0 * b0 + lam1 * b1 + lam2 * b2)
-        color[y, x] = _unorm8(r) | (_unorm8(g) << 8) | (_unorm8(b) << 16) | a
-
-
-@nb.njit(cache=True, nogil=True, inline="always")
-def _shade_run_lit(y, xa, xb, t, d, v0, v1, v2, vis_b1, vis_b2, inv_w, weights, varyings, params, ambient, eye,
-                   lights, light_start, color, alpha, S):
-    """:func:`_shade_pixel` of ``FRAGMENT_LIT`` for pixels ``xa..xb - 1`` of row y, all of triangle ``t``.
-
-    In two stages over the run: first every pixel's varyings (the
-    divisions of the perspective-correct weights), kept in the scratch ``S``
-    (SCRATCH, W) float32, as ``interpolate`` rounds them; then
-    ``lighting.light_one`` of each pixel and the store. A pixel sees the very
-    operations, types and order of :func:`_shade_pixel` (the same image to
-    the bit, and the same ``light_one``, which a course handout leaves to the
-    student); what changes is that the independent chains of neighbouring
-    pixels overlap in the processor instead of waiting on each other.
-    """
-    for x in range(xa, xb):
-        lam0, lam1, lam2 = source_weights(np.float64(vis_b1[y, x]), np.float64(vis_b2[y, x]), inv_w, weights, t)
-        for c in range(VARYINGS):
-            S[c, x] = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, c)
-    model = np.int64(params[d, 3])
-    amb, e = (ambient[d, 0], ambient[d, 1], ambient[d, 2]), (eye[d, 0], eye[d, 1], eye[d, 2])
-    first, last = light_start[d], light_start[d + 1]
-    a = _unorm8(alpha) << 24
-    for x in range(xa, xb):
-        rr, gg, bb = light_one(model, S[0, x], S[1, x], S[2, x], S[3, x], S[4, x], S[5, x], S[6, x], S[7, x],
-                               S[8, x], amb, lights, first, last, e, params[d, 1], params[d, 2])
-        color[y, x] = (_unorm8(np.float32(rr)) | (_unorm8(np.float32(gg)) << 8) | (_unorm8(np.float32(bb)) << 16)
-                       | a)
-
-
-@nb.njit(cache=True, nogil=True, inline="always")
-def _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source, tri_draw, kind, tri_base, indices,
-                varyings, params, ambient, eye, lights, light_start, color, S):
+def _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source, winpos, area2, at_pixels, tri_draw,
+                kind, tri_base, indices, varyings, params, ambient, eye, lights, light_start, color):
     """Shade the covered pixels of rows ``row_lo..row_hi`` whose draw is fused, writing ``color`` (H, W) uint32.
 
-    A row's pixels come in runs of one triangle; a run is shaded with the
-    triangle's values loaded once (``_shade_run_*``), a short run pixel by
-    pixel. ``S`` is the band's scratch, (SCRATCH, W) float32.
+    ``at_pixels``: the varyings from their planes at the pixel (``planes.interpolate``, filled triangles);
+    otherwise from the visibility buffer's barycentrics (``fragment.interpolate``, lines).
     """
     width = vis_tri.shape[1]
+    last = -1  # the triangle whose draw, vertices, planes and alpha are loaded (pixels come in runs of one triangle)
+    d = k = v0 = v1 = v2 = 0
+    alpha = np.float32(0.0)
+    C = np.empty((VARYINGS + 1, 3), np.float32)
+    a = np.empty(3, np.float32)
+    val = np.empty(VARYINGS, np.float32)
     for y in range(row_lo, row_hi + 1):
-        x = 0
-        while x < width:
+        for x in range(width):
             t = vis_tri[y, x]
             if t < 0:
-                x += 1
                 continue
-            end = x + 1
-            while end < width and vis_tri[y, end] == t:
-                end += 1
-            d = tri_draw[t]
-            k = kind[d]
-            if k != NOT_FUSED:
+            if t != last:
+                last = t
+                d = tri_draw[t]
+                k = kind[d]
                 src = tri_base[d] + source[t]
                 v0, v1, v2 = indices[src, 0], indices[src, 1], indices[src, 2]
                 alpha = np.float32(params[d, 0])
-                if k == FRAGMENT_UNLIT:
-                    _shade_run_unlit(y, x, end, t, v0, v1, v2, vis_b1, vis_b2, inv_w, weights, varyings, color, alpha)
-                elif end - x >= MIN_RUN:
-                    _shade_run_lit(y, x, end, t, d, v0, v1, v2, vis_b1, vis_b2, inv_w, weights, varyings, params,
-                                   ambient, eye, lights, light_start, color, alpha, S)
-                else:
-                    for xx in range(x, end):
-                        _shade_pixel(k, y, xx, t, d, v0, v1, v2, vis_b1, vis_b2, inv_w, weights, varyings, params,
-                                     ambient, eye, lights, light_start, color, alpha)
-            x = end
+                if at_pixels and k != NOT_FUSED:
+                    setup_varyings(C, a, winpos, area2, weights, t, v0, v1, v2, varyings,
+                                   3 if k == FRAGMENT_UNLIT else VARYINGS)
+            if k == NOT_FUSED:
+                continue
+            n = 3 if k == FRAGMENT_UNLIT else VARYINGS
+            if at_pixels:
+                w = w_at(C, x, y)
+                for c in range(n):
+                    val[c] = varying_at(C, c, x, y, w)
+            else:
+                lam0, lam1, lam2 = source_weights(np.float64(vis_b1[y, x]), np.float64(vis_b2[y, x]), inv_w,
+                                                  weights, t)
+                for c in range(n):
+                    val[c] = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, c)
+            if k == FRAGMENT_UNLIT:  # the interpolated colour
+                r, g, b = val[0], val[1], val[2]
+            else:  # FRAGMENT_LIT: world, normal, colour, then lit
+                rr, gg, bb = light_one(np.int64(params[d, 3]), val[0], val[1], val[2], val[3], val[4], val[5],
+                                       val[6], val[7], val[8], (ambient[d, 0], ambient[d, 1], ambient[d, 2]), lights,
+                                       light_start[d], light_start[d + 1], (eye[d, 0], eye[d, 1], eye[d, 2]),
+                                       params[d, 1], params[d, 2])
+                r, g, b = np.float32(rr), np.float32(gg), np.float32(bb)
+            # RGBA8 little-endian in one store
+            color[y, x] = _unorm8(r) | (_unorm8(g) << 8) | (_unorm8(b) << 16) | (_unorm8(alpha) << 24)
 
 
 @nb.njit(parallel=True, cache=True, nogil=True)
-def _fused_kernel(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
-                  rasterize, vis_tri, vis_depth, vis_b1, vis_b2, inv_w, weights, source, tri_draw, kind, tri_base,
-                  indices, varyings, params, ambient, eye, lights, light_start, color, clear, clear_rgba):
+def _fused_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
+                  rasterize, vis_tri, vis_depth, vis_b1, vis_b2, inv_w, weights, source, winpos, at_pixels, tri_draw,
+                  kind, tri_base, indices, varyings, params, ambient, eye, lights, light_start, color, clear,
+                  clear_rgba):
     height = vis_tri.shape[0]
     for band in nb.prange((height + band_rows - 1) // band_rows):
         row_lo = band * band_rows
@@ -314,21 +242,21 @@ def _fused_kernel(X, Y, Z, area2, x0, x1, y0, y1, band_rows, band_start, band_tr
                 if clear:
                     vis_depth[y, :] = DEPTH_MAX
                     color[y, :] = clear_rgba
-            _fill_band(X, Y, Z, area2, x0, x1, y0, y1, row_lo, row_hi, band_tris[band_start[band]:band_start[band + 1]],
+            _fill_band(X, Y, P, area2, x0, x1, y0, y1, row_lo, row_hi, band_tris[band_start[band]:band_start[band + 1]],
                        tie_left_pos, tie_horiz_pos, vis_tri, vis_depth, vis_b1, vis_b2)
-        _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source, tri_draw, kind, tri_base, indices,
-                    varyings, params, ambient, eye, lights, light_start, color,
-                    np.empty((SCRATCH, vis_tri.shape[1]), np.float32))
+        _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source, winpos, area2, at_pixels,
+                    tri_draw, kind, tri_base, indices, varyings, params, ambient, eye, lights, light_start, color)
 
 
 _EMPTY = np.zeros(0, np.int64)
 _EMPTY_XY = np.zeros((0, 3), np.int64)
+_EMPTY_WINPOS = np.zeros((0, 3, 3), np.float32)
 
 
 _unavailable: list[str] = []  # why the kernel could not be compiled, once it could not
 
 
-def run(b, vis, table: DrawTable, color: np.ndarray, rasterize: bool, clear=None) -> bool:
+def run(b, vis, table: DrawTable, color: np.ndarray, rasterize: bool, clear=None, at_pixels: bool = True) -> bool:
     """Shade batch ``b``'s fused draws into ``color`` (H, W, 4) uint8; with ``rasterize``, fill ``vis`` first.
 
     ``rasterize`` True: each band's triangle ids are cleared, then the band is
@@ -336,7 +264,9 @@ def run(b, vis, table: DrawTable, color: np.ndarray, rasterize: bool, clear=None
     with ``clear`` (packed RGBA8, ``framebuffer.packed_rgba8``) the band's
     colour and depth (``vis.depth``) are cleared first too. False: ``vis`` is
     already resolved (line mode, another fill algorithm) and only the
-    shading is fused.
+    shading is fused. ``at_pixels``: the varyings come from their planes at
+    the pixel, as for filled triangles (``planes.interpolate``); False (line
+    mode): from the visibility buffer's barycentrics.
 
     Returns False, having done nothing, when the kernel cannot be compiled: in
     a course handout the helpers it shares with the array path are a TODO,
@@ -359,7 +289,7 @@ def run(b, vis, table: DrawTable, color: np.ndarray, rasterize: bool, clear=None
         x0 = x1 = y0 = y1 = band_tris = _EMPTY
         start = np.zeros((height + BAND_ROWS - 1) // BAND_ROWS + 1, np.int64)
     try:
-        _fused_kernel(*_arguments(b, vis, table, color, rasterize, x0, x1, y0, y1, start, band_tris),
+        _fused_kernel(*_arguments(b, vis, table, color, rasterize, x0, x1, y0, y1, start, band_tris, at_pixels),
                       clear is not None, np.uint32(0 if clear is None else clear))
     except TypingError as e:
         _unavailable.append(str(e).splitlines()[0])
@@ -367,11 +297,13 @@ def run(b, vis, table: DrawTable, color: np.ndarray, rasterize: bool, clear=None
     return True
 
 
-def _arguments(b, vis, table, color, rasterize, x0, x1, y0, y1, start, band_tris):
+def _arguments(b, vis, table, color, rasterize, x0, x1, y0, y1, start, band_tris, at_pixels):
     s = b.screen
     height, width = vis.tri.shape
-    return (s.x if rasterize else _EMPTY_XY, s.y if rasterize else _EMPTY_XY, s.z, s.area2, x0, x1, y0, y1,
+    return (s.x if rasterize else _EMPTY_XY, s.y if rasterize else _EMPTY_XY, s.zplane, s.area2, x0, x1, y0, y1,
             BAND_ROWS, start, band_tris, TIE_LEFT_A_POSITIVE, TIE_HORIZONTAL_B_POSITIVE, rasterize,
-            vis.tri, vis.depth, vis.b1, vis.b2, s.inv_w, b.weights, b.source, b.draw, table.kind,
+            vis.tri, vis.depth, vis.b1, vis.b2, s.inv_w, b.weights, b.source,
+            _EMPTY_WINPOS if s.winpos is None or not at_pixels else s.winpos, s.winpos is not None and at_pixels,
+            b.draw, table.kind,
             table.tri_base, table.indices, table.varyings, table.params, table.ambient, table.eye,
             table.lights, table.light_start, color.view(np.uint32).reshape(height, width))

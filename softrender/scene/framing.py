@@ -13,8 +13,9 @@ from softrender.scene.model import Camera
 VIEW_FROM = (0.0, -1.0, 0.5)
 
 
-def frame_bounds(bounds_min, bounds_max, aspect: float, fov_y: float = 45.0) -> Camera:
-    """A camera looking at the box ``[bounds_min, bounds_max]`` from :data:`VIEW_FROM`, the whole box in view.
+def frame_bounds(bounds_min, bounds_max, aspect: float, fov_y: float = 45.0, up=(0.0, 0.0, 1.0),
+                 view_from=VIEW_FROM) -> Camera:
+    """A camera looking at the box ``[bounds_min, bounds_max]`` from ``view_from``, the whole box in view.
 
     The box's bounding sphere (centre ``c``, radius ``r``) fits the narrower of the two fields of view:
     half-angle ``a = min(fov_y / 2, atan(tan(fov_y / 2) * aspect))``, so the eye sits ``d = r / sin(a)`` from
@@ -29,6 +30,10 @@ def frame_bounds(bounds_min, bounds_max, aspect: float, fov_y: float = 45.0) -> 
         Width over height of the image.
     fov_y : float
         Vertical field of view of the camera, degrees.
+    up : (3,) float
+        The camera's up vector (a y-up model: ``(0, 1, 0)``).
+    view_from : (3,) float
+        Where the eye is, seen from the box's centre (a direction, not along ``up``).
     """
     lo, hi = np.asarray(bounds_min, dtype=np.float64), np.asarray(bounds_max, dtype=np.float64)
     centre = (lo + hi) / 2.0
@@ -38,7 +43,8 @@ def frame_bounds(bounds_min, bounds_max, aspect: float, fov_y: float = 45.0) -> 
     half = math.radians(fov_y) / 2.0
     half = min(half, math.atan(math.tan(half) * aspect))
     distance = radius / math.sin(half)
-    towards = np.asarray(VIEW_FROM) / np.linalg.norm(VIEW_FROM)
+    towards = np.asarray(view_from, dtype=np.float64) / np.linalg.norm(view_from)
     eye = centre + distance * towards
-    return Camera(eye=tuple(float(v) for v in eye), target=tuple(float(v) for v in centre), up=(0.0, 0.0, 1.0),
+    return Camera(eye=tuple(float(v) for v in eye), target=tuple(float(v) for v in centre),
+                  up=tuple(float(v) for v in up),
                   fov_y=float(fov_y), near=distance / 100.0, far=2.0 * (distance + radius))
