@@ -400,7 +400,7 @@ class App:
             v.flip_shows_gl = not v.flip_shows_gl
         v.placements = place(v.layout, self.view_rect(), v.rendered(s.scene).render.size, v.flip_shows_gl,
                              v.zoom, v.center, v.ui_scale)
-        self.inspector.update_pixel(self.renderers.gl_fbo, v.shown.gl_error)
+        self.inspector.update_pixel(self.renderers.gl_full_fbo(), v.shown.gl_error)
         self.inspector.update_fragments(self.camera.dragging)
         self.grid.update()
 
@@ -427,6 +427,8 @@ class App:
                 run_action(self, action)
             except Exception as e:
                 self.report_exception(f"panel action {action[0]}", e)
+        # a panel's edit to the worker now, not at the next frame's update (a slider's latency)
+        self.renderers.submit(urgent=self.shots.pending, dragging=self.camera.dragging or self.objects.dragging)
         if window_title(s) != v.title:
             v.title = window_title(s)
             self.glfw.set_window_title(self.window, v.title)
@@ -498,7 +500,7 @@ class App:
         if v.layout == "flip" and v.flip_auto:
             return True  # an animation
         if self._drawn_state() != self._drawn or self.session.generation != r.submitted \
-                or r.needs_refine(self.camera.dragging or self.objects.dragging):
+                or r.needs_refine(self.camera.dragging or self.objects.dragging) or r.comparison_due():
             return True
         if v.shown.gl_generation != self.session.generation and now >= r._gl_next:
             return True  # the GL redraw that the drag throttle held back

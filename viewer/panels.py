@@ -978,6 +978,8 @@ def captions(session, view, ratio: float) -> None:
         dl.add_text(imgui.ImVec2(x / ratio, y / ratio), white, text)
         if p.source in ("soft", "wipe"):
             pane_notes(dl, p, shown, ratio, view)
+        elif p.source == "gl" and shown.gl_scale != 1.0:
+            _draw_notes(dl, p, [reduced_note(shown.gl_scale)], ratio, view)
 
 
 def pane_notes(dl, p, shown, ratio: float, view=None) -> None:
@@ -985,13 +987,22 @@ def pane_notes(dl, p, shown, ratio: float, view=None) -> None:
     notes = []
     soft = shown.soft
     if soft is not None and soft.scale != 1.0:
-        notes.append(f"reduced to {100 * soft.scale:.0f}% while dragging: full size when the drag stops")
+        notes.append(reduced_note(soft.scale))
     if shown.soft_busy is not None:
         seconds, first = shown.soft_busy
         notes.append(f"compiling kernels... {seconds:.0f} s (first frame of this configuration)" if first
                      else f"rendering... {seconds:.0f} s")
     elif soft is None:
         notes.append("software frame pending")
+    _draw_notes(dl, p, notes, ratio, view)
+
+
+def reduced_note(scale: float) -> str:
+    return f"reduced to {100 * scale:.0f}% while dragging: full size when the drag stops"
+
+
+def _draw_notes(dl, p, notes, ratio: float, view=None) -> None:
+    """``notes`` one per line at the top left of placement ``p``, on a dark box."""
     y = p.rect.y + 6
     for text in notes:
         room = (p.rect.w - 12) / ratio

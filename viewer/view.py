@@ -40,7 +40,8 @@ class Shown:
     soft_first : SoftFrame or None, the last first frame of a kernel configuration (its time includes compiling)
     soft_busy : (seconds, first) or None, the frame the worker is rendering, when it has taken over a second
     gl_generation : int, the session generation the GL framebuffer shows
-    gl_seconds, gl_times : the last and recent GL frame times
+    gl_scale : float, the GL framebuffer's size over the scene's (below 1: a reduced frame while dragging)
+    gl_seconds, gl_times : the last and recent full-size GL frame times
     gl_error : str or None, why the last GL render failed
     comparison : Comparison or None; comparison_generation its generation
     approximation : str or None, for an approximate transparency method the figures of both paths against the
@@ -54,6 +55,7 @@ class Shown:
     soft_first: object = None
     soft_busy: tuple | None = None
     gl_generation: int = -1
+    gl_scale: float = 1.0
     gl_seconds: float | None = None
     gl_times: deque = _times()
     gl_error: str | None = None

@@ -5,6 +5,11 @@ software path renders on the worker's thread (:class:`viewer.worker.SoftWorker`)
 and the interface only takes in finished frames. While the scene keeps
 changing (a drag) the GL path redraws at most every ``GL_THROTTLE`` times its
 own duration: on llvmpipe a GL frame can cost more than the whole interface.
+While the software half renders reduced drag frames, the GL half renders at
+the same reduced size (``view.shown.gl_scale``): llvmpipe runs on the same
+cores as the software worker, and a full-size GL frame per edit took the
+cores the worker needed (measured on 2 cores: llvmpipe's threads used half a
+core during a drag). Both are redrawn at full size when the drag stops.
 
 Keeping up with a drag: the software half is never more than one edit behind.
 The worker renders the newest snapshot and drops the ones it had not started;
@@ -90,7 +95,7 @@ class Renderers:
         """Both paths show the current scene, the software one at full size."""
         soft, gen = self.view.shown.soft, self.session.generation
         return soft is not None and soft.generation == gen and soft.scale == 1.0 \
-            and self.view.shown.gl_generation == gen and self.submitted == gen
+            and self.view.shown.gl_generation == gen and self.view.shown.gl_scale == 1.0 and self.submitted == gen
 
     def can_take_edit(self) -> bool:
         """The worker can take another edit without the software half falling more than one edit behind:
@@ -110,8 +115,14 @@ class Renderers:
         return max(MIN_SCALE, int(k * 8) / 8)  # eighths: a few sizes, not a new one per frame
 
     def needs_refine(self, dragging: bool) -> bool:
-        """The drag stopped and the software half shows (or renders) a reduced frame of the current scene."""
-        return not dragging and self.submitted == self.session.generation and self.submitted_scale != 1.0
+        """The drag stopped and the software half shows (or renders) a reduced frame of the current scene,
+        or the GL half shows one."""
+        return not dragging and ((self.submitted == self.session.generation and self.submitted_scale != 1.0)
+                                 or self.view.shown.gl_scale != 1.0)
+
+    def gl_full_fbo(self):
+        """The GL framebuffer when it holds a full-size frame (what the pixel inspector may read), else None."""
+        return self.gl_fbo if self.view.shown.gl_scale == 1.0 else None
 
     def busy_status(self) -> tuple[float, bool] | None:
         """``(seconds, first)`` of a software frame in flight for over ``BUSY_AFTER`` seconds, else None."""
@@ -164,23 +175,32 @@ class Renderers:
         gen = s.generation
         self.submit(urgent, dragging)
         now = time.perf_counter()
-        if shown.gl_generation != gen and (not self.interactive or now >= self._gl_next or urgent):
+        # the GL half at the software half's size: reduced while a drag renders reduced software frames
+        gl_scale = self.submitted_scale if dragging and not urgent and self.submitted == gen else 1.0
+        if (shown.gl_generation != gen or (shown.gl_scale != gl_scale and not dragging)) \
+                and (not self.interactive or now >= self._gl_next or urgent):
             self.drain_gl_errors()
             scene = self.view.rendered(s.scene)
+            if gl_scale != 1.0:
+                w, h = scene.render.size
+                scene = scene.with_size(max(int(w * gl_scale), 1), max(int(h * gl_scale), 1))
             t0 = time.perf_counter()
             try:
                 self.gl.draw(scene, self._framebuffer(scene.render.size))
                 self.ctx.finish()
-                shown.gl_seconds = time.perf_counter() - t0
-                shown.gl_times.append(shown.gl_seconds)
-                self._gl_next = time.perf_counter() + GL_THROTTLE * shown.gl_seconds
+                seconds = time.perf_counter() - t0
+                if gl_scale == 1.0:  # the figures shown are full-size frames'
+                    shown.gl_seconds = seconds
+                    shown.gl_times.append(seconds)
+                self._gl_next = time.perf_counter() + GL_THROTTLE * seconds
                 shown.gl_error = None
             except Exception as e:  # never crash on a scene the GL path cannot draw: say so, keep going
                 shown.gl_error = f"OpenGL render failed: {e}"
                 s.report("error", shown.gl_error)
                 self.drain_gl_errors()
-            shown.gl_generation = gen
-        if self.new_frame():
+            shown.gl_generation, shown.gl_scale = gen, gl_scale
+        took = self.new_frame()
+        if took:
             frame = self.worker.latest
             if frame.error:
                 self.reported = frame
@@ -198,7 +218,8 @@ class Renderers:
                     # (an overestimate where a frame's fixed cost dominates: smaller frames, never slower)
                     self.full_seconds = frame.seconds / frame.scale ** 2
         shown.soft_busy = self.busy_status()
-        self._update_comparison()
+        if not took:  # a new software frame goes on screen first; its comparison (tens of ms) next frame
+            self._update_comparison()
         self._take_exact_reference()
 
     def submit(self, urgent: bool = False, dragging: bool = False) -> None:
@@ -221,18 +242,25 @@ class Renderers:
         w, h = self.gl_fbo.size
         return np.frombuffer(self.gl_fbo.read(components=4, alignment=1), np.uint8).reshape(h, w, 4)[::-1].copy()
 
-    def _update_comparison(self) -> None:
-        """Compare and build the heat map once per generation that both paths have finished."""
+    def comparison_due(self) -> bool:
+        """Both paths show the same generation at full size, and it has not been compared yet (and comparing
+        is on)."""
         shown, v = self.view.shown, self.view
         soft = shown.soft
         if soft is None or soft.generation != shown.gl_generation or shown.comparison_generation == \
-                shown.gl_generation or shown.gl_error:
-            return
-        if not (v.auto_compare or v.layout == "difference"):
+                shown.gl_generation or shown.gl_error or soft.scale != 1.0 or shown.gl_scale != 1.0:
+            return False  # (reduced drag frames are not compared: the full-size pair follows)
+        if self.gl_fbo is None or tuple(self.gl_fbo.size) != soft.image.shape[1::-1]:
+            return False
+        return v.auto_compare or v.layout == "difference"
+
+    def _update_comparison(self) -> None:
+        """Compare and build the heat map once per generation that both paths have finished."""
+        shown = self.view.shown
+        soft = shown.soft
+        if not self.comparison_due():
             return
         gl = self.gl_image()
-        if gl is None or gl.shape != soft.image.shape:
-            return
         shown.comparison_generation = shown.gl_generation
         if self.compare_images is not None:
             try:
