@@ -17,9 +17,11 @@ A frame::
 
     events (mouse and keys edit the session) -> file watch -> script step -> one camera edit for the drag
     -> scene changed? submit a snapshot to the software worker; draw it with glref into the GL framebuffer
-    -> a new software frame finished? upload it; both at the same generation? compare, heat map
+    -> a new software frame finished? upload it; else both at the same generation? compare, heat map
+    (a new frame goes on screen first, compared at the next frame)
     -> panels (imgui widgets edit the session and the view, and record intents) -> the overlay (the selection's
-    outline, the axes, the lights: imgui lines over the images) -> the intents run
+    outline, the axes, the lights: imgui lines over the images) -> the intents run -> a panel's edit to the
+    software worker (it starts now, not a frame later)
     -> compositor draws the layout -> (screenshot: cut out the images) -> imgui draws over it
     -> (screenshot: the window) -> swap
 
