@@ -19,6 +19,18 @@ vertices to each plane, ``d >= 0`` inside):
    intersection at it: a doubled vertex would make a fan triangle of no
    area, which culling drops together with the edge it carries.
 
+The arithmetic is llvmpipe's (Mesa ``draw_pipe_clip.c``, ``do_clip_tri``,
+``interp`` and ``emit_poly``), so that the clipped pieces, and with them the
+depth planes set up from them (``planes``), are OpenGL's to the last bit:
+the planes in the order ``x <= w, x >= -w, y <= w, y >= -w, z >= -w, z <= w``
+(the bits of its clip mask), the distances and the new vertices in float32,
+each interpolated from the end nearer the plane (``t <= 1/2``), and fan
+triangle ``i`` emitted as ``(p_i, p_i+1, p_0)``, the polygon's first vertex
+last (it provokes). Every plane is clipped against, the sides too: llvmpipe
+keeps no guard band for triangles (checked against OpenGL's depth buffer,
+``tests/glref/test_depth.py``). The window positions of the new vertices are
+the clipper's too, mapped without a fused multiply-add (``planes.depth_setup``).
+
 Each output triangle also carries edge flags (OpenGL's): which of its edges
 lie on an edge of the source triangle. Edges made by clipping (along a plane)
 or by the fan (diagonals) are not, and ``mode = "line"`` does not draw them.
@@ -96,8 +108,9 @@ def _clip_polygon(poly, wts, flags, n, plane_axis, plane_sign, out_poly, out_wts
     m = 0
     for i in range(n):
         j = (i + 1) % n
-        da = poly[i, 3] + plane_sign * poly[i, plane_axis]
-        db = poly[j, 3] + plane_sign * poly[j, plane_axis]
+        # the signed distances in float32 (llvmpipe: the dot product of the float32 position with the plane)
+        da = np.float32(poly[i, 3]) + np.float32(plane_sign) * np.float32(poly[i, plane_axis])
+        db = np.float32(poly[j, 3]) + np.float32(plane_sign) * np.float32(poly[j, plane_axis])
         if da >= 0.0:  # A inside: keep it; its edge runs on towards B or towards the intersection
             out_poly[m] = poly[i]
             out_wts[m] = wts[i]
@@ -105,9 +118,18 @@ def _clip_polygon(poly, wts, flags, n, plane_axis, plane_sign, out_poly, out_wts
             out_flags[m] = flags[i] and not (da == 0.0 and db < 0.0)
             m += 1
         if (da > 0.0 and db < 0.0) or (da < 0.0 and db > 0.0):  # the edge crosses the plane: add the intersection
-            t = da / (da - db)  # (an end on the plane is that end, never a second copy of it)
-            out_poly[m] = poly[i] + t * (poly[j] - poly[i])
-            out_wts[m] = wts[i] + t * (wts[j] - wts[i])
+            # (an end on the plane is that end, never a second copy of it). As llvmpipe computes it
+            # (draw_pipe_clip.c, do_clip_tri and interp), in float32: from the end nearer the plane (the inside
+            # one at a tie), P = E + t (F - E) with t = -d_E / (d_F - d_E) <= 1/2, so that t is small and exact.
+            da32, db32 = np.float32(da), np.float32(db)
+            denom = db32 - da32
+            from_a = not (-db32 < da32) if db32 < 0.0 else -da32 < db32
+            e, f = (i, j) if from_a else (j, i)
+            t = -da32 / denom if from_a else db32 / denom
+            for c in range(4):
+                pe = np.float32(poly[e, c])
+                out_poly[m, c] = pe + t * (np.float32(poly[f, c]) - pe)
+            out_wts[m] = wts[e] + np.float64(t) * (wts[f] - wts[e])
             # Entering: the rest of the source edge follows. Leaving: the next edge runs along the plane.
             out_flags[m] = flags[i] if da < 0.0 else False
             m += 1
@@ -151,18 +173,15 @@ def clip_triangles_kernel(tri_clip, axes, signs):
             if n < 3:
                 break
         n = drop_repeats(a_poly, a_wts, a_flags, n)
-        for i in range(1, n - 1):  # fan around vertex 0
-            out_clip[k, 0] = a_poly[0]
-            out_clip[k, 1] = a_poly[i]
-            out_clip[k, 2] = a_poly[i + 1]
-            out_w[k, 0] = a_wts[0]
-            out_w[k, 1] = a_wts[i]
-            out_w[k, 2] = a_wts[i + 1]
+        for i in range(1, n - 1):  # fan around vertex 0, which comes last (llvmpipe's emit_poly: it provokes)
+            for v, q in enumerate((i, i + 1, 0)):
+                out_clip[k, v] = a_poly[q]
+                out_w[k, v] = a_wts[q]
             out_src[k] = t
             # Polygon edges keep their flags; the fan's diagonals are not edges of the source.
-            out_edges[k, 0] = a_flags[0] if i == 1 else False
-            out_edges[k, 1] = a_flags[i]
-            out_edges[k, 2] = a_flags[n - 1] if i + 1 == n - 1 else False
+            out_edges[k, 0] = a_flags[i]
+            out_edges[k, 1] = a_flags[n - 1] if i + 1 == n - 1 else False
+            out_edges[k, 2] = a_flags[0] if i == 1 else False
             k += 1
     return out_clip[:k], out_w[:k], out_src[:k], out_edges[:k]
     ### END SOLUTION
@@ -219,8 +238,11 @@ def fan(poly, wts, flags, n, t, out_clip, out_w, out_src, out_edges, k):
     return k
 
 
-_AXES = np.array([a for a, _ in PLANES], np.int64)
-_SIGNS = np.array([s for _, s in PLANES], np.float64)
+# The order llvmpipe clips in (draw_pipe_clip.c takes the planes by their bits of draw_llvm.c's clip mask):
+# x <= w, x >= -w, y <= w, y >= -w, z >= -w, z <= w. The order decides the new vertices' last bits.
+LLVMPIPE_ORDER = (1, 0, 3, 2, 4, 5)
+_AXES = np.array([PLANES[p][0] for p in LLVMPIPE_ORDER], np.int64)
+_SIGNS = np.array([PLANES[p][1] for p in LLVMPIPE_ORDER], np.float64)
 
 
 def clip_triangles(clip: np.ndarray, indices: np.ndarray) -> ClippedTriangles:

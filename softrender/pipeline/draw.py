@@ -44,7 +44,7 @@ from softrender.pipeline.fragment import (
 )
 from softrender.pipeline.framebuffer import Framebuffer, packed_rgba8
 from softrender.pipeline.rasterize import FragmentStream, VisibilityBuffer, rasterize_fill, resolve_visibility
-from softrender.pipeline.viewport import ScreenTriangles, to_window
+from softrender.pipeline.viewport import ScreenTriangles, made_by_clipping, to_window
 from softrender.scene.blend import BlendState
 from softrender.scene.mesh import Mesh
 from softrender.scene.model import Scene
@@ -118,7 +118,7 @@ def vertex_stage(scene: Scene) -> list[Draw]:
     for item in draw_list(scene):
         clip, varyings = item.shader.vertex(item.uniforms, item.mesh)
         tris = clipper.clip(clip, item.mesh.indices, width, height)
-        screen = to_window(tris.clip, width, height)
+        screen = to_window(tris.clip, width, height, made_by_clipping(tris.weights))
         screen = screen.take(culler.mask(screen, tris.clip, scene.render.cull))
         draws.append(Draw(item.object_index, item.shader, item.uniforms, item.mesh, varyings, tris, screen,
                           item.blend, item.opaque and not aa_lines))

@@ -125,19 +125,28 @@ def plane_coefficients(x: np.ndarray, y: np.ndarray, a: np.ndarray) -> np.ndarra
     return np.stack([a0, dadx, dady], axis=1)
 
 
-def depth_planes(clip: np.ndarray, area2: np.ndarray, width: int, height: int) -> np.ndarray:
-    """The depth plane ``(z_0, dzdx, dzdy)`` (k, 3) float32 of triangles with clip-space vertices ``clip`` (k, 3, 4).
+def depth_planes(clip: np.ndarray, area2: np.ndarray, width: int, height: int,
+                 fresh: np.ndarray | None = None) -> np.ndarray:
+    """The depth plane ``(z_0, dzdx, dzdy)`` (k, 3) float32 of triangles with clip-space vertices ``clip`` (k, 3, 4)
+    (``fresh``: see :func:`depth_setup`).
 
     Compiled (:func:`_depth_planes`); :func:`reference_depth_planes` is the same arithmetic in numpy (tested equal).
     """
-    return depth_setup(clip, area2, width, height)[0]
+    return depth_setup(clip, area2, width, height, fresh)[0]
 
 
-def depth_setup(clip: np.ndarray, area2: np.ndarray, width: int, height: int):
+def depth_setup(clip: np.ndarray, area2: np.ndarray, width: int, height: int, fresh: np.ndarray | None = None):
     """``(zplane, winpos)``: :func:`depth_planes` and the window ``x, y, 1 / w`` (k, 3, 3) float32 of each
-    triangle's vertices in llvmpipe's setup order, from which :func:`interpolate` sets the varyings up."""
+    triangle's vertices in llvmpipe's setup order, from which :func:`interpolate` sets the varyings up.
+
+    ``fresh`` (k, 3) bool: the vertices made by clipping. llvmpipe's clipper
+    maps those itself (``draw_pipe_clip.c``, ``interp``), in C without a fused
+    multiply-add: ``(c * (1 / w)) * scale + translate``, two roundings where
+    the vertex shader's viewport has one (:func:`window_positions`).
+    """
     out, winpos = np.empty((len(clip), 3), F32), np.empty((len(clip), 3, 3), F32)
-    _depth_planes(np.ascontiguousarray(clip, F32), np.asarray(area2, np.int64), width, height, out, winpos)
+    fresh = np.zeros((len(clip), 3), np.bool_) if fresh is None else np.ascontiguousarray(fresh, np.bool_)
+    _depth_planes(np.ascontiguousarray(clip, F32), np.asarray(area2, np.int64), width, height, fresh, out, winpos)
     return out, winpos
 
 
@@ -175,17 +184,22 @@ def value_at(a_0, dadx, dady, x, y):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _depth_planes(clip, area2, width, height, out, winpos):
+def _depth_planes(clip, area2, width, height, fresh, out, winpos):
     hw, hh, hz = np.float32(width / 2), np.float32(height / 2), np.float32(0.5)
     z = np.empty(3, np.float32)
     for t in range(clip.shape[0]):
         for i in range(3):
             j = setup_vertex(area2, t, i)
             oow = np.float32(1.0) / clip[t, j, 3]
-            winpos[t, i, 0] = fma32_jit(clip[t, j, 0] * oow, hw, hw)
-            winpos[t, i, 1] = fma32_jit(clip[t, j, 1] * oow, hh, hh)
+            if fresh[t, j]:  # made by clipping: mapped by the clipper, two roundings
+                winpos[t, i, 0] = clip[t, j, 0] * oow * hw + hw
+                winpos[t, i, 1] = clip[t, j, 1] * oow * hh + hh
+                z[i] = clip[t, j, 2] * oow * hz + hz
+            else:  # the vertex shader's viewport: one fused multiply-add
+                winpos[t, i, 0] = fma32_jit(clip[t, j, 0] * oow, hw, hw)
+                winpos[t, i, 1] = fma32_jit(clip[t, j, 1] * oow, hh, hh)
+                z[i] = fma32_jit(clip[t, j, 2] * oow, hz, hz)
             winpos[t, i, 2] = oow
-            z[i] = fma32_jit(clip[t, j, 2] * oow, hz, hz)
         out[t, 0], out[t, 1], out[t, 2] = coefficients(triangle_setup(winpos, t), z[0], z[1], z[2])
 
 
@@ -263,11 +277,17 @@ def varying_at(C, k, x, y, w):
     return value_at(C[k + 1, 0], C[k + 1, 1], C[k + 1, 2], x, y) * w
 
 
-def reference_depth_planes(clip: np.ndarray, area2: np.ndarray, width: int, height: int) -> np.ndarray:
-    """:func:`depth_planes` in numpy, operation for operation as the module docstring states."""
+def reference_depth_planes(clip: np.ndarray, area2: np.ndarray, width: int, height: int,
+                           fresh: np.ndarray | None = None) -> np.ndarray:
+    """:func:`depth_planes` in numpy, operation for operation as the module docstring states; ``fresh`` (k, 3)
+    bool: the vertices made by clipping, mapped by llvmpipe's clipper without a fused multiply-add."""
     if len(clip) == 0:
         return np.zeros((0, 3), F32)
-    x, y, z, _ = window_positions(clip, width, height)
+    x, y, z, oow = window_positions(clip, width, height)
+    if fresh is not None:
+        c = np.asarray(clip, F32)
+        for k, (v, half) in enumerate(((x, F32(width / 2)), (y, F32(height / 2)), (z, F32(0.5)))):
+            v[fresh] = (c[..., k] * oow * half + half)[fresh]
     order = setup_order(area2)
     pick = lambda v: np.take_along_axis(v, order, axis=1)
     return plane_coefficients(pick(x), pick(y), pick(z))

@@ -88,13 +88,14 @@ def signed_area2(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0])
 
 
-def to_window(clip: np.ndarray, width: int, height: int) -> ScreenTriangles:
+def to_window(clip: np.ndarray, width: int, height: int, fresh: np.ndarray | None = None) -> ScreenTriangles:
     """Divide and map ``(k, 3, 4)`` clip-space triangles (already clipped, so w > 0) to the window.
 
     Each triangle's depth plane is set up from its clip positions rounded to
     float32 (``planes.depth_planes``): for a triangle that needed no clipping
-    these are the vertex shader's, as in OpenGL; a piece made by clipping has
-    this clipper's vertices, which can differ from llvmpipe's in the last bit.
+    these are the vertex shader's, as in OpenGL. ``fresh`` (k, 3) bool marks
+    the vertices made by clipping (:func:`made_by_clipping`), whose window
+    positions llvmpipe maps in its clipper's own arithmetic; None: none are.
     """
     k = len(clip)
     x, y = np.empty((k, 3), np.int64), np.empty((k, 3), np.int64)
@@ -102,8 +103,14 @@ def to_window(clip: np.ndarray, width: int, height: int) -> ScreenTriangles:
     window = np.empty((k, 3, 2), np.float32)
     _to_window(np.asarray(clip, np.float64), width, height, x, y, z, inv_w, window)
     area2 = signed_area2(x, y)
-    zplane, winpos = depth_setup(np.asarray(clip, np.float32), area2, width, height)
+    zplane, winpos = depth_setup(np.asarray(clip, np.float32), area2, width, height, fresh)
     return ScreenTriangles(x, y, z, inv_w, np.arange(k, dtype=np.int64), area2, window, zplane, winpos)
+
+
+def made_by_clipping(weights: np.ndarray) -> np.ndarray:
+    """(k, 3) bool: which vertices of clipped triangles were made by clipping, from their weights (k, 3, 3) on
+    the source triangle's vertices (a source vertex has one weight 1 and two 0)."""
+    return np.count_nonzero(weights, axis=2) != 1
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")

@@ -13,12 +13,12 @@ llvmpipe's ``pow`` there): by at most 1/255.
 Known exceptions, each an expected failure that must keep failing
 (``strict``) until it is fixed, so that a fix shows:
 
-- triangles cut by clipping: their new vertices are this clipper's (float64,
-  its own order of the fan), not llvmpipe's (``draw_pipe_clip.c``, float32);
-  a plane set up from vertices one bit apart differs in the last bit;
 - lines: llvmpipe sets lines up differently (``lp_setup_line.c``), not
-  reproduced here;
-- the BSP and A-buffer methods, whose depth is their own.
+  reproduced here.
+
+Triangles cut by clipping are exact too: the default clipper computes the
+new vertices as llvmpipe's (``draw_pipe_clip.c``) does, in float32, and
+emits the fan in its order (``softrender.pipeline.clip``).
 """
 
 from __future__ import annotations
@@ -37,12 +37,8 @@ from tests.support import SCENES
 pytestmark = pytest.mark.gl
 
 SIZE = (160, 120)
-# scenes with a triangle cut by clipping at this size, lines, or a method with its own depth
-NOT_YET = {"clip_far", "clip_near", "clip_sides", "cube", "default", "shader_color", "shared_edges",
-           "shared_edges_flat", "texture_linear", "texture_lod", "texture_mipmap", "texture_nearest",
-           "texture_normal_map", "transparency_view_angle", "lines", "lines_clip", "lines_grid", "lines_lit",
-           "lines_slopes", "transparency_abuffer_intersecting", "transparency_bsp",
-           "transparency_bsp_intersecting"}
+# scenes with lines
+NOT_YET = {"lines", "lines_clip", "lines_grid", "lines_lit", "lines_slopes"}
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +57,7 @@ def depth_pair(gl, scene):
 
 def _scene_params():
     for path in sorted(SCENES.glob("*.toml")):
-        marks = [pytest.mark.xfail(strict=True, reason="clipped triangles, lines or a method's own depth")] \
+        marks = [pytest.mark.xfail(strict=True, reason="lines")] \
             if path.stem in NOT_YET else []
         yield pytest.param(path.stem, marks=marks, id=path.stem)
 
@@ -74,8 +70,7 @@ def test_depth_buffer_equals_opengl(gl, name):
     assert not differ.any(), f"{name}: {differ.sum()} of {differ.size} depth values differ from OpenGL's"
 
 
-UNLIT = ["shader_color", "shader_lambert_gouraud",
-         pytest.param("shared_edges_flat", marks=pytest.mark.xfail(strict=True, reason="clipped triangles"))]
+UNLIT = ["shader_color", "shader_lambert_gouraud", "shared_edges_flat"]
 FILLED = sorted(p.stem for p in SCENES.glob("*.toml")
                 if not p.stem.startswith(("lines", "texture", "shader_texture", "transparency_bsp")))
 

@@ -8,8 +8,11 @@ from hypothesis import strategies as st
 
 from softrender.pipeline.clip import clip_triangles, plane_distances
 
-coord = st.floats(-3.0, 3.0, allow_nan=False, width=64)
-w_coord = st.floats(-1.0, 3.0, allow_nan=False, width=64)
+# float32 positions, as the vertex shader gives them: the clipper computes new vertices in float32 (as
+# llvmpipe does), so "on the plane" and "the weighted combination" hold to float32's rounding
+coord = st.floats(-3.0, 3.0, allow_nan=False, width=32)
+w_coord = st.floats(-1.0, 3.0, allow_nan=False, width=32)
+F32_TOL = 1e-6  # a few units in the last place of float32, relative to the coordinates' size
 vertex = st.tuples(coord, coord, coord, w_coord)
 triangle = st.lists(vertex, min_size=3, max_size=3)
 
@@ -29,10 +32,10 @@ def test_outputs_lie_inside_and_on_the_source_plane(tri):
     # every output vertex is inside the view volume (up to rounding)
     d = plane_distances(out.clip.reshape(-1, 4))
     scale = np.abs(out.clip.reshape(-1, 4)).max(axis=1, keepdims=True) + 1
-    assert (d >= -1e-9 * scale).all()
+    assert (d >= -F32_TOL * scale).all()
     # and is the weighted combination of the source vertices its weights say
     np.testing.assert_allclose(out.weights.sum(axis=2), 1.0, atol=1e-9)
-    np.testing.assert_allclose(out.weights @ clip, out.clip, atol=1e-9)
+    np.testing.assert_allclose(out.weights @ clip, out.clip, rtol=0, atol=F32_TOL * (np.abs(clip).max() + 1))
     assert out.weights.min() >= -1e-9
 
 
@@ -56,7 +59,7 @@ def test_near_plane_crossing_splits_into_two_and_flags_the_new_edge():
     assert len(out.source) == 2                        # a quad, as a fan of two triangles
     assert (out.clip[:, :, 3] > 0).all()               # nothing behind the eye survives
     assert out.edges.sum() == 3                        # 4 polygon edges + 1 diagonal; the edge on the plane is not flagged
-    np.testing.assert_allclose(out.clip[:, :, 2] + out.clip[:, :, 3] >= -1e-12, True)
+    np.testing.assert_allclose(out.clip[:, :, 2] + out.clip[:, :, 3] >= -F32_TOL, True)  # on it, to float32
 
 
 def test_clipped_area_in_ndc_matches_an_analytic_case():

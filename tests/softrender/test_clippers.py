@@ -9,8 +9,8 @@ and far planes, and triangles that are really lines (zero area, two
 vertices equal). Figures:
 
 - the clipped region's screen-space area, per source triangle and in total,
-  equal to 1e-9 relative (1e-9 of the window's area absolute, for regions of
-  no area);
+  equal to 1e-6 relative (1e-6 of the window's area absolute, for regions of
+  no area): the default computes new vertices in float32 as llvmpipe does;
 - after snapping and rasterizing (OpenGL's fill rule, with a rasterizer of
   this file's own), the same covered pixels and the same flagged edges
   (what ``mode = "line"`` draws, between the same snapped end points), for every source
@@ -22,7 +22,7 @@ vertices equal). Figures:
   (a sliver seen edge-on: which of its pieces keep an edge or a pixel depends
   on how the polygon was split into triangles, in any clipper and in
   OpenGL). A clipped
-  vertex within 1e-7 pixel of a snapping boundary (half of 1/256 pixel) may
+  vertex within 1e-4 pixel of a snapping boundary (half of 1/256 pixel) may
   round either way in each clipper, so such examples are left out
   (``assume``): the regions agree, the rounding of a point on a tie does not.
 """
@@ -43,6 +43,11 @@ NEAR, FAR = 0.5, 10.0
 P = perspective(60.0, W / H, NEAR, FAR)
 CLIPPERS = variants.names("clip")
 OTHERS = [n for n in CLIPPERS if n != variants.default("clip")]
+# The default clipper computes new vertices in float32, as llvmpipe does (``softrender.pipeline.clip``), the
+# others in float64: regions agree to float32's rounding (relative), and a clipped vertex within TIE pixel of a
+# snapping boundary may round either way.
+REL = 1e-6
+TIE = 1e-4
 SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
@@ -103,14 +108,14 @@ def screen_area(tris) -> tuple[float, dict]:
 
 
 def near_tie(tris) -> bool:
-    """Whether a clipped vertex lies within 1e-7 pixel of a snapping boundary (half a fixed-point step)."""
+    """Whether a clipped vertex lies within ``TIE`` pixel of a snapping boundary (half a fixed-point step)."""
     c = tris.clip
     if len(c) == 0:
         return False
     inv = 1.0 / c[:, :, 3]
     f = np.concatenate([((c[:, :, 0] * inv + 1.0) * (W / 2)).ravel(), ((c[:, :, 1] * inv + 1.0) * (H / 2)).ravel()])
     frac = (f * FIXED_ONE) % 1.0
-    return bool((np.abs(frac - 0.5) < 1e-7 * FIXED_ONE).any())
+    return bool((np.abs(frac - 0.5) < TIE * FIXED_ONE).any())
 
 
 def covered(x, y):
@@ -164,7 +169,8 @@ def pixels(tris, sources):
 
 
 def run(name, tris):
-    clip = np.asarray(tris, np.float64).reshape(-1, 4)
+    # float32 positions, as a vertex shader gives them (the default clipper judges inside and outside in float32)
+    clip = np.asarray(tris, np.float32).astype(np.float64).reshape(-1, 4)
     indices = np.arange(len(clip), dtype=np.int32).reshape(-1, 3)
     return variants.get("clip", name).clip(clip, indices, W, H)
 
@@ -176,10 +182,10 @@ def test_same_region(name, tris):
     ref, out = run(variants.default("clip"), tris), run(name, tris)
     total_ref, per_ref = screen_area(ref)
     total, per = screen_area(out)
-    assert abs(total - total_ref) <= max(1e-9 * total_ref, 1e-9 * W * H), (total, total_ref)
+    assert abs(total - total_ref) <= max(REL * total_ref, REL * W * H), (total, total_ref)
     for s in set(per) | set(per_ref):
         a, b = per.get(s, 0.0), per_ref.get(s, 0.0)
-        assert abs(a - b) <= max(1e-9 * b, 1e-9 * W * H), (s, a, b)
+        assert abs(a - b) <= max(REL * b, REL * W * H), (s, a, b)
 
 
 @pytest.mark.parametrize("name", OTHERS)
@@ -220,7 +226,7 @@ def test_every_case_by_hand(name):
         tris = np.array([tri])
         ref, out = run(variants.default("clip"), tris), run(name, tris)
         a, b = screen_area(out)[0], screen_area(ref)[0]
-        assert abs(a - b) <= max(1e-9 * b, 1e-9 * W * H), label
+        assert abs(a - b) <= max(REL * b, REL * W * H), label
         solid = [0] if b > 1e-6 else []
         fill_ref, lines_ref = pixels(ref, solid)
         fill, lines = pixels(out, solid)
@@ -236,7 +242,8 @@ def test_weights_and_positions_agree(name):
     indices = rng.integers(0, 300, size=(200, 3)).astype(np.int32)
     out = variants.get("clip", name).clip(clip, indices, W, H)
     src = clip[indices[out.source]]                                  # (k, 3, 4)
-    np.testing.assert_allclose(np.einsum("kij,kjc->kic", out.weights, src), out.clip, atol=1e-9)
+    np.testing.assert_allclose(np.einsum("kij,kjc->kic", out.weights, src), out.clip, rtol=0,
+                               atol=REL * (np.abs(src).max() + 1))
     assert (out.clip[:, :, 3] > 0).all()
     np.testing.assert_allclose(out.weights.sum(axis=2), 1.0, atol=1e-12)
     assert (np.diff(out.source) >= 0).all()  # submission order
@@ -274,7 +281,7 @@ def test_area_against_the_plane_reference(name, xs, ys, d):
     tri = np.array([clip_from_window(x, y, d) for x, y in zip(xs, ys)])
     total = screen_area(run(name, [tri]))[0]
     expected = plane_area(list(zip(xs, ys)))
-    assert abs(total - expected) <= max(1e-9 * expected, 1e-9 * W * H), (total, expected)
+    assert abs(total - expected) <= max(REL * expected, REL * W * H), (total, expected)
 
 
 @pytest.mark.parametrize("name", CLIPPERS)
@@ -287,5 +294,5 @@ def test_output_lies_in_the_view_volume(name, tris):
     if len(out.clip):
         pts = out.clip.reshape(-1, 4)
         scale = np.abs(pts).max(axis=1, keepdims=True)
-        assert (plane_distances(pts) >= -1e-9 * scale).all()
+        assert (plane_distances(pts) >= -REL * scale).all()
         assert (pts[:, 3] > 0).all()

@@ -48,6 +48,12 @@ def test_compiled_depth_planes_equal_the_numpy_reference():
     got = planes.depth_planes(clip, area2, 160, 120)
     want = planes.reference_depth_planes(clip, area2, 160, 120)
     assert ((got == want) | (np.isnan(got) & np.isnan(want))).all()
+    # vertices made by clipping are mapped by the clipper, without a fused multiply-add
+    fresh = rng.random((5000, 3)) < 0.5
+    got_fresh = planes.depth_planes(clip, area2, 160, 120, fresh)
+    want_fresh = planes.reference_depth_planes(clip, area2, 160, 120, fresh)
+    assert ((got_fresh == want_fresh) | (np.isnan(got_fresh) & np.isnan(want_fresh))).all()
+    assert (got_fresh != got).any()  # the test can tell the two mappings apart
 
 
 def test_depth24_rounds_to_even_in_float32():
