@@ -37,6 +37,7 @@ from softrender.pipeline.drawlist import draw_list, drawing_order
 from softrender.pipeline.fragment import (
     barycentric_gradients,
     covered_pixels,
+    frozen,
     group_by_draw,
     interpolate,
     interpolate_runs,
@@ -117,6 +118,7 @@ def vertex_stage(scene: Scene) -> list[Draw]:
     draws = []
     for item in draw_list(scene):
         clip, varyings = item.shader.vertex(item.uniforms, item.mesh)
+        varyings = np.ascontiguousarray(varyings)  # one layout for the kernels that read them (one specialization)
         tris = clipper.clip(clip, item.mesh.indices, width, height)
         screen = to_window(tris.clip, width, height, made_by_clipping(tris.weights))
         screen = screen.take(culler.mask(screen, tris.clip, scene.render.cull))
@@ -132,7 +134,8 @@ def batch(draws: list[Draw], order) -> Batch:
         z = np.zeros(0, np.int64)
         return Batch(ScreenTriangles(np.zeros((0, 3), np.int64), np.zeros((0, 3), np.int64), np.zeros((0, 3)),
                                      np.zeros((0, 3)), z, z), z, np.zeros((0, 3, 3)), z, np.zeros((0, 3), bool))
-    cat = lambda f: np.concatenate([f(d) for d in parts])
+    # one draw's arrays are used as they are (no copy); the batch only reads them
+    cat = lambda f: f(parts[0]) if len(parts) == 1 else np.concatenate([f(d) for d in parts])
     screen = ScreenTriangles(cat(lambda d: d.screen.x), cat(lambda d: d.screen.y), cat(lambda d: d.screen.z),
                              cat(lambda d: d.screen.inv_w), cat(lambda d: d.screen.prim),
                              cat(lambda d: d.screen.area2),
@@ -141,8 +144,14 @@ def batch(draws: list[Draw], order) -> Batch:
                              cat(lambda d: d.screen.winpos) if all(d.screen.winpos is not None for d in parts)
                              else None)
     return Batch(screen, np.concatenate([np.full(len(draws[i].screen), i, np.int64) for i in order]),
-                 cat(lambda d: d.triangles.weights[d.screen.prim]), cat(lambda d: d.triangles.source[d.screen.prim]),
-                 cat(lambda d: d.triangles.edges[d.screen.prim]))
+                 cat(lambda d: _kept(d.triangles.weights, d.screen.prim)),
+                 cat(lambda d: _kept(d.triangles.source, d.screen.prim)),
+                 cat(lambda d: _kept(d.triangles.edges, d.screen.prim)))
+
+
+def _kept(a: np.ndarray, prim: np.ndarray) -> np.ndarray:
+    """``a[prim]`` for the increasing indices ``prim`` of culling's survivors: ``a`` itself when all survived."""
+    return a if len(prim) == len(a) else np.take(a, prim, axis=0)
 
 
 def shade(draws: list[Draw], b: Batch, index, tri, b1, b2, pixel=None, width: int = 0, coverage=None,
@@ -177,7 +186,7 @@ def shade(draws: list[Draw], b: Batch, index, tri, b1, b2, pixel=None, width: in
             pix = _NO_PIXELS if pixel is None else pixel
             at_pixel = lambda which, t, p, dx, dy: draw.shader.split(planes.interpolate(
                 which, t, p, width, dx, dy, b.screen.winpos, b.screen.area2, b.weights, b.source,
-                draw.mesh.indices, draw.varyings))
+                frozen(draw.mesh.indices), draw.varyings))
             v = at_pixel(rows, tri, pix, -1, -1)
             if getattr(draw.shader, "quad", False):
                 t, px = tri[rows], rows if pixel is None else pixel[rows]
@@ -189,7 +198,7 @@ def shade(draws: list[Draw], b: Batch, index, tri, b1, b2, pixel=None, width: in
             yield rows, rgba
             continue
         at = lambda which, t, l1, l2: draw.shader.split(interp(
-            which, t, l1, l2, b.screen.inv_w, b.weights, b.source, draw.mesh.indices, draw.varyings))
+            which, t, l1, l2, b.screen.inv_w, b.weights, b.source, frozen(draw.mesh.indices), draw.varyings))
         v = at(rows, tri, b1, b2)
         if getattr(draw.shader, "quad", False):
             if grad is None:
