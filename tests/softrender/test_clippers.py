@@ -45,8 +45,11 @@ CLIPPERS = variants.names("clip")
 OTHERS = [n for n in CLIPPERS if n != variants.default("clip")]
 # The default clipper computes new vertices in float32, as llvmpipe does (``softrender.pipeline.clip``), the
 # others in float64: regions agree to float32's rounding (relative), and a clipped vertex within TIE pixel of a
-# snapping boundary may round either way.
-REL = 1e-6
+# snapping boundary may round either way. float32 rounds each step to 2^-24 (6e-8) of its value; a new vertex
+# takes a distance, a division and an interpolation per plane, then the window mapping, and a screen area sums
+# cross products of such coordinates: 1e-5 is about 170 of those roundings (1e-6 failed on an area of 2990 px
+# that differed by 0.004 px, 1.3e-6 of it).
+REL = 1e-5
 TIE = 1e-4
 SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 

@@ -14,6 +14,8 @@ from __future__ import annotations
 import copy
 import math
 import shutil
+import subprocess
+import sys
 from dataclasses import fields
 from pathlib import Path
 
@@ -63,23 +65,45 @@ def assert_same_scene(a, b):
     assert a == b
 
 
+_VALIDATOR = r"""
+import sys
+from lxml import etree
+from collada.schema import ColladaValidator
+schema = ColladaValidator().COLLADA_SCHEMA_1_4_1_INSTANCE
+for line in sys.stdin:
+    ok = schema.validate(etree.parse(line.rstrip("\n")))
+    print("valid" if ok else f"invalid: {schema.error_log.last_error}".replace("\n", " "), flush=True)
+"""
+
+
 @pytest.fixture(scope="module")
 def collada_schema():
-    """The Collada 1.4.1 XML schema (pycollada ships it)."""
-    from collada.schema import ColladaValidator
+    """``validate(path) -> "valid" | "invalid: ..."`` against the Collada 1.4.1 schema (pycollada ships it).
 
-    return ColladaValidator().COLLADA_SCHEMA_1_4_1_INSTANCE
+    It runs in a Python of its own: once llvmpipe is loaded (a GL test earlier in the session), libLLVM has
+    brought the system's libxml2 into the process, and lxml building an XMLSchema beside it crashes
+    (segmentation fault; reading documents, as the scene reader does, is not affected).
+    """
+    proc = subprocess.Popen([sys.executable, "-c", _VALIDATOR], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            text=True)
+
+    def validate(path) -> str:
+        proc.stdin.write(f"{path}\n")
+        proc.stdin.flush()
+        return proc.stdout.readline().strip() or "invalid: the validator ended"
+
+    yield validate
+    proc.stdin.close()
+    proc.wait(timeout=30)
 
 
 @pytest.mark.parametrize("path", SCENE_FILES, ids=[p.stem for p in SCENE_FILES])
 def test_every_scene_round_trips_with_the_same_image(tmp_path, path, collada_schema):
-    from lxml import etree
-
     original = softrender.load_scene(path)
     out = tmp_path / "elsewhere" / f"{path.stem}.dae"  # another folder: mesh and image paths must follow
     out.parent.mkdir()
     export_scene(original, out)
-    assert collada_schema.validate(etree.parse(str(out))), collada_schema.error_log.last_error
+    assert collada_schema(out) == "valid"
     back = softrender.load_scene(out)
     assert back.path == str(out)
     assert_same_scene(original, back)
@@ -108,8 +132,6 @@ def write_obj(path: Path) -> None:
 
 
 def test_mesh_files_and_images_keep_pointing_at_their_files(tmp_path, collada_schema):
-    from lxml import etree
-
     src = tmp_path / "project"
     (src / "models").mkdir(parents=True)
     write_obj(src / "models" / "pyramid.obj")
@@ -152,7 +174,7 @@ color = 3
     out = tmp_path / "exports" / "deep" / "p.dae"
     out.parent.mkdir(parents=True)
     assert export_scene(original, out) == 1  # the invisible sphere has no geometry in the file
-    assert collada_schema.validate(etree.parse(str(out))), collada_schema.error_log.last_error  # names cleaned
+    assert collada_schema(out) == "valid"  # names cleaned
     text = out.read_text()
     assert '"../../project/models/pyramid.obj"' not in text  # a typed param, not TOML text
     assert ">../../project/models/pyramid.obj</param>" in text and ">../../project/checker.png</param>" in text
@@ -638,9 +660,12 @@ def test_large_documents_parse_beyond_the_xml_limits_only_without_entities():
     body = b'<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema"><a>' + b"1.0 " * 2_600_000 + b"</a></COLLADA>"
     assert len(body) > 10_000_000  # one text node over libxml2's 10 MB: a mesh of about a million vertices
     assert len(parse_collada(body)[0].text) == 4 * 2_600_000
-    with pytest.raises(SceneError, match="too large"):
+    # Refused either way; the reason depends on which libxml2 lxml runs on: its own, or the system's that
+    # libLLVM brings in once llvmpipe is loaded (a GL test earlier in the session), which reports the entity
+    # declaration first and the size as "Huge input lookup".
+    with pytest.raises(SceneError, match="too large|declares XML entities"):
         parse_collada(b'<!DOCTYPE COLLADA [<!ENTITY n "x">]>' + body)
-    with pytest.raises(SceneError, match="too large"):
+    with pytest.raises(SceneError, match="too large|Huge input"):
         parse_collada(body.decode().encode("utf-16"))
 
 
