@@ -86,6 +86,12 @@ def fma32_jit(typingctx, a, b, c):
     return sig, codegen
 
 
+if nb.config.DISABLE_JIT:  # NUMBA_DISABLE_JIT=1 runs the kernels as Python, where an intrinsic cannot run
+    def fma32_jit(a, b, c):  # noqa: F811  (the same value: the numpy reference, one rounding)
+        """``a * b + c`` with one rounding, for float32 scalars (the numpy reference, ``fma32``)."""
+        return F32(fma32(a, b, c))
+
+
 def window_positions(clip: np.ndarray, width: int, height: int):
     """Window ``x, y, z`` and ``1 / w`` of clip positions ``(..., 4)``, float32, as llvmpipe's draw module maps them."""
     c = np.asarray(clip, F32)
