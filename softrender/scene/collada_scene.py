@@ -79,7 +79,7 @@ from softrender.errors import SceneError
 from softrender.image_io import atomic_write_bytes
 from softrender.scene import toml_io
 from softrender.scene.collada_xml import NAMESPACES, local, parse_collada
-from softrender.scene.files import NotARegularFile, file_problem, read_regular
+from softrender.scene.files import MAX_FILE_BYTES, file_problem, read_scene_bytes
 from softrender.scene.framing import frame_bounds
 from softrender.scene.geometry import mesh_path, object_meshes
 from softrender.scene.loaders import load_mesh_file
@@ -398,16 +398,7 @@ def read_scene(path) -> Scene:
     problem, _ = file_problem(path)
     if problem:
         raise SceneError(problem if problem != "does not exist" else "no such scene file", file)
-    try:
-        data = read_regular(path)  # checked again on the open file: the name may have changed meanwhile
-    except NotARegularFile as e:
-        raise SceneError(e.strerror, file) from None
-    except FileNotFoundError:
-        raise SceneError("no such scene file", file) from None
-    except IsADirectoryError:
-        raise SceneError("is a directory, not a scene file", file) from None
-    except OSError as e:
-        raise SceneError(f"cannot be read ({e.strerror or e})", file) from None
+    data = read_scene_bytes(file, MAX_FILE_BYTES)  # a .dae holds its meshes: the input file limit, not a scene's
     try:
         root = parse_collada(data)
     except SceneError as e:

@@ -89,3 +89,26 @@ def read_regular(path, limit: int = MAX_FILE_BYTES) -> bytes:
             raise NotARegularFile(0, f"is {info.st_size / 1e9:.1f} GB, more than the {limit / 1e9:.1f} GB an "
                                      "input file may have", os.fspath(path))
         return f.read(limit + 1)
+
+
+def read_scene_bytes(path: str, limit: int) -> bytes:
+    """The bytes of the scene file ``path``, read as a regular file of at most ``limit`` bytes.
+
+    Every failure is one :class:`~softrender.errors.SceneError` naming the file, in the words both scene
+    readers (TOML and Collada) use; the file is checked again on the open file, since the name may have
+    changed since the caller's ``file_problem`` check.
+    """
+    from softrender.errors import SceneError
+
+    try:
+        return read_regular(path, limit)
+    except NotARegularFile as e:
+        raise SceneError(e.strerror, path) from None
+    except FileNotFoundError:
+        raise SceneError("no such scene file", path) from None
+    except IsADirectoryError:
+        raise SceneError("is a directory, not a scene file", path) from None
+    except PermissionError:
+        raise SceneError("cannot be read (permission denied)", path) from None
+    except OSError as e:
+        raise SceneError(f"cannot be read ({e.strerror or e})", path) from None

@@ -418,25 +418,15 @@ def _loads(text: str, file: str | None) -> dict:
 
 def toml_of_file(path: str | os.PathLike) -> dict:
     """The TOML document of a scene file; any failure to read it is one :class:`SceneError` naming the file."""
-    from softrender.scene.files import MAX_SCENE_BYTES, NotARegularFile, file_problem, read_regular
+    from softrender.scene.files import MAX_SCENE_BYTES, file_problem, read_scene_bytes
 
     path = str(path)
     problem, _ = file_problem(path, MAX_SCENE_BYTES)  # only a regular file: a FIFO or /dev/zero would never end
     if problem and not problem.startswith(("does not exist", "is not a file", "cannot be read")):
         raise SceneError(problem, path)
+    data = read_scene_bytes(path, MAX_SCENE_BYTES)
     try:
-        data = read_regular(path, MAX_SCENE_BYTES)  # checked again on the open file: the name may have changed
         return _loads(data.decode("utf-8"), path)
-    except NotARegularFile as e:
-        raise SceneError(e.strerror, path) from None
-    except FileNotFoundError:
-        raise SceneError("no such scene file", path) from None
-    except IsADirectoryError:
-        raise SceneError("is a directory, not a scene file", path) from None
-    except PermissionError:
-        raise SceneError("cannot be read (permission denied)", path) from None
-    except OSError as e:
-        raise SceneError(f"cannot be read ({e.strerror or e})", path) from None
     except UnicodeDecodeError as e:
         raise SceneError(f"is not UTF-8 text: {e.reason}", path) from None
     except tomllib.TOMLDecodeError as e:
