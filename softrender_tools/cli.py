@@ -23,9 +23,9 @@ line on stderr and exit status 2, with nothing written.
 
 from __future__ import annotations
 
-import os  # os, signal and sys only (the interpreter has loaded them already): the signal handlers go in
-import signal  # below, before anything slower is imported
-import sys
+import _signal  # built in (no search of sys.path); os and sys are loaded already when the interpreter starts:
+import os  # the signal handlers go in below, before anything that takes time is imported (``signal`` itself
+import sys  # searches sys.path: a SIGINT during that search would print Python's traceback)
 
 
 def _exit_on_signal(signum, frame):  # noqa: ARG001 - a signal handler's signature
@@ -40,8 +40,8 @@ def _exit_on_signal(signum, frame):  # noqa: ARG001 - a signal handler's signatu
         remove_pending = getattr(sys.modules.get("softrender.image_io"), "remove_pending", None)
         if remove_pending is not None:
             remove_pending()
-        what = "interrupted" if signum == signal.SIGINT else "terminated"
-        os.write(2, f"softrender: {what} ({signal.Signals(signum).name}); nothing written\n".encode())
+        what, name = ("interrupted", "SIGINT") if signum == _signal.SIGINT else ("terminated", "SIGTERM")
+        os.write(2, f"softrender: {what} ({name}); nothing written\n".encode())
     finally:
         os._exit(128 + signum)
 
@@ -49,14 +49,14 @@ def _exit_on_signal(signum, frame):  # noqa: ARG001 - a signal handler's signatu
 def _install_signal_handlers() -> dict:
     """Install :func:`_exit_on_signal` for SIGINT and SIGTERM; the handlers it replaced (to restore)."""
     try:
-        return {s: signal.signal(s, _exit_on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+        return {s: _signal.signal(s, _exit_on_signal) for s in (_signal.SIGINT, _signal.SIGTERM)}
     except ValueError:  # not the main thread (cli.main called from a thread): leave the handlers alone
         return {}
 
 
 def _restore_signal_handlers(saved: dict) -> None:
     for s, handler in saved.items():
-        signal.signal(s, handler)
+        _signal.signal(s, handler)
 
 
 # From the first line on: a signal during the imports below ends the run in one line too.
