@@ -18,10 +18,11 @@ A frame::
     events (mouse and keys edit the session) -> file watch -> script step -> one camera edit for the drag
     -> scene changed? submit a snapshot to the software worker; draw it with glref into the GL framebuffer
     -> a new software frame finished? upload it; else both at the same generation? compare, heat map
-    (a new frame goes on screen first, compared at the next frame)
-    -> panels (imgui widgets edit the session and the view, and record intents) -> the overlay (the selection's
-    outline, the axes, the lights: imgui lines over the images) -> the intents run -> a panel's edit to the
-    software worker (it starts now, not a frame later)
+    (a new frame goes on screen first, compared at the next frame; interactive: the comparison runs on a
+    thread of its own and its result is taken in at a later frame)
+    -> panels (imgui widgets edit the session and the view, and record intents) -> a panel's edit to the
+    software worker (it starts now, not a frame later) -> the overlay (the selection's outline, the axes, the
+    lights: imgui lines over the images) -> the intents run -> their edits to the software worker
     -> compositor draws the layout -> (screenshot: cut out the images) -> imgui draws over it
     -> (screenshot: the window) -> swap
 
@@ -81,6 +82,10 @@ NO_DISPLAY = ("softrender view: no display (DISPLAY and WAYLAND_DISPLAY are unse
 KEY_NAMES = ("W", "A", "S", "D", "Q", "E", "C", "O", "L", "R", "P", "TAB", "SPACE", "LEFT_BRACKET",
              "RIGHT_BRACKET", "F1", "F2", "F5", "F12", "ESCAPE", "1", "2", "3", "4", "5", "6", "Z", "Y", "F", "0", "EQUAL",
              "MINUS", "KP_ADD", "KP_SUBTRACT", "G", "DELETE")
+# The interface thread hands the GIL back and forth with the software worker (numba's kernels run without it,
+# their Python glue with it). Each of the interface's calls that release it (GLFW through ctypes, the swap)
+# waits for the worker's next switch to get it back: at Python's default of 5 ms a frame lost 8 to 13 ms so.
+SWITCH_INTERVAL = 0.0005
 UI_SCALE_ENV = "SOFTRENDER_UI_SCALE"   # overrides the window's content scale (HiDPI; tests fake one with it)
 
 
@@ -131,6 +136,9 @@ class App:
         from imgui_bundle import imgui
 
         self.glfw, self.imgui = glfw, imgui
+        self._switch_interval = sys.getswitchinterval()
+        if interactive:
+            sys.setswitchinterval(SWITCH_INTERVAL)
         self.session = session
         self.view = ViewState()
         self.interactive = interactive
@@ -192,7 +200,10 @@ class App:
         self.camera = CameraController(session, v)
         self.objects = ObjectController(session, v)
         self.camera.on_click = self.objects.click   # a left click on an image picks the object there
-        self.renderers = Renderers(self.ctx, session, v, self.worker, self.compositor, interactive)
+        # interactive: the comparisons of the two halves on a thread of their own (numpy only; see Renderers),
+        # at a lower priority than the software worker and the interface
+        self.comparer = SoftWorker(nice=10, on_done=glfw.post_empty_event) if interactive else None
+        self.renderers = Renderers(self.ctx, session, v, self.worker, self.compositor, interactive, self.comparer)
         self.shots = Screenshots(session, v)
         self.inspector = Inspector(session, v, self.worker)
         self.grid = GridController(session, v, self.compositor)
@@ -247,6 +258,8 @@ class App:
         if self.view.grid.job is not None:
             self.view.grid.job.cancel()
         self.worker.close()
+        if self.comparer is not None:
+            self.comparer.close()
         imgui, glfw = self.imgui, self.glfw
         try:
             imgui.backends.opengl3_shutdown()
@@ -256,6 +269,7 @@ class App:
             pass
         glfw.destroy_window(self.window)
         glfw.terminate()
+        sys.setswitchinterval(self._switch_interval)
 
     # -- geometry ------------------------------------------------------------
 
@@ -419,6 +433,8 @@ class App:
             self.report_exception("panels", e)
         finally:
             s.merging = False
+        # a panel's edit (a slider) to the worker at once: the overlay and the intents take tens of ms
+        self.renderers.submit(urgent=self.shots.pending, dragging=self.camera.dragging or self.objects.dragging)
         try:  # the outline, the axes and the lights over the images (never in the compared images)
             overlay.draw(v.edit.overlay, s, v, v.pixel_ratio)
         except Exception as e:
@@ -435,6 +451,8 @@ class App:
             v.title = window_title(s)
             self.glfw.set_window_title(self.window, v.title)
 
+        if self.interactive:
+            self._late_take()
         self.shots.check_failed(self.renderers.reported)
         capture = self.shots.ready(self.renderers)
 
@@ -466,6 +484,22 @@ class App:
         if self.frame_hook is not None:
             self.frame_hook(self)
 
+    def _late_take(self) -> None:
+        """Just before the compositor draws: a software frame finished during this frame goes on screen now,
+        and the drag's motion collected at the frame's start goes to the worker if it has become free.
+
+        The worker would otherwise wait for the next frame's start (measured under Xvfb on 2 cores: a frame
+        of the interface took 60 to 120 ms, the worker stood idle a median 57 ms after each drag frame).
+        The frame then shows software frame g with the session at g + 1: one edit behind, as at the start.
+        """
+        r = self.renderers
+        dragging = self.camera.dragging or self.objects.dragging
+        r.take_frame()
+        if (self.camera.motion_pending or self.objects.motion_pending) and r.can_take_edit():
+            self.camera.apply_drag()
+            self.objects.apply_drag()
+            r.submit(urgent=self.shots.pending, dragging=dragging)
+
     def _follow_window(self) -> None:
         """While the render size follows the window, render at the pane's pixel size (a new size: a new render)."""
         v = self.view
@@ -488,6 +522,7 @@ class App:
         """What a frame shows that can change without input: when it differs from the last frame's, draw."""
         v = self.view
         return (self.session.generation, v.shown.soft, self.worker.latest, self.worker.result("fragments"),
+                self.comparer.result("compare") if self.comparer is not None else None,
                 v.shown.gl_generation, self.grid.progress(), v.shown.soft_busy is not None,
                 v.inspector.inspect_at, len(self.session.messages), v.zoom, v.center, v.follow_window,
                 v.sidebar_w, v.show_sidebar)

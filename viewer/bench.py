@@ -194,7 +194,9 @@ class BenchDriver:
         if not getattr(self, "_moved_away", False):
             self._moved_away = True
             self.input.move(app.framebuffer_size()[0] / app.view.pixel_ratio - 2, 2)
-        if now - self.t_phase >= SETTLE_SECONDS and not app.wants_frame(now) and app.renderers.current():
+        comparing = app.comparer is not None and app.comparer.busy  # the first frame's comparison is still work
+        if now - self.t_phase >= SETTLE_SECONDS and not app.wants_frame(now) and app.renderers.current() \
+                and not comparing:
             self._to("idle", now)
             self._cpu0, self._frames0 = time.process_time(), app.view.frame_index
             self.next_time = now + IDLE_SECONDS

@@ -25,6 +25,13 @@ An approximate transparency method (``weighted``): once both paths have shown a 
 A-buffer of the same scene is rendered as a worker job (after any frame, so it never delays one), and both
 images' figures against it go to ``view.shown.approximation`` for the status line, as ``compare`` prints them.
 
+Comparing off the interface thread: comparing two 800 x 600 images and building the heat map took 120 +
+180 ms of numpy on the shared 2-core machine, enough to hold up the next input by a third of a second. With a
+``comparer`` (the interactive viewer passes a second :class:`~viewer.worker.SoftWorker`, used only for jobs:
+numpy, no numba, so it may run beside the software worker's thread), the comparison of each generation is a
+job on it (latest wins); the figures and the heat map are taken in when it is done, tagged with the generation
+they belong to. Without one (scripted runs, tests) the comparison runs in the frame, as before.
+
 Compile waits: a frame that is the first of its kernel configuration
 (``SoftFrame.first``) is kept out of the frame times; while a frame takes
 over ``BUSY_AFTER`` seconds, ``view.shown.soft_busy`` says so for the pane
@@ -71,9 +78,10 @@ class Renderers:
     worker : SoftWorker
     compositor : Compositor, holds the uploaded textures ("soft", "diff")
     interactive : bool, throttle GL redraws while the scene keeps changing
+    comparer : SoftWorker or None, where comparisons run as jobs (None: in the frame; see the module)
     """
 
-    def __init__(self, ctx, session, view, worker, compositor, interactive: bool):
+    def __init__(self, ctx, session, view, worker, compositor, interactive: bool, comparer=None):
         import glref
 
         self.ctx, self.session, self.view = ctx, session, view
@@ -87,6 +95,8 @@ class Renderers:
         self._gl_next = 0.0             # earliest time for the next GL redraw (interactive throttle)
         self.compare_images, self.diff_image = compare_functions()
         self._approximated = None       # (generation, scene, {"soft": image, "gl": image}) the exact job is for
+        self.comparer = comparer
+        self._comparing = None          # the generation whose comparison job runs on the comparer, if any
         view.shown.can_compare = self.compare_images is not None
 
     # -- state -----------------------------------------------------------------
@@ -199,28 +209,41 @@ class Renderers:
                 s.report("error", shown.gl_error)
                 self.drain_gl_errors()
             shown.gl_generation, shown.gl_scale = gen, gl_scale
-        took = self.new_frame()
-        if took:
-            frame = self.worker.latest
-            if frame.error:
-                self.reported = frame
-                s.report("error", frame.error)
-            else:
-                self.compositor.upload("soft", frame.image)
-                shown.soft = frame
-                if frame.first:
-                    shown.soft_first = frame  # includes compiling: not a frame time
-                    if self.full_seconds is None:
-                        self.full_seconds = frame.seconds  # an overestimate until a frame without compiling
-                else:
-                    shown.soft_times.append(frame.seconds)
-                    # cost ~ pixels: a reduced frame's time over its area fraction estimates a full one
-                    # (an overestimate where a frame's fixed cost dominates: smaller frames, never slower)
-                    self.full_seconds = frame.seconds / frame.scale ** 2
+        took = self.take_frame()
         shown.soft_busy = self.busy_status()
         if not took:  # a new software frame goes on screen first; its comparison (tens of ms) next frame
             self._update_comparison()
+        self._take_comparison()
         self._take_exact_reference()
+
+    def take_frame(self) -> bool:
+        """Take in the worker's newest frame if it is not on screen yet (upload it); True if there was one.
+
+        Called at the start of the frame (:meth:`update`) and once more just before the compositor draws
+        (:meth:`viewer.app.App.frame`): a frame finished while the interface was busy goes on screen with
+        this frame, not the next.
+        """
+        took = self.new_frame()
+        if not took:
+            return False
+        s, shown = self.session, self.view.shown
+        frame = self.worker.latest
+        if frame.error:
+            self.reported = frame
+            s.report("error", frame.error)
+            return True
+        self.compositor.upload("soft", frame.image)
+        shown.soft = frame
+        if frame.first:
+            shown.soft_first = frame  # includes compiling: not a frame time
+            if self.full_seconds is None:
+                self.full_seconds = frame.seconds  # an overestimate until a frame without compiling
+        else:
+            shown.soft_times.append(frame.seconds)
+            # cost ~ pixels: a reduced frame's time over its area fraction estimates a full one
+            # (an overestimate where a frame's fixed cost dominates: smaller frames, never slower)
+            self.full_seconds = frame.seconds / frame.scale ** 2
+        return True
 
     def submit(self, urgent: bool = False, dragging: bool = False) -> None:
         """Hand the scene to the software worker if it changed (or needs refining); see :meth:`update`."""
@@ -248,7 +271,8 @@ class Renderers:
         shown, v = self.view.shown, self.view
         soft = shown.soft
         if soft is None or soft.generation != shown.gl_generation or shown.comparison_generation == \
-                shown.gl_generation or shown.gl_error or soft.scale != 1.0 or shown.gl_scale != 1.0:
+                shown.gl_generation or shown.gl_error or soft.scale != 1.0 or shown.gl_scale != 1.0 \
+                or self._comparing == shown.gl_generation:
             return False  # (reduced drag frames are not compared: the full-size pair follows)
         if self.gl_fbo is None or tuple(self.gl_fbo.size) != soft.image.shape[1::-1]:
             return False
@@ -261,6 +285,12 @@ class Renderers:
         if not self.comparison_due():
             return
         gl = self.gl_image()
+        if self.comparer is not None:  # on the comparer's thread (see the module); taken in by _take_comparison
+            self._comparing = generation = shown.gl_generation
+            compare, diff, clear = self.compare_images, self.diff_image, to_unorm8(soft.scene.render.clear_color)
+            self.comparer.submit_job("compare", (generation, soft, gl), lambda: (
+                None if compare is None else compare(soft.image, gl, soft.scene), diff(soft.image, gl, clear)))
+            return
         shown.comparison_generation = shown.gl_generation
         if self.compare_images is not None:
             try:
@@ -270,6 +300,26 @@ class Renderers:
                 self.session.report("error", f"compare failed: {e}")
             self._request_exact_reference(shown.gl_generation, soft.scene, soft.image, gl)
         self.compositor.upload("diff", self.diff_image(soft.image, gl, to_unorm8(soft.scene.render.clear_color)))
+
+    def _take_comparison(self) -> None:
+        """The comparer's job for ``_comparing`` has finished: its figures and heat map go on screen."""
+        if self._comparing is None:
+            return
+        r = self.comparer.result("compare")
+        if r is None or r.token[0] != self._comparing:
+            return
+        self._comparing = None
+        generation, soft, gl = r.token
+        shown = self.view.shown
+        shown.comparison_generation = generation
+        if r.error is not None:
+            shown.comparison = None
+            self.session.report("error", f"compare failed: {r.error}")
+            return
+        shown.comparison, diff = r.value
+        if self.compare_images is not None:
+            self._request_exact_reference(generation, soft.scene, soft.image, gl)
+        self.compositor.upload("diff", diff)
 
     def _request_exact_reference(self, generation: int, scene, soft: np.ndarray, gl: np.ndarray) -> None:
         """For an approximate method: queue the exact A-buffer of ``scene`` as a worker job (see the module)."""
