@@ -115,6 +115,24 @@ def content_scale(glfw, window) -> float:
         return 1.0
 
 
+def monitor_scale(glfw, monitor) -> float:
+    """The content scale a window opened on ``monitor`` will have: :data:`UI_SCALE_ENV` if set, else the
+    monitor's (1 on a plain screen)."""
+    text = os.environ.get(UI_SCALE_ENV, "").strip()
+    if text:
+        try:
+            value = float(text)
+        except ValueError:
+            value = 0.0
+        if 0.5 <= value <= 4.0:
+            return value
+    try:
+        xs, ys = glfw.get_monitor_content_scale(monitor)
+        return min(max(float(max(xs, ys)), 0.5), 4.0)
+    except Exception:
+        return 1.0
+
+
 def window_title(session) -> str:
     name = Path(session.path or session.origin).name if (session.path or session.origin) else "built-in scene"
     return f"softrender view - {UNSAVED_MARK if session.dirty else ''}{name}"
@@ -223,16 +241,43 @@ class App:
     # -- setup ---------------------------------------------------------------
 
     def _default_window_size(self):
+        """The window's size before it exists: the images side by side at 1:1 beside the panel, times the
+        monitor's content scale, within the screen's work area.
+
+        On a HiDPI screen (content scale 2: 192 dpi on X11, 200 % on Windows) the interface is drawn at that
+        scale (:meth:`_apply_scale`), so the window grows with it: at scale k, k times the size it has on a
+        plain screen, images included, never past 95 % x 92 % of the work area (the screen less the task
+        bars). Where screen coordinates are already scaled points (macOS) the factor is 1: the framebuffer
+        carries the scale. :data:`UI_SCALE_ENV` overrides the monitor's scale, as it does the interface's.
+        """
+        glfw = self.glfw
         w, h = self.session.scene.render.size
-        want_w = SIDEBAR_W + 2 * w + 32
-        want_h = h + STATUS_H + 48
-        max_w, max_h = 1600, 900
+        k = 1.0
+        monitor = None
         try:
-            mode = self.glfw.get_video_mode(self.glfw.get_primary_monitor())
-            max_w, max_h = int(mode.size.width * 0.95), int(mode.size.height * 0.92)
+            monitor = glfw.get_primary_monitor()
+            if sys.platform != "darwin":
+                k = monitor_scale(glfw, monitor)
         except Exception:
             pass
-        return max(min(want_w, max_w), min(1000, max_w)), max(min(want_h, max_h), min(640, max_h))
+        want_w = k * (SIDEBAR_W + 2 * w + 32)
+        want_h = k * (h + STATUS_H + 48)
+        max_w, max_h = 1600, 900
+        try:
+            _, _, aw, ah = glfw.get_monitor_workarea(monitor)
+            if aw <= 0 or ah <= 0:
+                raise ValueError("no work area")
+        except Exception:
+            try:
+                mode = glfw.get_video_mode(monitor)
+                aw, ah = mode.size.width, mode.size.height
+            except Exception:
+                aw, ah = None, None
+        if aw is not None:
+            max_w, max_h = int(aw * 0.95), int(ah * 0.92)
+        out_w = max(min(want_w, max_w), min(1000 * k, max_w))
+        out_h = max(min(want_h, max_h), min(640 * k, max_h))
+        return int(round(out_w)), int(round(out_h))
 
     def _apply_scale(self) -> None:
         """Honour the content scale: the layout's sizes (framebuffer pixels) and imgui's fonts and sizes.
@@ -317,7 +362,9 @@ class App:
         if self.objects.mouse_button(names[button], action == glfw.PRESS, x * r, y * r,
                                      ctrl=bool(mods & glfw.MOD_CONTROL)):
             return  # a Ctrl drag moves the selected object
-        self.camera.mouse_button(names[button], action == glfw.PRESS, x * r, y * r)
+        # Space held: a left drag pans the images, as the middle drag does (GLFW's key state: the X server's)
+        space = action == glfw.PRESS and glfw.get_key(window, glfw.KEY_SPACE) == glfw.PRESS
+        self.camera.mouse_button(names[button], action == glfw.PRESS, x * r, y * r, space=space)
 
     def on_cursor_pos(self, window, x, y):
         if not self.camera.dragging or self.camera.drag[0] in ("wipe", "image"):
@@ -344,6 +391,8 @@ class App:
         if action not in (glfw.PRESS, glfw.REPEAT) or self.imgui.get_io().want_capture_keyboard:
             return
         name = self._key_names.get(key)
+        if name == "SPACE" and action == glfw.REPEAT:
+            return  # a held Space is the pan modifier (Space + left drag), not a stream of flips
         if name is not None:
             keyboard.press(self, name, shift=bool(mods & glfw.MOD_SHIFT), ctrl=bool(mods & glfw.MOD_CONTROL))
 

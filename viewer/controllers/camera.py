@@ -1,5 +1,8 @@
 """Mouse and movement keys -> edits: orbit and pan drags, the wheel, the W A S D Q E steps.
 
+The middle drag, and the left drag with Space held, move the images themselves (:mod:`viewer.zoom`): a
+change of the view, not of the scene.
+
 Mouse motion of a frame is collected and applied once, as one camera edit
 (:meth:`CameraController.apply_drag`), however many motion events came; the
 application applies it when the software worker can take the edit, so the
@@ -50,8 +53,9 @@ class CameraController:
     def motion_pending(self) -> bool:
         return self._pending != [0.0, 0.0] and (self.drag is not None or self._drag_kind is not None)
 
-    def mouse_button(self, button: str, pressed: bool, x: float, y: float) -> None:
-        """A mouse button went down or up at window pixel ``(x, y)``."""
+    def mouse_button(self, button: str, pressed: bool, x: float, y: float, space: bool = False) -> None:
+        """A mouse button went down or up at window pixel ``(x, y)``; ``space``: the Space key is held (a left
+        drag then pans the images, as the middle drag does)."""
         v = self.view
         if not pressed:
             if self.drag is not None and self.drag[1] == button:
@@ -64,8 +68,8 @@ class CameraController:
         p = v.placement_at(x, y)
         if p is None:
             return
-        kind = {"left": "orbit", "middle": "image"}.get(button, "pan")
-        if button == "left" and p.source == "wipe" and abs(x - p.split_x(v.split)) <= 8:
+        kind = {"left": "image" if space else "orbit", "middle": "image"}.get(button, "pan")
+        if button == "left" and not space and p.source == "wipe" and abs(x - p.split_x(v.split)) <= 8:
             kind = "wipe"
         self.drag = (kind, button, x, y)
         self._drag_kind = kind
@@ -88,7 +92,7 @@ class CameraController:
             p = next((q for q in v.placements if q.source == "wipe"), None)
             if p is not None:
                 v.split = min(max((x - p.origin[0]) / (p.size[0] * p.scale), 0.0), 1.0)
-        elif kind == "image":  # the middle button moves the images themselves (viewer.zoom), not the camera
+        elif kind == "image":  # middle or Space + left: the images themselves move (viewer.zoom), not the camera
             zoom.pan(v, dx, dy)
         elif self._press is not None:  # maybe a click: hold the motion back until it has gone CLICK_SLOP
             self._held[0] += dx
