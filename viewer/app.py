@@ -218,9 +218,9 @@ class App:
         self.camera = CameraController(session, v)
         self.objects = ObjectController(session, v)
         self.camera.on_click = self.objects.click   # a left click on an image picks the object there
-        # interactive: the comparisons of the two halves on a thread of their own (numpy only; see Renderers),
-        # at a lower priority than the software worker and the interface
-        self.comparer = SoftWorker(nice=10, on_done=glfw.post_empty_event) if interactive else None
+        # interactive: the comparisons of the two halves on a thread of their own (numpy only; see Renderers).
+        # Normal priority: a lowered one would hold the GIL while the scheduler keeps it waiting.
+        self.comparer = SoftWorker(on_done=glfw.post_empty_event) if interactive else None
         self.renderers = Renderers(self.ctx, session, v, self.worker, self.compositor, interactive, self.comparer)
         self.shots = Screenshots(session, v)
         self.inspector = Inspector(session, v, self.worker)
