@@ -535,7 +535,7 @@ class App:
 
     def _late_take(self) -> None:
         """Just before the compositor draws: a software frame finished during this frame goes on screen now,
-        and the drag's motion collected at the frame's start goes to the worker if it has become free.
+        and while a drag lasts its motion so far goes to the worker if it has become free.
 
         The worker would otherwise wait for the next frame's start (measured under Xvfb on 2 cores: a frame
         of the interface took 60 to 120 ms, the worker stood idle a median 57 ms after each drag frame).
@@ -543,6 +543,10 @@ class App:
         """
         r = self.renderers
         dragging = self.camera.dragging or self.objects.dragging
+        if dragging and r.can_take_edit():
+            # the motion since the frame's start (the events' callbacks only record input here; a key's
+            # action that changes the view shows at the next frame)
+            self.glfw.poll_events()
         r.take_frame()
         if (self.camera.motion_pending or self.objects.motion_pending) and r.can_take_edit():
             self.camera.apply_drag()

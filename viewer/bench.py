@@ -12,7 +12,8 @@ call, imgui's input events included. The phases:
 2. idle for ``IDLE_SECONDS`` (nothing changes): ``idle_cpu``, the process's CPU time over the wall time (a
    fraction of one core), and ``idle_frames``, the frames drawn meanwhile;
 3. an orbit drag for SECONDS (the left button down on the software image, the pointer swept back and
-   forth at 60 events a second): ``software_fps`` (software frames shown per second), ``interface_fps``
+   forth at 60 events a second, sent from a thread of its own as a mouse sends them whatever the viewer
+   is doing; through the callbacks, from the loop when it wakes): ``software_fps`` (software frames shown per second), ``interface_fps``
    (frames drawn per second), ``max_edits_behind`` (at every frame drawn, the session's generation
    less the shown software frame's), ``edits`` (camera edits made), ``min_drag_scale`` (the smallest
    reduced frame), ``drag_frame_ms`` (the median drag frame's render time) and ``full_frame_ms`` (the
@@ -31,6 +32,7 @@ import ctypes.util
 import json
 import math
 import os
+import threading
 import time
 
 IDLE_SECONDS = 2.0
@@ -64,8 +66,10 @@ class XTestInput:
             raise OSError("the X server has no XTEST extension")
         self.x11, self.xtst = x11, xtst
 
-    def move(self, x: float, y: float) -> None:
-        wx, wy = self.app.glfw.get_window_pos(self.app.window)
+    def move(self, x: float, y: float, window_pos=None) -> None:
+        """The pointer to window point ``(x, y)``; ``window_pos``: the window's position, if known (GLFW
+        may only be asked on the main thread)."""
+        wx, wy = window_pos or self.app.glfw.get_window_pos(self.app.window)
         self.xtst.XTestFakeMotionEvent(self.dpy, -1, int(round(wx + x)), int(round(wy + y)), 0)
         self.x11.XFlush(self.dpy)
 
@@ -105,6 +109,33 @@ class CallbackInput:
         app, glfw = self.app, self.app.glfw
         app.imgui.get_io().add_mouse_button_event(0, bool(pressed))
         app.on_mouse_button(app.window, glfw.MOUSE_BUTTON_LEFT, glfw.PRESS if pressed else glfw.RELEASE, 0)
+
+
+def sweep_point(centre, amplitude: float, t: float) -> tuple[float, float]:
+    """Where the drag's pointer is ``t`` seconds into it: back and forth across the image, a little up and down."""
+    return (centre[0] + amplitude * math.sin(2 * math.pi * t / 2.0),
+            centre[1] + 20 * math.sin(2 * math.pi * t / 3.0))
+
+
+class Sweep(threading.Thread):
+    """The drag's pointer motion at ``EVENT_RATE`` events a second on a thread and X connection of its own:
+    a mouse moves whatever the viewer is doing (drawing a frame, waiting for its buffer swap), and its
+    events queue up in the X server until the viewer takes them in."""
+
+    def __init__(self, app, centre, amplitude: float, seconds: float):
+        super().__init__(name="bench-sweep", daemon=True)
+        self.input = XTestInput(app)
+        self.window_pos = app.glfw.get_window_pos(app.window)  # asked here, on the main thread
+        self.centre, self.amplitude, self.seconds = centre, amplitude, seconds
+
+    def run(self) -> None:
+        t0 = time.perf_counter()
+        while True:
+            t = time.perf_counter() - t0
+            if t >= self.seconds:
+                return
+            self.input.move(*sweep_point(self.centre, self.amplitude, t), window_pos=self.window_pos)
+            time.sleep(max(t0 + (math.floor(t * EVENT_RATE) + 1) / EVENT_RATE - time.perf_counter(), 0.0))
 
 
 def make_input(app):
@@ -218,12 +249,18 @@ class BenchDriver:
         self.input.button(True)
         self._to("drag", now)
         self._gen0 = app.session.generation
+        self._sweep = None
+        if isinstance(self.input, XTestInput):  # the motion from a thread of its own, as a mouse's
+            self._sweep = Sweep(app, self._centre, self._amplitude, self.seconds)
+            self._sweep.start()
 
     def _drag(self, app, now):
         t = now - self.t_phase
-        if t < self.seconds:
-            x = self._centre[0] + self._amplitude * math.sin(2 * math.pi * t / 2.0)
-            self.input.move(x, self._centre[1] + 20 * math.sin(2 * math.pi * t / 3.0))
+        if self._sweep is not None and self._sweep.is_alive():
+            self.next_time = now + 0.05
+            return
+        if self._sweep is None and t < self.seconds:  # callbacks: the motion from the loop, at its wakes
+            self.input.move(*sweep_point(self._centre, self._amplitude, t))
             self.next_time = self.t_phase + (math.floor(t * EVENT_RATE) + 1) / EVENT_RATE
             return
         self.input.button(False)
