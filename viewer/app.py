@@ -23,7 +23,8 @@ A frame::
     -> panels (imgui widgets edit the session and the view, and record intents) -> a panel's edit to the
     software worker (it starts now, not a frame later) -> the overlay (the selection's outline, the axes, the
     lights: imgui lines over the images) -> the intents run -> their edits to the software worker
-    -> compositor draws the layout -> (screenshot: cut out the images) -> imgui draws over it
+    -> (interactive) a software frame finished meanwhile is taken in, and a drag's newest motion goes to the
+    worker if it is free -> compositor draws the layout -> (screenshot: cut out the images) -> imgui draws over it
     -> (screenshot: the window) -> swap
 
 A frame is drawn straight into the window, except a screenshot frame: that one
@@ -138,6 +139,28 @@ def window_title(session) -> str:
     return f"softrender view - {UNSAVED_MARK if session.dirty else ''}{name}"
 
 
+class WidgetDrag:
+    """A panel widget held across frames that keeps editing the scene (a slider dragged) is a drag, as an
+    orbit is: its frames may be reduced, and the full-size frame follows the release.
+
+    The edit of the frame a widget is pressed in (a click on a slider: the value jumps there) comes while
+    no widget was held yet: it renders at full size, so a click shows at full size at once. Only the edits
+    made while the widget is held from an earlier frame make it a drag.
+    """
+
+    def __init__(self):
+        self.edits = 0
+
+    def update(self, held: bool, edited: bool) -> None:
+        """After the panels of a frame: ``held``, a widget was held from the last frame; ``edited``, the
+        panels changed the scene."""
+        self.edits = (self.edits + int(edited)) if held else 0
+
+    @property
+    def dragging(self) -> bool:
+        return self.edits > 0
+
+
 class App:
     """The viewer: a window, the session, the view state and the controllers.
 
@@ -235,8 +258,14 @@ class App:
         self._input_frames = INPUT_FRAMES   # frames still to draw for input (and the first frames)
         self._drawn = None                  # what the last frame showed (see _drawn_state)
         self._last_progress_t = 0.0
+        self.widget_drag = WidgetDrag()     # a slider dragged: its edits are a drag (reduced frames)
         self.driver = None                  # the --bench driver: feeds input, measures (viewer.bench)
         self.frame_hook = None              # called after each frame (the bench counts frames)
+
+    @property
+    def dragging(self) -> bool:
+        """A drag lasts: the mouse on the images (camera, object) or a widget held that keeps editing."""
+        return self.camera.dragging or self.objects.dragging or self.widget_drag.dragging
 
     # -- setup ---------------------------------------------------------------
 
@@ -460,7 +489,7 @@ class App:
             self.objects.apply_drag()
 
         self._follow_window()
-        self.renderers.update(urgent=self.shots.pending, dragging=self.camera.dragging or self.objects.dragging)
+        self.renderers.update(urgent=self.shots.pending, dragging=self.dragging)
         if v.layout == "flip" and v.flip_auto and v.frame_index % max(v.flip_every, 1) == 0 and v.frame_index:
             v.flip_shows_gl = not v.flip_shows_gl
         v.placements = place(v.layout, self.view_rect(), v.rendered(s.scene).render.size, v.flip_shows_gl,
@@ -476,14 +505,17 @@ class App:
         imgui.new_frame()
         # a widget held since the last frame (a slider being dragged): its edits merge into one undo step
         s.merging = imgui.is_any_item_active()
+        generation = s.generation
         try:
             panels.draw(s, v)
         except Exception as e:  # a bug in a panel: say so, keep the frame going
             self.report_exception("panels", e)
         finally:
+            # (a text field holds the keyboard as long as it has focus: typing is no drag)
+            self.widget_drag.update(s.merging and not keyboard.text_field_focused(imgui), s.generation != generation)
             s.merging = False
         # a panel's edit (a slider) to the worker at once: the overlay and the intents take tens of ms
-        self.renderers.submit(urgent=self.shots.pending, dragging=self.camera.dragging or self.objects.dragging)
+        self.renderers.submit(urgent=self.shots.pending, dragging=self.dragging)
         try:  # the outline, the axes and the lights over the images (never in the compared images)
             overlay.draw(v.edit.overlay, s, v, v.pixel_ratio)
         except Exception as e:
@@ -495,7 +527,7 @@ class App:
             except Exception as e:
                 self.report_exception(f"panel action {action[0]}", e)
         # a panel's edit to the worker now, not at the next frame's update (a slider's latency)
-        self.renderers.submit(urgent=self.shots.pending, dragging=self.camera.dragging or self.objects.dragging)
+        self.renderers.submit(urgent=self.shots.pending, dragging=self.dragging)
         if window_title(s) != v.title:
             v.title = window_title(s)
             self.glfw.set_window_title(self.window, v.title)
@@ -542,7 +574,7 @@ class App:
         The frame then shows software frame g with the session at g + 1: one edit behind, as at the start.
         """
         r = self.renderers
-        dragging = self.camera.dragging or self.objects.dragging
+        dragging = self.dragging
         if dragging and r.can_take_edit():
             # the motion since the frame's start (the events' callbacks only record input here; a key's
             # action that changes the view shows at the next frame)
@@ -590,7 +622,7 @@ class App:
         if v.layout == "flip" and v.flip_auto:
             return True  # an animation
         if self._drawn_state() != self._drawn or self.session.generation != r.submitted \
-                or r.needs_refine(self.camera.dragging or self.objects.dragging) or r.comparison_due():
+                or r.needs_refine(self.dragging) or r.comparison_due():
             return True
         if v.shown.gl_generation != self.session.generation and now >= r._gl_next:
             return True  # the GL redraw that the drag throttle held back

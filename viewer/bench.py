@@ -225,7 +225,8 @@ class BenchDriver:
         if not getattr(self, "_moved_away", False):
             self._moved_away = True
             self.input.move(app.framebuffer_size()[0] / app.view.pixel_ratio - 2, 2)
-        comparing = app.comparer is not None and app.comparer.busy  # the first frame's comparison is still work
+        comparer = getattr(app, "comparer", None)
+        comparing = comparer is not None and comparer.busy  # the first frame's comparison is still work
         if now - self.t_phase >= SETTLE_SECONDS and not app.wants_frame(now) and app.renderers.current() \
                 and not comparing:
             self._to("idle", now)
