@@ -146,15 +146,20 @@ class WidgetDrag:
     The edit of the frame a widget is pressed in (a click on a slider: the value jumps there) comes while
     no widget was held yet: it renders at full size, so a click shows at full size at once. Only the edits
     made while the widget is held from an earlier frame make it a drag.
+
+    While it is a drag, the pointer's motion draws a frame (in which the slider edits) only when the worker
+    can take the edit, as an orbit's motion does: the software half stays within one edit of the slider.
     """
 
     def __init__(self):
         self.edits = 0
+        self.motion = False  # the pointer moved since the last frame, while a drag
 
     def update(self, held: bool, edited: bool) -> None:
         """After the panels of a frame: ``held``, a widget was held from the last frame; ``edited``, the
         panels changed the scene."""
         self.edits = (self.edits + int(edited)) if held else 0
+        self.motion = False
 
     @property
     def dragging(self) -> bool:
@@ -396,7 +401,9 @@ class App:
         self.camera.mouse_button(names[button], action == glfw.PRESS, x * r, y * r, space=space)
 
     def on_cursor_pos(self, window, x, y):
-        if not self.camera.dragging or self.camera.drag[0] in ("wipe", "image"):
+        if self.widget_drag.dragging:
+            self.widget_drag.motion = True  # (a slider's motion draws when the worker can take the edit)
+        elif not self.camera.dragging or self.camera.drag[0] in ("wipe", "image"):
             self.touch()  # (a drag's motion draws when the worker takes it: see wants_frame)
         r = self.view.pixel_ratio
         self.objects.cursor_moved(x * r, y * r)
@@ -617,7 +624,8 @@ class App:
         v, r = self.view, self.renderers
         if self._input_frames > 0 or self.script.busy or self.shots.pending:
             return True
-        if (self.camera.motion_pending or self.objects.motion_pending) and r.can_take_edit():
+        if (self.camera.motion_pending or self.objects.motion_pending or self.widget_drag.motion) \
+                and r.can_take_edit():
             return True
         if v.layout == "flip" and v.flip_auto:
             return True  # an animation

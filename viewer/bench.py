@@ -20,7 +20,9 @@ call, imgui's input events included. The phases:
    estimated full-size frame time, which decides the reduction);
 4. the refinement to full size once the button is up;
 5. three clicks on a shader parameter's slider in the Objects panel: ``slider_latency_ms``, the longest
-   from the button press to the frame drawn with a full-size software frame of the changed scene.
+   from the button press to the frame drawn with a full-size software frame of the changed scene;
+6. (XTEST) the same slider dragged back and forth for ``SLIDER_DRAG_SECONDS``: ``slider_drag_fps``,
+   ``slider_drag_edits``, ``slider_drag_max_edits_behind`` and ``slider_drag_min_scale``, as for the orbit.
 
 The result is one JSON line on stdout.
 """
@@ -40,6 +42,7 @@ SETTLE_SECONDS = 0.5
 EVENT_RATE = 60.0          # pointer events a second while dragging
 FIRST_FRAME_TIMEOUT = 300.0
 STEP_TIMEOUT = 60.0
+SLIDER_DRAG_SECONDS = 2.0
 
 
 class XTestInput:
@@ -307,7 +310,15 @@ class BenchDriver:
             return
         if not self._clicks:
             self.result["slider_latency_ms"] = round(1000 * max(self._latencies), 1)
-            return self._done(app)
+            if not isinstance(self.input, XTestInput):
+                return self._done(app)
+            # then the slider dragged back and forth for SLIDER_DRAG_SECONDS (from the sweep's thread)
+            self._centre = ((rect[0] + rect[2]) / 2, (rect[1] + rect[3]) / 2)
+            self._amplitude = (rect[2] - rect[0]) / 3
+            self.input.move(*self._centre)
+            self._to("slider_drag_press", now)
+            self.next_time = now + 0.15
+            return
         f = self._clicks.pop(0)
         self._slider_at = (rect[0] + f * (rect[2] - rect[0]), (rect[1] + rect[3]) / 2)
         self.input.move(*self._slider_at)
@@ -338,6 +349,29 @@ class BenchDriver:
                 "the software frame after the slider change did not arrive"
             return self._finish(app, f"{what} within {STEP_TIMEOUT:.0f} s")
         self.next_time = now + 0.01
+
+    def _slider_drag_press(self, app, now):
+        self.input.button(True)
+        self._to("slider_drag", now)
+        self._gen0 = app.session.generation
+        self._sweep = Sweep(app, self._centre, self._amplitude, SLIDER_DRAG_SECONDS)
+        self._sweep.start()
+
+    def _slider_drag(self, app, now):
+        if self._sweep.is_alive():
+            self.next_time = now + 0.05
+            return
+        self.input.button(False)
+        t = now - self.t_phase
+        frames = self._frames
+        shown = {id(f[2]): f[2] for f in frames if f[2] is not None and f[2].generation > self._gen0}
+        self.result["slider_drag_fps"] = round(len(shown) / t, 2)
+        self.result["slider_drag_edits"] = app.session.generation - self._gen0
+        self.result["slider_drag_max_edits_behind"] = max((g - f.generation for _, g, f in frames if f is not None),
+                                                          default=0)
+        self.result["slider_drag_min_scale"] = min((f.scale for f in shown.values()), default=1.0)
+        self.input.move(app.framebuffer_size()[0] / app.view.pixel_ratio - 2, 2)
+        self._done(app)
 
     def _done(self, app):
         self.result["input"] = self.input.name

@@ -108,7 +108,10 @@ def text_field_focused(imgui) -> bool:
     if imgui.get_io().want_text_input:
         return True
     ctx = imgui.get_current_context()
-    return bool(ctx.active_id) and (ctx.input_text_state.id == ctx.active_id or ctx.want_text_input_next_frame == 1)
+    if not ctx.active_id:
+        return False
+    state = ctx.input_text_state  # (imgui-bundle spells its ID ``id_``: ``id`` raised while a slider was held)
+    return getattr(state, "id_", getattr(state, "id", None)) == ctx.active_id or ctx.want_text_input_next_frame == 1
 
 
 def press(app, name: str, shift: bool = False, ctrl: bool = False) -> None:
