@@ -21,10 +21,15 @@ algorithm: edges are walked in submission order by one thread (so an edge
 shared by two triangles always keeps the first one's fragments at equal
 depth, and the image never flickers), each triangle's edges in OpenGL's order
 (v2 -> v0, v0 -> v1, v1 -> v2, as Mesa's polygon-mode stage emits them); a
-fragment's position along its edge, ``t`` (0 at the first end point, 1 at the
-second), is the projection of its pixel centre on the edge, clamped to [0, 1];
-its depth is interpolated linearly in window space and tested against
-``bound``; its barycentrics are ``1 - t`` and ``t`` on the edge's two vertices.
+fragment's depth is the line's depth plane at the pixel, set up as llvmpipe
+sets a line up (``planes.line_setup``: along the major axis, in float32 from
+the window positions llvmpipe computes), so that it equals OpenGL's wherever
+the algorithm lights the pixel OpenGL lights, and is tested against
+``bound``; its barycentrics are ``1 - t`` and ``t`` on the edge's two
+vertices, ``t`` (0 at the first end point, 1 at the second) the projection of
+its pixel centre on the edge, clamped to [0, 1] (the varyings are the line's
+planes at the pixel, ``planes.interpolate_lines``; the barycentrics serve
+triangles that carry no window positions of llvmpipe's).
 
 The driver takes the algorithm's function as an argument (numba compiles one
 specialisation per algorithm), so a new algorithm is one function and one
@@ -37,7 +42,8 @@ import numba as nb
 import numpy as np
 
 from softrender.algorithms.variants import compiled
-from softrender.pipeline.rasterize import FragmentStream, TooManyFragments, _depth24
+from softrender.pipeline.planes import depth_of, line_coefficients, line_setup, setup_order
+from softrender.pipeline.rasterize import FragmentStream, TooManyFragments
 from softrender.pipeline.viewport import FIXED_ONE
 
 # Each triangle's edges in the order OpenGL draws them: (first vertex, second vertex).
@@ -53,7 +59,7 @@ _PROBE = (np.zeros(16, np.int64), np.zeros(16, np.int64), np.zeros(16, np.float3
 # ("underlying object has vanished") and the line tests with it. Compiling it costs about a second per
 # line algorithm and process; the algorithms themselves stay cached.
 @nb.njit(nogil=True)
-def _edge_fragments(pixels, X, Y, WX, WY, Z, edges, width, height, bound, write,
+def _edge_fragments(pixels, X, Y, WX, WY, W, area2, edges, width, height, bound, write,
                     out_pixel, out_tri, out_b1, out_b2, out_depth, out_cov):
     """Draw every flagged edge with ``pixels``; count (with ``write``, store) the fragments nearer than ``bound``."""
     half = FIXED_ONE / 2.0
@@ -77,6 +83,8 @@ def _edge_fragments(pixels, X, Y, WX, WY, Z, edges, width, height, bound, write,
                 py = np.empty(size, np.int64)
                 cov = np.empty(size, np.float32)
             n = pixels(ax, ay, bx, by, width, height, px, py, cov)
+            g, pi, pj = line_setup(W, area2, t, i, j)
+            z0, dzdx, dzdy = line_coefficients(g, W[t, pi, 3], W[t, pj, 3])
             ex = float(X[t, j] - X[t, i])
             ey = float(Y[t, j] - Y[t, i])
             len2 = ex * ex + ey * ey
@@ -90,7 +98,7 @@ def _edge_fragments(pixels, X, Y, WX, WY, Z, edges, width, height, bound, write,
                 if len2 > 0.0:
                     tt = ((x * FIXED_ONE + half - X[t, i]) * ex + (y * FIXED_ONE + half - Y[t, i]) * ey) / len2
                     tt = min(max(tt, 0.0), 1.0)
-                d = _depth24(Z[t, i] + tt * (Z[t, j] - Z[t, i]))
+                d = depth_of(z0, dzdx, dzdy, x, y)
                 if d < bound[y, x]:
                     if write:
                         bary[:] = 0.0
@@ -107,13 +115,26 @@ def _edge_fragments(pixels, X, Y, WX, WY, Z, edges, width, height, bound, write,
     return k
 
 
+def line_positions(tris) -> np.ndarray:
+    """(k, 3, 4) float32: window ``x, y, 1 / w, z`` of the vertices in llvmpipe's setup order, what lines are set
+    up from: ``ScreenTriangles.winpos``, or for triangles without it the snapped positions."""
+    if tris.winpos is not None:
+        return tris.winpos
+    v = np.stack([tris.x / float(FIXED_ONE), tris.y / float(FIXED_ONE), tris.inv_w, tris.z], axis=2)
+    return np.ascontiguousarray(np.take_along_axis(v, setup_order(tris.area2)[:, :, None], axis=1), np.float32)
+
+
 def window_positions(tris) -> tuple[np.ndarray, np.ndarray]:
     """The end points the line algorithms see: (k, 3) float64 window x and y, in pixels.
 
     OpenGL sets lines up from the unsnapped window positions; where the
-    triangles carry them (``ScreenTriangles.window``) those are used,
-    otherwise the snapped ones.
+    triangles carry llvmpipe's (``ScreenTriangles.winpos``, in its setup
+    order, or ``window``) those are used, otherwise the snapped ones.
     """
+    if tris.winpos is not None:
+        back = setup_order(tris.area2)  # the setup order swaps vertices 0 and 1: its own inverse
+        pick = lambda c: np.take_along_axis(tris.winpos[:, :, c], back, axis=1).astype(np.float64)
+        return pick(0), pick(1)
     window = getattr(tris, "window", None)
     if window is not None:
         return np.ascontiguousarray(window[:, :, 0], np.float64), np.ascontiguousarray(window[:, :, 1], np.float64)
@@ -131,7 +152,8 @@ def line_stream(pixels, tris, edges: np.ndarray, bound: np.ndarray, cap: int,
     """
     height, width = bound.shape
     wx, wy = window_positions(tris)
-    args = (tris.x, tris.y, wx, wy, tris.z, np.ascontiguousarray(edges), width, height, bound)
+    args = (tris.x, tris.y, wx, wy, line_positions(tris), tris.area2, np.ascontiguousarray(edges), width, height,
+            bound)
     empty = (np.zeros(0, np.int64), np.zeros(0, np.int32), np.zeros(0, np.float32), np.zeros(0, np.float32),
              np.zeros(0, np.uint32), np.zeros(0, np.float32))
     probe = lambda: pixels.py_func(0.5, 0.5, 3.5, 1.5, 8, 8, *(e.copy() for e in _PROBE))

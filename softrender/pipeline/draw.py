@@ -127,8 +127,11 @@ def vertex_stage(scene: Scene) -> list[Draw]:
     return draws
 
 
-def batch(draws: list[Draw], order) -> Batch:
-    """The triangles of ``draws[i] for i in order``, as one stream."""
+def batch(draws: list[Draw], order, lines: bool = False) -> Batch:
+    """The triangles of ``draws[i] for i in order``, as one stream; with ``lines``, their lines
+    (:func:`line_batch`)."""
+    if lines:
+        return line_batch(batch(draws, order))
     parts = [draws[i] for i in order]
     if not parts:
         z = np.zeros(0, np.int64)
@@ -149,6 +152,24 @@ def batch(draws: list[Draw], order) -> Batch:
                  cat(lambda d: _kept(d.triangles.edges, d.screen.prim)))
 
 
+def line_batch(b: Batch) -> Batch:
+    """Each flagged edge of ``b``'s triangles as a row of its own: a line, the way OpenGL's polygon mode
+    (Mesa's unfilled stage) turns a triangle into the lines of its edges.
+
+    A row is its triangle's (screen positions, draw, weights, source) with one
+    edge flag set; the rows come in the order the lines are drawn (each
+    triangle's edges v2 -> v0, v0 -> v1, v1 -> v2, ``algorithms.lines``), so
+    a fragment's row (``tri``) names its line, from which its varyings are
+    set up (``planes.interpolate_lines``), and still its triangle's draw.
+    """
+    from softrender.algorithms.lines import EDGE_FLAG
+
+    t, o = np.nonzero(b.edges[:, EDGE_FLAG])  # row-major: per triangle, its flagged edges in drawing order
+    edges = np.zeros((len(t), 3), np.bool_)
+    edges[np.arange(len(t)), EDGE_FLAG[o]] = True
+    return Batch(b.screen.take(t), b.draw[t], b.weights[t], b.source[t], edges)
+
+
 def _kept(a: np.ndarray, prim: np.ndarray) -> np.ndarray:
     """``a[prim]`` for the increasing indices ``prim`` of culling's survivors: ``a`` itself when all survived."""
     return a if len(prim) == len(a) else np.take(a, prim, axis=0)
@@ -166,11 +187,13 @@ def shade(draws: list[Draw], b: Batch, index, tri, b1, b2, pixel=None, width: in
     does. ``coverage`` (rows' pixel coverage, anti-aliased lines; None: full)
     multiplies the shaded alpha.
 
-    Filled triangles' varyings are interpolated as llvmpipe interpolates
-    them, from plane equations at the pixel (``planes.interpolate``), so that
-    they equal OpenGL's; lines (``lines``, whose setup in llvmpipe is its own)
-    keep the barycentric interpolation of ``fragment.interpolate`` along the
-    edge.
+    Varyings are interpolated as llvmpipe interpolates them, from plane
+    equations at the pixel, so that they equal OpenGL's: a filled triangle's
+    (``planes.interpolate``), or with ``lines`` (a batch of lines,
+    :func:`line_batch`) a line's, set up as llvmpipe sets lines up
+    (``planes.interpolate_lines``). Triangles without llvmpipe's window
+    positions (``ScreenTriangles.winpos``) take the barycentric
+    interpolation of ``fragment.interpolate``.
 
     Yields ``(rows, rgba)`` per draw: the fragments' rows and their float RGBA (n, 4).
     """
@@ -182,11 +205,16 @@ def shade(draws: list[Draw], b: Batch, index, tri, b1, b2, pixel=None, width: in
         if len(rows) == 0:
             continue
         draw = draws[d]
-        if not lines and b.screen.winpos is not None:
+        if b.screen.winpos is not None:
             pix = _NO_PIXELS if pixel is None else pixel
-            at_pixel = lambda which, t, p, dx, dy: draw.shader.split(planes.interpolate(
-                which, t, p, width, dx, dy, b.screen.winpos, b.screen.area2, b.weights, b.source,
-                frozen(draw.mesh.indices), draw.varyings))
+            if lines:
+                at_pixel = lambda which, t, p, dx, dy: draw.shader.split(planes.interpolate_lines(
+                    which, t, p, width, dx, dy, b.screen.winpos, b.screen.area2, b.edges, b.weights, b.source,
+                    frozen(draw.mesh.indices), draw.varyings))
+            else:
+                at_pixel = lambda which, t, p, dx, dy: draw.shader.split(planes.interpolate(
+                    which, t, p, width, dx, dy, b.screen.winpos, b.screen.area2, b.weights, b.source,
+                    frozen(draw.mesh.indices), draw.varyings))
             v = at_pixel(rows, tri, pix, -1, -1)
             if getattr(draw.shader, "quad", False):
                 t, px = tri[rows], rows if pixel is None else pixel[rows]
@@ -231,26 +259,27 @@ def opaque_pass(scene: Scene, draws: list[Draw], order, fb: Framebuffer, clear=N
         if clear is not None:
             fb.clear(clear)
         return
-    b = batch(draws, order)
+    lines = scene.render.mode == "line"
+    b = batch(draws, order, lines)
     # Draws whose shader declares a compiled fragment function are shaded by the fused kernel, band by band
-    # while the band is in cache (``fused``); with the edge-function fill it rasterizes the band too.
-    table = fused.draw_table(draws, order) if fused.enabled() else None
+    # while the band is in cache (``fused``); with the edge-function fill it rasterizes the band too. Lines
+    # are shaded by the array path: their varyings come from their own planes (``planes.interpolate_lines``).
+    table = fused.draw_table(draws, order) if fused.enabled() and not lines else None
     fill = selected(scene, "fill")
     vis = VisibilityBuffer.uncleared(width, height, depth=fb.depth)  # the depth test writes the framebuffer's depth
     # All in one pass: each band is cleared (as asked), rasterized and shaded while it is in cache.
-    if not (table is not None and scene.render.mode != "line" and fill.fill is rasterize_fill
+    if not (table is not None and fill.fill is rasterize_fill
             and fused.run(b, vis, table, fb.color, rasterize=True,
                           clear=None if clear is None else packed_rgba8(clear))):
         if clear is not None:
             fb.clear(clear)
         vis.tri.fill(-1)
-        if scene.render.mode == "line":
+        if lines:
             resolve_visibility(selected(scene, "line").stream(b.screen, b.edges, vis.depth,
                                                               np.iinfo(np.int64).max), vis)
         else:
             fill.fill(b.screen, vis)
-        if table is not None and not fused.run(b, vis, table, fb.color, rasterize=False,
-                                               at_pixels=scene.render.mode != "line"):
+        if table is not None and not fused.run(b, vis, table, fb.color, rasterize=False):
             table = None
     if table is not None and table.complete:
         return
@@ -258,8 +287,7 @@ def opaque_pass(scene: Scene, draws: list[Draw], order, fb: Framebuffer, clear=N
     pixels = covered_pixels(tri)
     if table is not None:  # what the kernel left: the draws without a fused fragment function
         pixels = pixels[table.kind[b.draw[tri[pixels]]] == fused.NOT_FUSED]
-    for pixels, rgba in shade(draws, b, pixels, tri, vis.b1.ravel(), vis.b2.ravel(), width=width,
-                              lines=scene.render.mode == "line"):
+    for pixels, rgba in shade(draws, b, pixels, tri, vis.b1.ravel(), vis.b2.ravel(), width=width, lines=lines):
         fb.write(pixels, rgba)
 
 

@@ -30,6 +30,22 @@ repeats its arithmetic operation for operation, in float32:
    to [0, 1], multiply by ``2^24 - 1`` in float32 and round to nearest, ties to
    even (``lp_build_iround``).
 
+**Lines** (``lp_setup_line.c``, ``try_setup_line`` and ``linear_coef``): a
+line from ``(x1, y1)`` (its first end, as the polygon-mode stage emits it) to
+``(x2, y2)`` is set up along its major axis only ("the preferred wide-lines
+formula")::
+
+    dx = x1 - x2, dy = y1 - y2, ooa = 1 / (dx * dx + dy * dy)
+    x major (|dx| >= |dy|): fx = dx * (1 + (dy / dx) * (dy / dx)), fy = 0
+    y major:                fx = 0, fy = dy * (1 + (dx / dy) * (dx / dy))
+    da21 = a1 - a2, dadx = da21 * fx * ooa, dady = da21 * fy * ooa
+    a_0  = a1 - (dadx * (x1 - 1/2) + dady * (y1 - 1/2))
+
+(so ``dadx = da21 / dx`` up to rounding: the value changes along the major
+axis only, the same across the line's width), in float32 and in C, so without
+fused multiply-adds; a line's planes are evaluated at the pixel as a
+triangle's (step 3), perspective-correct the same way (:func:`interpolate_lines`).
+
 Each step was checked against OpenGL itself: the window-space depth a
 fragment shader sees (``gl_FragCoord.z``, read from a float colour target)
 and the depth buffer (``tests/glref/test_depth.py``).
@@ -142,15 +158,16 @@ def depth_planes(clip: np.ndarray, area2: np.ndarray, width: int, height: int,
 
 
 def depth_setup(clip: np.ndarray, area2: np.ndarray, width: int, height: int, fresh: np.ndarray | None = None):
-    """``(zplane, winpos)``: :func:`depth_planes` and the window ``x, y, 1 / w`` (k, 3, 3) float32 of each
-    triangle's vertices in llvmpipe's setup order, from which :func:`interpolate` sets the varyings up.
+    """``(zplane, winpos)``: :func:`depth_planes` and the window ``x, y, 1 / w, z`` (k, 3, 4) float32 of each
+    triangle's vertices in llvmpipe's setup order, from which :func:`interpolate` sets the varyings up (and
+    :func:`interpolate_lines` and the line driver, ``algorithms.lines``, the lines').
 
     ``fresh`` (k, 3) bool: the vertices made by clipping. llvmpipe's clipper
     maps those itself (``draw_pipe_clip.c``, ``interp``), in C without a fused
     multiply-add: ``(c * (1 / w)) * scale + translate``, two roundings where
     the vertex shader's viewport has one (:func:`window_positions`).
     """
-    out, winpos = np.empty((len(clip), 3), F32), np.empty((len(clip), 3, 3), F32)
+    out, winpos = np.empty((len(clip), 3), F32), np.empty((len(clip), 3, 4), F32)
     fresh = np.zeros((len(clip), 3), np.bool_) if fresh is None else np.ascontiguousarray(fresh, np.bool_)
     _depth_planes(np.ascontiguousarray(clip, F32), np.asarray(area2, np.int64), width, height, fresh, out, winpos)
     return out, winpos
@@ -164,7 +181,7 @@ def setup_vertex(area2, t, i):
 
 @nb.njit(cache=True, nogil=True, inline="always")
 def triangle_setup(winpos, t):
-    """``init_args`` of triangle ``t`` (``winpos`` (k, 3, 3) float32, setup order): the pixel-centre origin of
+    """``init_args`` of triangle ``t`` (``winpos`` (k, 3, 4) float32, setup order): the pixel-centre origin of
     vertex 0 and the edge vectors over the doubled area, what :func:`coefficients` takes."""
     x0, y0 = winpos[t, 0, 0], winpos[t, 0, 1]
     dx01, dy01 = x0 - winpos[t, 1, 0], y0 - winpos[t, 1, 1]
@@ -206,6 +223,7 @@ def _depth_planes(clip, area2, width, height, fresh, out, winpos):
                 winpos[t, i, 1] = fma32_jit(clip[t, j, 1] * oow, hh, hh)
                 z[i] = fma32_jit(clip[t, j, 2] * oow, hz, hz)
             winpos[t, i, 2] = oow
+            winpos[t, i, 3] = z[i]
         out[t, 0], out[t, 1], out[t, 2] = coefficients(triangle_setup(winpos, t), z[0], z[1], z[2])
 
 
@@ -281,6 +299,99 @@ def w_at(C, x, y):
 def varying_at(C, k, x, y, w):
     """Varying ``k`` at pixel (x, y): its plane there times ``w`` (perspective-correct)."""
     return value_at(C[k + 1, 0], C[k + 1, 1], C[k + 1, 2], x, y) * w
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def line_setup(winpos, area2, t, i, j):
+    """``try_setup_line`` of the line from vertex ``i`` to vertex ``j`` of triangle ``t`` (``winpos`` (k, 3, 4)
+    float32, setup order): ``(g, pi, pj)``, what :func:`line_coefficients` takes and where the two ends are
+    in ``winpos``.
+
+    A line of no length (which llvmpipe culls; another algorithm may still
+    light a pixel for it) gets flat planes: the first end's values.
+    """
+    pi, pj = setup_vertex(area2, t, i), setup_vertex(area2, t, j)  # the setup order swaps 0 and 1: its own inverse
+    x1, y1 = winpos[t, pi, 0], winpos[t, pi, 1]
+    dx, dy = x1 - winpos[t, pj, 0], y1 - winpos[t, pj, 1]
+    area = dx * dx + dy * dy
+    zero, one = np.float32(0.0), np.float32(1.0)
+    if area == zero:
+        return (zero, zero, zero, zero, zero), pi, pj
+    ooa = one / area
+    if abs(dx) >= abs(dy):
+        s = dy / dx
+        fx, fy = dx * (one + s * s), zero
+    else:
+        s = dx / dy
+        fx, fy = zero, dy * (one + s * s)
+    return (x1 - np.float32(0.5), y1 - np.float32(0.5), fx, fy, ooa), pi, pj
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def line_coefficients(g, a1, a2):
+    """``linear_coef``: ``(a_0, dadx, dady)`` of the values ``a1, a2`` at a line's first and second end (float32)."""
+    x1c, y1c, fx, fy, ooa = g
+    da21 = a1 - a2
+    dadx = da21 * fx * ooa
+    dady = da21 * fy * ooa
+    return a1 - (dadx * x1c + dady * y1c), dadx, dady
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def line_ends(edges, t):
+    """The ends ``(i, j)`` of row ``t``'s line: its first flagged edge ``e``, from vertex ``e`` to ``e + 1``."""
+    e = 0
+    while e < 2 and not edges[t, e]:
+        e += 1
+    return e, (e + 1) % 3
+
+
+@nb.njit(parallel=True, cache=True, nogil=True)
+def interpolate_lines(rows, tri, pixel, width, dx, dy, winpos, area2, edges, weights, source, indices, varyings):
+    """Varyings (P, c) float32 at line fragments, interpolated as llvmpipe interpolates them.
+
+    As :func:`interpolate`, for a batch of lines (``draw.line_batch``): row
+    ``t`` of the triangles is one line, its one flagged edge of ``edges``
+    (k, 3) bool (:func:`line_ends`). Per line: each end's varying times its
+    ``1 / w`` and ``1 / w`` itself are set up as the line's planes
+    (:func:`line_setup`, :func:`line_coefficients`); per fragment: ``w = 1 /
+    (1/w plane at the pixel)`` and each varying its plane at the pixel times
+    ``w``, all in float32. ``dx >= 0``: at pixel ``(x0 + dx, y0 + dy)`` of the
+    fragment's 2 x 2 quad (helper pixels, on the same planes).
+    """
+    P = rows.shape[0]
+    c = varyings.shape[1]
+    out = np.empty((P, c), np.float32)
+    chunk = 4096
+    for ch in nb.prange((P + chunk - 1) // chunk):
+        C = np.empty((c + 1, 3), np.float32)  # the 1/w plane, then each varying's
+        last = -1
+        for p in range(ch * chunk, min(P, (ch + 1) * chunk)):
+            r = rows[p]
+            t = tri[r]
+            if t != last:
+                last = t
+                src = source[t]
+                i, j = line_ends(edges, t)
+                g, pi, pj = line_setup(winpos, area2, t, i, j)
+                oi, oj = winpos[t, pi, 2], winpos[t, pj, 2]
+                C[0, 0], C[0, 1], C[0, 2] = line_coefficients(g, oi, oj)
+                v0, v1, v2 = indices[src, 0], indices[src, 1], indices[src, 2]
+                for k in range(c):
+                    # each end's varying (its source vertex's own when it was not clipped), times its 1 / w
+                    ai = np.float32(weights[t, i, 0] * varyings[v0, k] + weights[t, i, 1] * varyings[v1, k]
+                                    + weights[t, i, 2] * varyings[v2, k])
+                    aj = np.float32(weights[t, j, 0] * varyings[v0, k] + weights[t, j, 1] * varyings[v1, k]
+                                    + weights[t, j, 2] * varyings[v2, k])
+                    C[k + 1, 0], C[k + 1, 1], C[k + 1, 2] = line_coefficients(g, ai * oi, aj * oj)
+            q = pixel[r] if pixel.shape[0] > 0 else r
+            x, y = q % width, q // width
+            if dx >= 0:
+                x, y = x - (x & 1) + dx, y - (y & 1) + dy
+            w = w_at(C, x, y)
+            for k in range(c):
+                out[p, k] = varying_at(C, k, x, y, w)
+    return out
 
 
 def reference_depth_planes(clip: np.ndarray, area2: np.ndarray, width: int, height: int,

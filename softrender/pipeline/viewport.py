@@ -4,8 +4,17 @@
 ``y = (ndc.y + 1) * height / 2`` (y up, OpenGL's window coordinates: row 0 is
 the bottom row), ``z = (ndc.z + 1) / 2`` (depth range [0, 1]).
 Positions are then snapped to 1/256 of a pixel (8 sub-pixel bits, round to
-nearest, like Mesa llvmpipe), and everything after this stage computes coverage
-with exact integer arithmetic on the snapped positions.
+nearest, ties to even, like Mesa llvmpipe), and everything after this stage
+computes coverage with exact integer arithmetic on the snapped positions.
+
+What is snapped is the window position as llvmpipe computes it, in float32
+(``planes.window_positions``: ``fma(x_c * (1 / w_c), W / 2, W / 2)``; for a
+vertex made by clipping, its clipper's ``x_c * (1 / w_c) * (W / 2) + W / 2``,
+two roundings): ``lp_setup_tri.c`` snaps ``256 * (x_w - 1/2)`` to the nearest
+integer, which is ``rint(256 * x_w) - 128`` since ``x_w - 1/2`` is exact in
+float32 on the window. Snapping the float64 position instead moved about one
+vertex in 200 by 1/256 pixel at 800 x 600, and with it the coverage of a
+pixel now and then.
 
 Depth is not interpolated from the snapped positions: each triangle carries
 the plane equation llvmpipe sets its depth up with, in float32 from the
@@ -43,15 +52,17 @@ class ScreenTriangles:
     area2 : (k,) int64
         Twice the signed area in fixed units squared; > 0 for counter-clockwise (front) triangles.
     window : (k, 3, 2) float32 or None
-        The unsnapped window x, y in pixels, computed in single precision as OpenGL does: line
-        rasterizers that follow OpenGL set up from these (None: use the snapped ones).
+        The unsnapped window x, y in pixels, computed in single precision as OpenGL does (the snapped
+        positions are these, snapped): line rasterizers that follow OpenGL set up from these (None:
+        use the snapped ones).
     zplane : (k, 3) float32
         The depth plane ``(z_0, dz/dx, dz/dy)`` as llvmpipe sets it up (``planes.depth_planes``):
         the depth at pixel ``(x, y)`` is ``planes.depth_at(zplane, t, x, y)``. When not given, it
         is set up from the snapped positions and ``z``.
-    winpos : (k, 3, 3) float32 or None
-        Window ``x, y`` and ``1 / w`` of the vertices as llvmpipe computes them, in its setup order
-        (``planes.setup_order``): what the varyings' planes are set up from (``planes.interpolate``).
+    winpos : (k, 3, 4) float32 or None
+        Window ``x, y``, ``1 / w`` and ``z`` of the vertices as llvmpipe computes them, in its setup order
+        (``planes.setup_order``): what the varyings' planes are set up from (``planes.interpolate``), and
+        the lines' planes (``planes.line_setup``).
     """
 
     x: np.ndarray
@@ -101,7 +112,8 @@ def to_window(clip: np.ndarray, width: int, height: int, fresh: np.ndarray | Non
     x, y = np.empty((k, 3), np.int64), np.empty((k, 3), np.int64)
     z, inv_w = np.empty((k, 3)), np.empty((k, 3))
     window = np.empty((k, 3, 2), np.float32)
-    _to_window(np.asarray(clip, np.float64), width, height, x, y, z, inv_w, window)
+    fresh = np.zeros((k, 3), np.bool_) if fresh is None else np.ascontiguousarray(fresh, np.bool_)
+    _to_window(np.asarray(clip, np.float64), width, height, fresh, x, y, z, inv_w, window)
     area2 = signed_area2(x, y)
     zplane, winpos = depth_setup(np.asarray(clip, np.float32), area2, width, height, fresh)
     return ScreenTriangles(x, y, z, inv_w, np.arange(k, dtype=np.int64), area2, window, zplane, winpos)
@@ -114,20 +126,24 @@ def made_by_clipping(weights: np.ndarray) -> np.ndarray:
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _to_window(clip, width, height, x, y, z, inv_w, window):
+def _to_window(clip, width, height, fresh, x, y, z, inv_w, window):
     ### BEGIN SOLUTION
-    hw, hh = 0.5 * width, 0.5 * height
     hw32, hh32 = np.float32(width / 2), np.float32(height / 2)
     for t in range(clip.shape[0]):
         for i in range(3):
             iw = 1.0 / clip[t, i, 3]
             inv_w[t, i] = iw
-            x[t, i] = np.int64(np.rint((clip[t, i, 0] * iw + 1.0) * hw * FIXED_ONE))
-            y[t, i] = np.int64(np.rint((clip[t, i, 1] * iw + 1.0) * hh * FIXED_ONE))
             z[t, i] = min(max(clip[t, i, 2] * iw * 0.5 + 0.5, 0.0), 1.0)
-            # What OpenGL's line setup starts from: x_w = fma(x_c * (1 / w_c), W / 2, W / 2) in float32, as
-            # llvmpipe's draw module maps positions (``planes.window_positions``).
+            # The window position as llvmpipe computes it, in float32: its draw module's viewport,
+            # x_w = fma(x_c * (1 / w_c), W / 2, W / 2) (``planes.window_positions``), or for a vertex made by
+            # clipping its clipper's, without the fused multiply-add (``planes.depth_setup``).
             r32 = np.float32(1.0) / np.float32(clip[t, i, 3])
-            window[t, i, 0] = fma32_jit(np.float32(clip[t, i, 0]) * r32, hw32, hw32)
-            window[t, i, 1] = fma32_jit(np.float32(clip[t, i, 1]) * r32, hh32, hh32)
+            xc, yc = np.float32(clip[t, i, 0]) * r32, np.float32(clip[t, i, 1]) * r32
+            if fresh[t, i]:
+                window[t, i, 0], window[t, i, 1] = xc * hw32 + hw32, yc * hh32 + hh32
+            else:
+                window[t, i, 0], window[t, i, 1] = fma32_jit(xc, hw32, hw32), fma32_jit(yc, hh32, hh32)
+            # snapped to 1/256 pixel, to nearest, ties to even (exact: 256 x_w is a float32 product)
+            x[t, i] = np.int64(np.rint(np.float64(window[t, i, 0]) * FIXED_ONE))
+            y[t, i] = np.int64(np.rint(np.float64(window[t, i, 1]) * FIXED_ONE))
     ### END SOLUTION

@@ -45,7 +45,7 @@ def transparent_fragments(scene, draws, order, fb, bound=None, cap=None, budgete
     More than ``cap`` fragments (default :data:`ABUFFER_CAP`) is a :class:`SceneError` saying how many;
     ``budgeted``: the cap is the memory budget's (``softrender.budget.fragment_cap``), and the message says so.
     """
-    b = batch(draws, order)
+    b = batch(draws, order, scene.render.mode == "line")
     cap = ABUFFER_CAP if cap is None else cap
     if bound is None:
         bound = fb.depth

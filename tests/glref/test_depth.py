@@ -10,11 +10,12 @@ so unlit scenes are the same image bit for bit, and lit ones differ only
 where the lighting's own arithmetic does (float64 here, float32 and
 llvmpipe's ``pow`` there): by at most 1/255.
 
-Known exceptions, each an expected failure that must keep failing
-(``strict``) until it is fixed, so that a fix shows:
-
-- lines: llvmpipe sets lines up differently (``lp_setup_line.c``), not
-  reproduced here.
+Line scenes are drawn with the line algorithm that lights OpenGL's pixels
+(``diamond``): a line's depth and varyings are its planes at the pixel, set
+up as llvmpipe sets a line up (``lp_setup_line.c``, ``planes.line_setup``),
+so the depth buffer and, unlit, the image are OpenGL's too. The other
+algorithms light other pixels; where they light one of OpenGL's the depth is
+OpenGL's (``tests/glref/test_lines.py``).
 
 Triangles cut by clipping are exact too: the default clipper computes the
 new vertices as llvmpipe's (``draw_pipe_clip.c``) does, in float32, and
@@ -22,6 +23,8 @@ emits the fan in its order (``softrender.pipeline.clip``).
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -37,8 +40,6 @@ from tests.support import SCENES
 pytestmark = pytest.mark.gl
 
 SIZE = (160, 120)
-# scenes with lines
-NOT_YET = {"lines", "lines_clip", "lines_grid", "lines_lit", "lines_slopes"}
 
 
 @pytest.fixture(scope="module")
@@ -55,56 +56,60 @@ def depth_pair(gl, scene):
     return soft, gl.read_depth24(scene)
 
 
-def _scene_params():
-    for path in sorted(SCENES.glob("*.toml")):
-        marks = [pytest.mark.xfail(strict=True, reason="lines")] \
-            if path.stem in NOT_YET else []
-        yield pytest.param(path.stem, marks=marks, id=path.stem)
+def scene_named(name: str, size=SIZE) -> Scene:
+    """Scene ``name`` of ``scenes/`` at ``size``; a line scene with OpenGL's line rule (``diamond``)."""
+    scene = load_scene(SCENES / f"{name}.toml").with_size(*size)
+    if scene.render.mode == "line":
+        scene = replace(scene, render=replace(scene.render, variants={**scene.render.variants, "line": "diamond"}))
+    return scene
 
 
-@pytest.mark.parametrize("name", list(_scene_params()))
+@pytest.mark.parametrize("name", sorted(p.stem for p in SCENES.glob("*.toml")))
 def test_depth_buffer_equals_opengl(gl, name):
-    scene = load_scene(SCENES / f"{name}.toml").with_size(*SIZE)
+    scene = scene_named(name)
     soft, ref = depth_pair(gl, scene)
     differ = soft != ref
     assert not differ.any(), f"{name}: {differ.sum()} of {differ.size} depth values differ from OpenGL's"
 
 
-UNLIT = ["shader_color", "shader_lambert_gouraud", "shared_edges_flat"]
-FILLED = sorted(p.stem for p in SCENES.glob("*.toml")
-                if not p.stem.startswith(("lines", "texture", "shader_texture", "transparency_bsp")))
+UNLIT = ["shader_color", "shader_lambert_gouraud", "shared_edges_flat", "lines", "lines_grid", "lines_slopes"]
+ONE_STEP = sorted(p.stem for p in SCENES.glob("*.toml")
+                  if not p.stem.startswith(("texture", "shader_texture", "transparency_bsp")))
 
 
 @pytest.mark.parametrize("name", UNLIT)
 def test_unlit_scenes_are_opengls_image_bit_for_bit(gl, name):
     import softrender
 
-    scene = load_scene(SCENES / f"{name}.toml").with_size(*SIZE)
+    scene = scene_named(name)
     diff = np.abs(softrender.render(scene).astype(int) - gl.render(scene).astype(int)).max(axis=2)
     assert (diff == 0).all(), f"{name}: {(diff > 0).sum()} pixels differ (largest {diff.max()})"
 
 
-@pytest.mark.parametrize("name", FILLED)
-def test_filled_scenes_are_within_one_step_of_opengl_on_every_pixel(gl, name):
+@pytest.mark.parametrize("name", ONE_STEP)
+def test_scenes_are_within_one_step_of_opengl_on_every_pixel(gl, name):
     import softrender
 
-    scene = load_scene(SCENES / f"{name}.toml").with_size(*SIZE)
+    scene = scene_named(name)
     diff = np.abs(softrender.render(scene).astype(int) - gl.render(scene).astype(int)).max(axis=2)
     assert diff.max() <= 1, f"{name}: {(diff > 1).sum()} pixels differ by more than 1/255 (largest {diff.max()})"
 
 
-def soup_scene(tris: np.ndarray, colors: np.ndarray, monkeypatch) -> Scene:
-    """A scene of flat-coloured triangles given in world space (n, 3, 3), seen from z = 1 down -z."""
+def soup_scene(tris: np.ndarray, colors: np.ndarray, monkeypatch, mode: str = "fill") -> Scene:
+    """A scene of triangles given in world space (n, 3, 3), seen from z = 1 down -z; ``colors`` (n, 3) one per
+    triangle or (n, 3, 3) one per vertex; ``mode = "line"`` draws them with OpenGL's line rule."""
     n = len(tris)
+    colors = np.asarray(colors).reshape(n, -1, 3)
     mesh = make_mesh(tris.reshape(-1, 3).astype(np.float32), np.tile([0.0, 0.0, 1.0], (3 * n, 1)),
-                     np.arange(3 * n).reshape(-1, 3), colors=np.repeat(colors, 3, axis=0))
+                     np.arange(3 * n).reshape(-1, 3), colors=np.broadcast_to(colors, (n, 3, 3)).reshape(-1, 3))
     import softrender.scene.geometry as geometry
 
     real = geometry.object_meshes
     fake = lambda scene, obj, key=None: [mesh] if obj.name == "soup" else real(scene, obj, key)
     for module in ("softrender.scene.geometry", "softrender.pipeline.drawlist"):
         monkeypatch.setattr(f"{module}.object_meshes", fake)
-    return Scene(render=RenderState(size=(96, 72), clear_color=(0.0, 0.0, 0.0, 1.0), cull="none"),
+    return Scene(render=RenderState(size=(96, 72), clear_color=(0.0, 0.0, 0.0, 1.0), cull="none", mode=mode,
+                                    variants={"line": "diamond"}),
                  camera=Camera(eye=(0, 0, 1), target=(0, 0, 0), up=(0, 1, 0), fov_y=90.0, near=0.25, far=4.0),
                  lights=[], objects=[Object(name="soup", shape="cube", shader="color", color=(1, 1, 1))])
 
@@ -148,3 +153,55 @@ def test_random_soups_with_near_ties_have_opengls_depth_and_image(gl, monkeypatc
     assert (soft == ref).all(), f"{(soft != ref).sum()} depth values differ"
     diff = np.abs(softrender.render(scene).astype(int) - gl.render(scene).astype(int))
     assert diff.max() == 0, f"{(diff > 0).any(axis=2).sum()} pixels differ (largest {diff.max()})"
+
+
+@st.composite
+def clipped_soups(draw):
+    """Triangles with a colour per vertex that cross the near plane and the sides of the view (the eye at
+    z = 1, near at z = 0.75), so that clipping makes new vertices, with their colours."""
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    n = draw(st.integers(2, 16))
+    tris = np.concatenate([rng.uniform(-2.5, 2.5, (n, 3, 2)), rng.uniform(-2, 0.95, (n, 3, 1))], axis=2)
+    return tris.astype(np.float32), rng.uniform(0, 1, (n, 3, 3)), draw(st.sampled_from(["fill", "line"]))
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(clipped_soups())
+def test_clipped_soups_have_opengls_depth_and_are_within_one_step(gl, monkeypatch, soup):
+    """Clipped triangles and their lines: the depth is OpenGL's at every pixel; the colours are within 1/255.
+
+    Not bit for bit: a vertex made by clipping takes its colour from its clip weights on the source triangle
+    in float64 (``planes.setup_varyings``), while llvmpipe's clipper interpolates the colour in float32 from
+    the two ends of the clipped edge (``draw_pipe_clip.c``, ``interp``), one edge after another; the last
+    bit of the colour differs now and then (measured: 1 pixel by 1/255 in 30 such soups of 96 x 72).
+    """
+    import softrender
+
+    tris, colors, mode = soup
+    scene = soup_scene(tris, colors, monkeypatch, mode)
+    soft, ref = depth_pair(gl, scene)
+    assert (soft == ref).all(), f"{(soft != ref).sum()} depth values differ"
+    diff = np.abs(softrender.render(scene).astype(int) - gl.render(scene).astype(int))
+    assert diff.max() <= 1, f"{(diff > 1).any(axis=2).sum()} pixels differ by more than 1/255 (largest {diff.max()})"
+
+
+# The largest difference from OpenGL of each texture scene at SIZE, measured (at 320 x 240: 2, 1, 2, 1, 0
+# and 4). The cause as far as Mesa's source tells: llvmpipe filters RGBA8 textures in fixed point (gallivm's
+# AoS sampling, lp_bld_sample_aos.c: texel weights of 8 bits, lerps of 8-bit values), the software in float64,
+# so a linear filter's result can differ in its last bit; mipmapping lerps two such levels, and the normal
+# map's lighting magnifies the error of its normals. Nearest sampling takes one texel: exact.
+TEXTURE_BOUND = {"shader_texture": 1, "texture_linear": 1, "texture_lod": 1, "texture_mipmap": 2,
+                 "texture_nearest": 0, "texture_normal_map": 3}
+
+
+@pytest.mark.parametrize("name", sorted(TEXTURE_BOUND))
+def test_texture_scenes_within_their_measured_bound(gl, name):
+    import softrender
+
+    scene = scene_named(name)
+    diff = np.abs(softrender.render(scene).astype(int) - gl.render(scene).astype(int)).max(axis=2)
+    assert diff.max() <= TEXTURE_BOUND[name], f"{name}: largest difference {diff.max()}, {(diff > 0).sum()} pixels"
+
+
+def test_every_texture_scene_has_a_bound():
+    assert set(TEXTURE_BOUND) == {p.stem for p in SCENES.glob("*.toml") if "texture" in p.stem}

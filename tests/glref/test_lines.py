@@ -2,6 +2,12 @@
 
 Figures:
 
+- every algorithm: the depth of each pixel it lights that OpenGL's line
+  lights too is OpenGL's, bit for bit (a line's depth is its plane at the
+  pixel, set up as llvmpipe sets lines up, ``planes.line_setup``); where an
+  algorithm lights other pixels, a depth buffer differs from OpenGL's there
+  and the depth test may keep another edge (``tests/glref/test_depth.py``
+  compares whole depth buffers with the OpenGL rule's algorithm);
 - the algorithm that follows OpenGL's rule: the same pixels as GL, exactly,
   on GL_LINES segments of every kind (random, on the half-pixel grid, on
   pixel centres and corners, horizontal, vertical, 45 degrees, shorter than
@@ -149,6 +155,95 @@ def test_diamond_matches_gl_on_scenes_exactly(scene_id, gl):
     scene = line_scene(scene_id, "diamond")
     soft, ref = covered(scene, softrender.render(scene)), covered(scene, gl.render(scene))
     assert (soft != ref).sum() == 0, f"{(soft & ~ref).sum()} extra, {(ref & ~soft).sum()} missing pixels"
+
+
+@pytest.fixture(scope="module")
+def gl_line_depth(gl_context):
+    """Window-space segments (n, 2, 3) (x, y in pixels, z the NDC depth) drawn as GL_LINES with the depth test
+    into a (size, size) target: its 24-bit depth buffer (size, size) uint32, row 0 at the bottom."""
+    import moderngl
+
+    ctx = gl_context
+    prog = ctx.program(vertex_shader="#version 330\nin vec3 p;\nvoid main() { gl_Position = vec4(p, 1.0); }\n",
+                       fragment_shader="#version 330\nout vec4 c;\nvoid main() { c = vec4(1.0); }\n")
+    targets = {}
+
+    def draw(segments, size):
+        if size not in targets:
+            targets[size] = ctx.framebuffer(color_attachments=[ctx.renderbuffer((size, size), components=4)],
+                                            depth_attachment=ctx.depth_renderbuffer((size, size)))
+        fbo = targets[size]
+        fbo.use()
+        ctx.viewport = (0, 0, size, size)
+        fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
+        ctx.disable(moderngl.CULL_FACE | moderngl.BLEND)
+        ctx.enable(moderngl.DEPTH_TEST)
+        ctx.wireframe = False
+        buf = ctx.buffer(np.ascontiguousarray(ndc_segments(segments, size), np.float32).tobytes())
+        vao = ctx.vertex_array(prog, [(buf, "3f", "p")])
+        vao.render(moderngl.LINES)
+        data = np.frombuffer(fbo.read(components=1, attachment=-1, dtype="u4", alignment=1), np.uint32)
+        vao.release()
+        buf.release()
+        ctx.disable(moderngl.DEPTH_TEST)
+        assert ctx.error == "GL_NO_ERROR"
+        return (data.reshape(size, size) >> 8).astype(np.uint32)
+
+    yield draw
+    prog.release()
+    assert ctx.error == "GL_NO_ERROR"
+
+
+def ndc_segments(segments, size):
+    """(n, 2, 3) float32 NDC positions of window-space segments (exact: ``size`` is a power of two)."""
+    seg = np.asarray(segments, np.float64)
+    return np.concatenate([seg[..., :2] / size * 2.0 - 1.0, seg[..., 2:]], axis=-1).astype(np.float32)
+
+
+def line_depths(fn, segments, size):
+    """Each segment's fragments by ``fn`` with their depth, as the line driver computes it (its depth plane,
+    ``planes.line_setup``, set up from llvmpipe's window positions of the NDC ends): (size, size) uint32, the
+    cleared depth where ``fn`` lights nothing."""
+    from softrender.pipeline.planes import depth_of, line_coefficients, line_setup, window_positions
+    from softrender.pipeline.rasterize import DEPTH_MAX
+
+    ndc = ndc_segments(segments, size)
+    clip = np.concatenate([ndc, np.ones(ndc.shape[:-1] + (1,), np.float32)], axis=-1)
+    x, y, z, oow = window_positions(clip, size, size)
+    # one row per segment, its ends as vertices 0 and 1 of a triangle whose setup order is the plain one
+    winpos = np.zeros((len(ndc), 3, 4), np.float32)
+    winpos[:, :2] = np.stack([x, y, oow, z], axis=-1)
+    area2 = np.zeros(len(ndc), np.int64)
+    out = np.full((size, size), DEPTH_MAX, np.uint32)
+    px, py, cov = np.zeros(4096, np.int64), np.zeros(4096, np.int64), np.zeros(4096, np.float32)
+    for t in range(len(ndc)):
+        g, pi, pj = line_setup(winpos, area2, t, 0, 1)
+        z0, dzdx, dzdy = line_coefficients(g, winpos[t, pi, 3], winpos[t, pj, 3])
+        n = fn(float(x[t, 0]), float(y[t, 0]), float(x[t, 1]), float(y[t, 1]), size, size, px, py, cov)
+        for i in range(n):
+            if 0 <= px[i] < size and 0 <= py[i] < size and cov[i] > 0:
+                out[py[i], px[i]] = min(out[py[i], px[i]], depth_of(z0, dzdx, dzdy, px[i], py[i]))
+    return out
+
+
+@pytest.mark.parametrize("name", variants.names("line"))
+def test_every_algorithm_gives_opengls_depth_where_it_lights_opengls_pixels(name, gl_line_depth):
+    """Segments of every kind at random depths, apart from each other: wherever an algorithm lights a pixel
+    OpenGL's line lights, its depth is OpenGL's to the bit (the line's plane, as llvmpipe sets it up)."""
+    from softrender.pipeline.rasterize import DEPTH_MAX
+
+    module = __import__(variants.get("line", name).stream.__module__, fromlist=["_"])
+    fn = next(getattr(module, a) for a in dir(module) if a.endswith("_pixels"))
+    rng = np.random.default_rng(7)
+    shared = 0
+    for kind in KINDS:
+        xy = segment_family(kind, rng)
+        segs = np.concatenate([xy, rng.uniform(-0.95, 0.95, xy.shape[:2] + (1,))], axis=-1)
+        ref, mine = gl_line_depth(segs, 256), line_depths(fn, segs, 256)
+        both = (ref < DEPTH_MAX) & (mine < DEPTH_MAX)
+        shared += both.sum()
+        assert (ref[both] == mine[both]).all(), f"{kind}: {(ref[both] != mine[both]).sum()} of {both.sum()} differ"
+    assert shared > 10000
 
 
 @pytest.mark.parametrize("name", ALIASED)

@@ -43,11 +43,12 @@ def test_every_scene_is_the_same_image_both_ways(path, monkeypatch):
 
 
 def test_the_fused_kernel_draws_the_builtin_shaders(monkeypatch):
-    """The benchmark scenes and the demo go through the kernel (the test above would pass without it)."""
+    """The benchmark scenes and the demo go through the kernel (the test above would pass without it); line
+    scenes do not: their varyings come from the lines' own planes (``planes.interpolate_lines``)."""
     for name in ("cube", "default", "lines_lit"):
         scene = load_scene(ROOT / "scenes" / f"{name}.toml").with_size(64, 48)
         reference, image, calls = both_ways(scene, monkeypatch)
-        assert calls, name
+        assert bool(calls) == (scene.render.mode != "line"), name
         assert np.array_equal(image, reference)
 
 
