@@ -115,13 +115,17 @@ def vertex_stage(scene: Scene) -> list[Draw]:
     clipper, culler = selected(scene, "clip"), selected(scene, "cull")
     # Anti-aliased lines put their coverage in the alpha: their draws are always blended.
     aa_lines = scene.render.mode == "line" and selected(scene, "line").antialiased
+    # Drawn as lines with culling off, a triangle of no area still has edges: OpenGL (Mesa's draw module, with
+    # no cull stage) draws them, for instance the edge of a sliver that clipping cut off next to a plane.
+    uncull = scene.render.mode == "line" and scene.render.cull == "none"
     draws = []
     for item in draw_list(scene):
         clip, varyings = item.shader.vertex(item.uniforms, item.mesh)
         varyings = np.ascontiguousarray(varyings)  # one layout for the kernels that read them (one specialization)
         tris = clipper.clip(clip, item.mesh.indices, width, height)
         screen = to_window(tris.clip, width, height, made_by_clipping(tris.weights))
-        screen = screen.take(culler.mask(screen, tris.clip, scene.render.cull))
+        if not uncull:
+            screen = screen.take(culler.mask(screen, tris.clip, scene.render.cull))
         draws.append(Draw(item.object_index, item.shader, item.uniforms, item.mesh, varyings, tris, screen,
                           item.blend, item.opaque and not aa_lines))
     return draws

@@ -10,12 +10,10 @@ so unlit scenes are the same image bit for bit, and lit ones differ only
 where the lighting's own arithmetic does (float64 here, float32 and
 llvmpipe's ``pow`` there): by at most 1/255.
 
-Line scenes are drawn with the line algorithm that lights OpenGL's pixels
-(``diamond``): a line's depth and varyings are its planes at the pixel, set
-up as llvmpipe sets a line up (``lp_setup_line.c``, ``planes.line_setup``),
-so the depth buffer and, unlit, the image are OpenGL's too. The other
-algorithms light other pixels; where they light one of OpenGL's the depth is
-OpenGL's (``tests/glref/test_lines.py``).
+Line scenes, drawn with the line algorithm that lights OpenGL's pixels, are
+held to the same figures in ``tests/glref/test_lines.py`` (with these
+helpers): a line's depth and varyings are its planes at the pixel, set up as
+llvmpipe sets a line up (``lp_setup_line.c``, ``planes.line_setup``).
 
 Triangles cut by clipping are exact too: the default clipper computes the
 new vertices as llvmpipe's (``draw_pipe_clip.c``) does, in float32, and
@@ -56,48 +54,57 @@ def depth_pair(gl, scene):
     return soft, gl.read_depth24(scene)
 
 
-def scene_named(name: str, size=SIZE) -> Scene:
-    """Scene ``name`` of ``scenes/`` at ``size``; a line scene with OpenGL's line rule (``diamond``)."""
+def scene_named(name: str, size=SIZE, variants=None) -> Scene:
+    """Scene ``name`` of ``scenes/`` at ``size``, with the algorithms ``variants`` (point -> name) selected."""
     scene = load_scene(SCENES / f"{name}.toml").with_size(*size)
-    if scene.render.mode == "line":
-        scene = replace(scene, render=replace(scene.render, variants={**scene.render.variants, "line": "diamond"}))
+    if variants:
+        scene = replace(scene, render=replace(scene.render, variants={**scene.render.variants, **variants}))
     return scene
 
 
-@pytest.mark.parametrize("name", sorted(p.stem for p in SCENES.glob("*.toml")))
-def test_depth_buffer_equals_opengl(gl, name):
-    scene = scene_named(name)
+def image_diff(gl, scene) -> np.ndarray:
+    """(H, W) the largest channel difference between the software image and OpenGL's."""
+    import softrender
+
+    return np.abs(softrender.render(scene).astype(int) - gl.render(scene).astype(int)).max(axis=2)
+
+
+def assert_depth_is_opengls(gl, scene, name: str) -> None:
     soft, ref = depth_pair(gl, scene)
     differ = soft != ref
     assert not differ.any(), f"{name}: {differ.sum()} of {differ.size} depth values differ from OpenGL's"
 
 
-UNLIT = ["shader_color", "shader_lambert_gouraud", "shared_edges_flat", "lines", "lines_grid", "lines_slopes"]
-ONE_STEP = sorted(p.stem for p in SCENES.glob("*.toml")
-                  if not p.stem.startswith(("texture", "shader_texture", "transparency_bsp")))
+def assert_within(gl, scene, name: str, step: int) -> None:
+    """Every pixel within ``step`` / 255 of OpenGL's (0: the image bit for bit)."""
+    diff = image_diff(gl, scene)
+    assert diff.max() <= step, f"{name}: {(diff > step).sum()} pixels differ by more than {step}/255 " \
+                               f"(largest {diff.max()})"
+
+
+FILLED = sorted(p.stem for p in SCENES.glob("*.toml") if not p.stem.startswith("lines"))  # lines: test_lines.py
+UNLIT = ["shader_color", "shader_lambert_gouraud", "shared_edges_flat"]
+ONE_STEP = [n for n in FILLED if not n.startswith(("texture", "shader_texture", "transparency_bsp"))]
+
+
+@pytest.mark.parametrize("name", FILLED)
+def test_depth_buffer_equals_opengl(gl, name):
+    assert_depth_is_opengls(gl, scene_named(name), name)
 
 
 @pytest.mark.parametrize("name", UNLIT)
 def test_unlit_scenes_are_opengls_image_bit_for_bit(gl, name):
-    import softrender
-
-    scene = scene_named(name)
-    diff = np.abs(softrender.render(scene).astype(int) - gl.render(scene).astype(int)).max(axis=2)
-    assert (diff == 0).all(), f"{name}: {(diff > 0).sum()} pixels differ (largest {diff.max()})"
+    assert_within(gl, scene_named(name), name, 0)
 
 
 @pytest.mark.parametrize("name", ONE_STEP)
 def test_scenes_are_within_one_step_of_opengl_on_every_pixel(gl, name):
-    import softrender
-
-    scene = scene_named(name)
-    diff = np.abs(softrender.render(scene).astype(int) - gl.render(scene).astype(int)).max(axis=2)
-    assert diff.max() <= 1, f"{name}: {(diff > 1).sum()} pixels differ by more than 1/255 (largest {diff.max()})"
+    assert_within(gl, scene_named(name), name, 1)
 
 
-def soup_scene(tris: np.ndarray, colors: np.ndarray, monkeypatch) -> Scene:
+def soup_scene(tris: np.ndarray, colors: np.ndarray, monkeypatch, mode: str = "fill", variants=None) -> Scene:
     """A scene of triangles given in world space (n, 3, 3), seen from z = 1 down -z; ``colors`` (n, 3) one per
-    triangle or (n, 3, 3) one per vertex."""
+    triangle or (n, 3, 3) one per vertex; ``mode`` and ``variants`` the render state's."""
     n = len(tris)
     colors = np.asarray(colors).reshape(n, -1, 3)
     mesh = make_mesh(tris.reshape(-1, 3).astype(np.float32), np.tile([0.0, 0.0, 1.0], (3 * n, 1)),
@@ -108,7 +115,8 @@ def soup_scene(tris: np.ndarray, colors: np.ndarray, monkeypatch) -> Scene:
     fake = lambda scene, obj, key=None: [mesh] if obj.name == "soup" else real(scene, obj, key)
     for module in ("softrender.scene.geometry", "softrender.pipeline.drawlist"):
         monkeypatch.setattr(f"{module}.object_meshes", fake)
-    return Scene(render=RenderState(size=(96, 72), clear_color=(0.0, 0.0, 0.0, 1.0), cull="none"),
+    return Scene(render=RenderState(size=(96, 72), clear_color=(0.0, 0.0, 0.0, 1.0), cull="none", mode=mode,
+                                    variants=dict(variants or {})),
                  camera=Camera(eye=(0, 0, 1), target=(0, 0, 0), up=(0, 1, 0), fov_y=90.0, near=0.25, far=4.0),
                  lights=[], objects=[Object(name="soup", shape="cube", shader="color", color=(1, 1, 1))])
 
@@ -173,17 +181,10 @@ def test_clipped_soups_have_opengls_depth_and_are_within_one_step(gl, monkeypatc
     in float64 (``planes.setup_varyings``), while llvmpipe's clipper interpolates the colour in float32 from
     the two ends of the clipped edge (``draw_pipe_clip.c``, ``interp``), one edge after another; the last
     bit of the colour differs now and then (measured: 1 pixel by 1/255 in 30 such soups of 96 x 72).
-
-    The same soups drawn as lines are not all exact: in one of 20 a clipped edge's line carries another
-    depth than OpenGL's (its pixels the same), not understood yet, so lines are not drawn here.
     """
-    import softrender
-
     scene = soup_scene(*soup, monkeypatch)
-    soft, ref = depth_pair(gl, scene)
-    assert (soft == ref).all(), f"{(soft != ref).sum()} depth values differ"
-    diff = np.abs(softrender.render(scene).astype(int) - gl.render(scene).astype(int))
-    assert diff.max() <= 1, f"{(diff > 1).any(axis=2).sum()} pixels differ by more than 1/255 (largest {diff.max()})"
+    assert_depth_is_opengls(gl, scene, "soup")
+    assert_within(gl, scene, "soup", 1)
 
 
 # The largest difference from OpenGL of each texture scene at SIZE, measured (at 320 x 240: 2, 1, 2, 1, 0
@@ -197,11 +198,7 @@ TEXTURE_BOUND = {"shader_texture": 1, "texture_linear": 1, "texture_lod": 1, "te
 
 @pytest.mark.parametrize("name", sorted(TEXTURE_BOUND))
 def test_texture_scenes_within_their_measured_bound(gl, name):
-    import softrender
-
-    scene = scene_named(name)
-    diff = np.abs(softrender.render(scene).astype(int) - gl.render(scene).astype(int)).max(axis=2)
-    assert diff.max() <= TEXTURE_BOUND[name], f"{name}: largest difference {diff.max()}, {(diff > 0).sum()} pixels"
+    assert_within(gl, scene_named(name), name, TEXTURE_BOUND[name])
 
 
 def test_every_texture_scene_has_a_bound():

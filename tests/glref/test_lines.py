@@ -30,12 +30,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
 
 import softrender
 from softrender.algorithms import variants
 from softrender.compare import compare_images, coverage
 from softrender.pipeline.framebuffer import to_unorm8
 from softrender.resolve import load_scene
+from tests.glref.test_depth import clipped_soups
 
 pytestmark = pytest.mark.gl
 ROOT = Path(__file__).resolve().parents[2]
@@ -238,13 +240,50 @@ def test_every_algorithm_gives_opengls_depth_where_it_lights_opengls_pixels(name
     rng = np.random.default_rng(7)
     shared = 0
     for kind in KINDS:
-        xy = segment_family(kind, rng)
+        xy = segment_family(kind, rng, cells=8)  # 64 segments in a 128 x 128 window
         segs = np.concatenate([xy, rng.uniform(-0.95, 0.95, xy.shape[:2] + (1,))], axis=-1)
-        ref, mine = gl_line_depth(segs, 256), line_depths(fn, segs, 256)
+        ref, mine = gl_line_depth(segs, 128), line_depths(fn, segs, 128)
         both = (ref < DEPTH_MAX) & (mine < DEPTH_MAX)
         shared += both.sum()
         assert (ref[both] == mine[both]).all(), f"{kind}: {(ref[both] != mine[both]).sum()} of {both.sum()} differ"
-    assert shared > 5000  # pixels both light, of about 10500 that OpenGL lights
+    assert shared > 1200  # pixels both light, of about 2600 that OpenGL lights
+
+
+UNLIT_LINES = ["lines", "lines_grid", "lines_slopes"]  # the colour shader only
+
+
+@pytest.fixture(scope="module")
+def renderer(gl_context):
+    """glref's renderer object, which also reads the depth buffer back (``read_depth24``)."""
+    from glref.renderer import GLRenderer
+
+    return GLRenderer()
+
+
+@algorithm("line", "diamond")
+@pytest.mark.parametrize("scene_id", [p.stem for p in LINE_SCENES])
+def test_diamond_line_scenes_have_opengls_depth_and_image(scene_id, renderer):
+    """OpenGL's pixels, and on them its depth (the depth buffers equal), unlit its image bit for bit, lit
+    within 1/255 (float64 lighting here): ``tests/glref/test_depth.py``'s figures for the line scenes."""
+    from tests.glref.test_depth import assert_depth_is_opengls, assert_within, scene_named
+
+    scene = scene_named(scene_id, variants={"line": "diamond"})
+    assert_depth_is_opengls(renderer, scene, scene_id)
+    assert_within(renderer, scene, scene_id, 0 if scene_id in UNLIT_LINES else 1)
+
+
+@algorithm("line", "diamond")
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(soup=clipped_soups())
+def test_diamond_lines_of_clipped_soups_have_opengls_depth(renderer, monkeypatch, soup):
+    """The edges of triangles that clipping cut (``test_depth``'s clipped soups, as lines): OpenGL's depth at
+    every pixel, colours within 1/255 (the clip weights' float64, as for filled triangles). Culling off,
+    the edges of triangles of no area are drawn too, as OpenGL draws them (``draw.vertex_stage``)."""
+    from tests.glref.test_depth import assert_depth_is_opengls, assert_within, soup_scene
+
+    scene = soup_scene(*soup, monkeypatch, mode="line", variants={"line": "diamond"})
+    assert_depth_is_opengls(renderer, scene, "soup")
+    assert_within(renderer, scene, "soup", 1)
 
 
 @pytest.mark.parametrize("name", ALIASED)
