@@ -394,6 +394,28 @@ def interpolate_lines(rows, tri, pixel, width, dx, dy, winpos, area2, edges, wei
     return out
 
 
+def reference_line_planes(x1, y1, x2, y2, a1, a2) -> np.ndarray:
+    """``(a_0, dadx, dady)`` (n, 3) float32 of lines from ``(x1, y1)`` to ``(x2, y2)`` with the values ``a1``,
+    ``a2`` at their ends (all (n,) float32): :func:`line_setup` and :func:`line_coefficients` in numpy,
+    operation for operation as the module docstring states (lines of no length: flat, ``a1``)."""
+    x1, y1, x2, y2, a1, a2 = (np.asarray(v, F32) for v in (x1, y1, x2, y2, a1, a2))
+    dx, dy = x1 - x2, y1 - y2
+    area = dx * dx + dy * dy
+    x_major = np.abs(dx) >= np.abs(dy)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ooa = F32(1.0) / area
+        s = np.where(x_major, dy / dx, dx / dy)
+        f = np.where(x_major, dx, dy) * (F32(1.0) + s * s)
+    zero = np.zeros_like(f)
+    fx, fy = np.where(x_major, f, zero), np.where(x_major, zero, f)
+    with np.errstate(invalid="ignore", over="ignore"):
+        da21 = a1 - a2
+        dadx, dady = da21 * fx * ooa, da21 * fy * ooa
+        a0 = a1 - (dadx * (x1 - F32(0.5)) + dady * (y1 - F32(0.5)))
+    flat = area == 0
+    return np.stack([np.where(flat, a1, a0), np.where(flat, zero, dadx), np.where(flat, zero, dady)], axis=1)
+
+
 def reference_depth_planes(clip: np.ndarray, area2: np.ndarray, width: int, height: int,
                            fresh: np.ndarray | None = None) -> np.ndarray:
     """:func:`depth_planes` in numpy, operation for operation as the module docstring states; ``fresh`` (k, 3)

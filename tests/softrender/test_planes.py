@@ -59,3 +59,39 @@ def test_compiled_depth_planes_equal_the_numpy_reference():
 def test_depth24_rounds_to_even_in_float32():
     z = np.array([0.0, 1.0, 0.5, 2.0, -1.0], np.float32)
     assert planes.depth24(z).tolist() == [0, 16777215, 8388608, 16777215, 0]  # 0.5 * (2^24 - 1) ties to even
+
+
+@nb.njit(cache=True)
+def _line_planes(winpos, edges):
+    out = np.empty((winpos.shape[0], 3), np.float32)
+    area2 = np.zeros(winpos.shape[0], np.int64)
+    for t in range(winpos.shape[0]):
+        i, j = planes.line_ends(edges, t)
+        g, pi, pj = planes.line_setup(winpos, area2, t, i, j)
+        out[t, 0], out[t, 1], out[t, 2] = planes.line_coefficients(g, winpos[t, pi, 3], winpos[t, pj, 3])
+    return out
+
+
+def test_compiled_line_planes_equal_the_numpy_reference():
+    """Lines of every slope, of no length, horizontal and vertical: the compiled setup (float32 throughout)
+    is the numpy reference's to the bit, and the planes give the ends' values along the major axis."""
+    rng = np.random.default_rng(5)
+    n = 6000
+    winpos = np.zeros((n, 3, 4), np.float32)
+    winpos[:, :, :2] = rng.uniform(0, 200, size=(n, 3, 2))
+    winpos[:, :, 3] = rng.uniform(0, 1, size=(n, 3))
+    winpos[::7, 1, 1] = winpos[::7, 0, 1]  # horizontal
+    winpos[1::7, 1, 0] = winpos[1::7, 0, 0]  # vertical
+    winpos[2::97, 1, :2] = winpos[2::97, 0, :2]  # no length
+    edges = np.zeros((n, 3), np.bool_)
+    edges[:, 0] = True  # the edge from vertex 0 to vertex 1
+    got = _line_planes(winpos, edges)
+    w = winpos
+    want = planes.reference_line_planes(w[:, 0, 0], w[:, 0, 1], w[:, 1, 0], w[:, 1, 1], w[:, 0, 3], w[:, 1, 3])
+    assert (got == want).all()
+    # the plane is the first end's value there, the second's one major-axis length away (to rounding)
+    x1, y1, x2, y2 = (w[:, k // 2, k % 2].astype(np.float64) for k in range(4))
+    at = lambda x, y: got[:, 0] + got[:, 1] * (x - 0.5) + got[:, 2] * (y - 0.5)
+    ok = (x1 != x2) | (y1 != y2)
+    assert np.allclose(at(x1, y1)[ok], w[ok, 0, 3], atol=1e-3)
+    assert np.allclose(at(x2, y2)[ok], w[ok, 1, 3], atol=1e-3)
