@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed
 # chromium and chromium-driver: headless Chromium, in which the test of the course's grade report opens it
 APT_PACKAGES := libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 xvfb xauth xdotool chromium chromium-driver
 
-.PHONY: demo test fuzz bench warmup system-deps venv clean
+.PHONY: demo test fuzz bench warmup warm system-deps venv clean
 
 system-deps:
 	@if ! dpkg -s $(APT_PACKAGES) >/dev/null 2>&1; then \
@@ -32,14 +32,20 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
+# The kernel cache is kept per state of the sources (softrender.kernel_cache_dir): after the sources
+# change, the next make demo / make test compiles every kernel again, before anything waits for one.
+warm: $(STAMP)
+	@$(PY) -c 'import os, softrender, sys; sys.exit(not os.path.exists(os.path.join(softrender.kernel_cache_dir(), "warm")))' \
+	  || $(PY) -m softrender_tools.cli warmup
+
 # Render the default scene both ways into out/ (soft, gl, side by side, diff);
 # with a display, open the viewer on it.
-demo: system-deps $(STAMP)
+demo: system-deps $(STAMP) warm
 	$(PY) -m softrender_tools.cli compare scenes/default.toml --out out --side-by-side
 	@if [ -n "$$DISPLAY$$WAYLAND_DISPLAY" ]; then $(PY) -m softrender_tools.cli view scenes/default.toml; \
 	else echo "no display: see out/side_by_side.png and out/diff.png (the viewer runs under xvfb-run too)"; fi
 
-test: system-deps $(STAMP)
+test: system-deps $(STAMP) warm
 	$(PY) -m ruff check .
 	$(PY) -m pytest
 

@@ -21,18 +21,41 @@ from pathlib import Path
 def kernel_cache_dir() -> str:
     """Where numba keeps the compiled kernels: ``NUMBA_CACHE_DIR`` if set, else a user cache folder.
 
-    ``$XDG_CACHE_HOME/softrender/numba`` (``~/.cache/softrender/numba``): a
-    folder a non-editable install can write, unlike the package's own
+    ``$XDG_CACHE_HOME/softrender/numba/<sources>`` (``~/.cache/softrender/numba/...``):
+    a folder a non-editable install can write, unlike the package's own
     (numba's default is a ``__pycache__`` beside each source file, and its
     fallback when that is read-only is per user too, but not shared between
     the install step and a user's run when the install's tree is writable).
     numba names each source folder's entries by that folder's path, so
     several checkouts share the folder without mixing their kernels.
+
+    ``<sources>`` names the state of the package's sources (:func:`sources_key`):
+    numba checks only the stamp of the file that defines a kernel, so a kernel
+    that inlines a helper from another module would otherwise keep the old
+    helper's machine code after an update.
     """
     if os.environ.get("NUMBA_CACHE_DIR"):
         return os.environ["NUMBA_CACHE_DIR"]
-    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return str(base / "softrender" / "numba")
+    return str(kernel_cache_root() / sources_key())
+
+
+def kernel_cache_root() -> Path:
+    """The folder that holds one kernel cache per state of the sources (:func:`kernel_cache_dir`)."""
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "softrender" / "numba"
+
+
+def sources_key(root: Path | None = None) -> str:
+    """A short name for the state of the package's Python files (those under ``root``, the package's folder by
+    default): their paths, sizes and modification times (what numba's own stamp of a file is), so any edited,
+    added or removed module gives a new name."""
+    import hashlib
+
+    root = Path(__file__).parent if root is None else Path(root)
+    h = hashlib.blake2b(digest_size=8)
+    for p in sorted(root.rglob("*.py")):
+        st = p.stat()
+        h.update(f"{p.relative_to(root)}:{st.st_size}:{st.st_mtime_ns};".encode())
+    return h.hexdigest()
 
 
 # Before anything imports numba (it reads NUMBA_CACHE_DIR once, at import); if numba is already loaded, tell it.

@@ -298,6 +298,9 @@ def cmd_warmup(args) -> int:
     n = warmup(progress=print if args.verbose else None)
     import numba
 
+    from softrender_tools.warmup import mark_warm
+
+    mark_warm()
     counts = specializations()
     print(f"softrender warmup: {n} frames drawn in {time.perf_counter() - start:.1f} s; "
           f"{len(counts)} kernels, {sum(counts.values())} specializations; "

@@ -78,6 +78,34 @@ def warmup(progress=print) -> int:
     return count
 
 
+WARM_MARK = "warm"  # written into the kernel cache once a warm-up has drawn every frame
+STALE_DAYS = 14
+
+
+def mark_warm() -> None:
+    """Record in the kernel cache that it holds every kernel (the Makefile warms a cache without the mark), and
+    remove the caches of other states of the sources (``softrender.kernel_cache_dir``) unused for
+    ``STALE_DAYS`` days, and the entries of the layout before caches were kept per state of the sources."""
+    import re
+    import shutil
+    from pathlib import Path
+
+    from softrender import kernel_cache_dir, kernel_cache_root
+
+    here = Path(kernel_cache_dir())
+    here.mkdir(parents=True, exist_ok=True)
+    (here / WARM_MARK).write_text(f"{time.strftime('%Y-%m-%d %H:%M:%S')}\n")
+    root = kernel_cache_root()
+    if here.parent != root:  # NUMBA_CACHE_DIR set by the user: theirs to manage
+        return
+    for entry in root.iterdir():
+        if entry == here:
+            continue
+        keyed = re.fullmatch(r"[0-9a-f]{16}", entry.name) is not None
+        if not keyed or time.time() - entry.stat().st_mtime > STALE_DAYS * 86400:
+            shutil.rmtree(entry, ignore_errors=True) if entry.is_dir() else entry.unlink(missing_ok=True)
+
+
 def specializations() -> dict[str, int]:
     """How many specializations (compiled argument-type combinations) each kernel of ``softrender`` has in this
     process, by ``module.name``: after :func:`warmup`, what the cache holds.

@@ -13,6 +13,7 @@ import hashlib
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from support import ROOT, wait_for_kernel_warmer
@@ -50,7 +51,50 @@ def test_kernels_are_cached_in_a_user_cache_folder(tmp_path):
     env["XDG_CACHE_HOME"] = str(tmp_path)
     done = subprocess.run([sys.executable, "-c", "import softrender, numba; print(numba.config.CACHE_DIR)"],
                           cwd=ROOT, env=env, check=True, capture_output=True, text=True)
-    assert done.stdout.strip() == str(tmp_path / "softrender" / "numba")
+    from softrender import sources_key
+
+    assert done.stdout.strip() == str(tmp_path / "softrender" / "numba" / sources_key())
+
+
+def test_the_cache_is_kept_per_state_of_the_sources(tmp_path):
+    """numba checks only the stamp of a kernel's own file: a kernel that inlines a helper from another module
+    would keep the old helper's code after an update. Any edited, added or removed module names a new cache."""
+    from softrender import sources_key
+
+    (tmp_path / "pipeline").mkdir()
+    helper, kernel = tmp_path / "pipeline" / "helper.py", tmp_path / "kernel.py"
+    helper.write_text("def f():\n    return 1\n")
+    kernel.write_text("from pipeline.helper import f\n")
+    keys = [sources_key(tmp_path)]
+    helper.write_text("def f():\n    return 2\n")  # the same size: the modification time tells
+    os.utime(helper, ns=(helper.stat().st_atime_ns, helper.stat().st_mtime_ns + 1_000_000))
+    keys.append(sources_key(tmp_path))
+    (tmp_path / "pipeline" / "new.py").write_text("")
+    keys.append(sources_key(tmp_path))
+    kernel.unlink()
+    keys.append(sources_key(tmp_path))
+    assert len(set(keys)) == 4, keys
+    assert sources_key(tmp_path) == keys[-1]  # nothing changed: the same cache
+
+
+def test_a_warm_up_marks_its_cache_and_removes_stale_ones(tmp_path, monkeypatch):
+    import time
+
+    import softrender
+    from softrender_tools import warmup
+
+    monkeypatch.delenv("NUMBA_CACHE_DIR")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    root = softrender.kernel_cache_root()
+    old, recent, legacy = root / "0123456789abcdef", root / "fedcba9876543210", root / "pipeline_0123abcd"
+    for d in (old, recent, legacy):
+        d.mkdir(parents=True)
+    month_ago = time.time() - 30 * 86400
+    os.utime(old, (month_ago, month_ago))
+    warmup.mark_warm()
+    here = Path(softrender.kernel_cache_dir())
+    assert (here / warmup.WARM_MARK).exists()
+    assert sorted(p.name for p in root.iterdir()) == sorted([here.name, recent.name])
 
 
 @pytest.mark.slow  # a process that compiles the (uncached) line kernel once per line algorithm
