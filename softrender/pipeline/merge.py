@@ -287,65 +287,76 @@ def resolve_abuffer(band_start, pixel, depth, tri, draw_of_tri, src, codes, cons
     """The A-buffer, built and resolved band by band: what ``pixel_lists`` + ``resolve_back_to_front`` do, fused.
 
     A band's fragments (``band_start[i]:band_start[i + 1]``) are all the
-    fragments of its pixels, so each thread groups its band's fragments by
-    pixel (counting sort over the band's pixel span), drops those at or
-    behind the opaque depth, sorts each list back to front (insertion sort,
-    equal depths in stream order) and blends it over the opaque colour, all
-    while the band's fragments are in its cache. ``src`` is the fragments'
-    colour in unorm8 (:func:`unorm8_colors`); ``draw_of_tri`` maps their
-    triangles to their draws' blend state.
+    fragments of its pixels, so each thread resolves its band's fragments
+    (:func:`resolve_band`) while they are in its cache. ``src`` is the
+    fragments' colour in unorm8 (:func:`unorm8_colors`); ``draw_of_tri`` maps
+    their triangles to their draws' blend state.
     """
     for band in nb.prange(band_start.shape[0] - 1):
-        lo, hi = band_start[band], band_start[band + 1]
-        if hi == lo:
+        resolve_band(band_start[band], band_start[band + 1], pixel, depth, tri, draw_of_tri, src, codes, constant,
+                     zbuf, color)
+
+
+@nb.njit(cache=True, nogil=True)
+def resolve_band(lo, hi, pixel, depth, tri, draw_of_tri, src, codes, constant, zbuf, color):
+    """Resolve fragments ``lo:hi``, every fragment of their pixels, in stream order, into ``color`` (P, 4).
+
+    Groups them by pixel (counting sort over their pixel span), drops those
+    at or behind the opaque depth ``zbuf`` (P,), sorts each list back to
+    front (insertion sort, equal depths in stream order) and blends it over
+    the opaque colour. The band step of :func:`resolve_abuffer`, and of the
+    fused A-buffer (``transparency.abuffer``), which shades a band's
+    fragments into band-sized arrays and hands them here.
+    """
+    if hi == lo:
+        return
+    last = -1  # the draw whose state is in state, k0..k3
+    state = _NO_STATE
+    k0 = k1 = k2 = k3 = np.int64(0)
+    p0, p1 = pixel[lo], pixel[lo]
+    for f in range(lo, hi):
+        p0 = min(p0, pixel[f])
+        p1 = max(p1, pixel[f])
+    n = p1 - p0 + 1
+    start = np.zeros(n + 1, np.int64)
+    for f in range(lo, hi):
+        start[pixel[f] - p0 + 1] += 1
+    for q in range(n):
+        start[q + 1] += start[q]
+    fill = start[:-1].copy()
+    lists = np.empty(hi - lo, np.int64)
+    for f in range(lo, hi):
+        q = pixel[f] - p0
+        lists[fill[q]] = f
+        fill[q] += 1
+    ### BEGIN SOLUTION
+    for q in range(n):  # each pixel's list: drop what the opaque surface hides, sort back to front, blend
+        a, b = start[q], start[q + 1]
+        if a == b:
             continue
-        last = -1  # the draw whose state is in state, k0..k3
-        state = _NO_STATE
-        k0 = k1 = k2 = k3 = np.int64(0)
-        p0, p1 = pixel[lo], pixel[lo]
-        for f in range(lo, hi):
-            p0 = min(p0, pixel[f])
-            p1 = max(p1, pixel[f])
-        n = p1 - p0 + 1
-        start = np.zeros(n + 1, np.int64)
-        for f in range(lo, hi):
-            start[pixel[f] - p0 + 1] += 1
-        for q in range(n):
-            start[q + 1] += start[q]
-        fill = start[:-1].copy()
-        lists = np.empty(hi - lo, np.int64)
-        for f in range(lo, hi):
-            q = pixel[f] - p0
-            lists[fill[q]] = f
-            fill[q] += 1
-        ### BEGIN SOLUTION
-        for q in range(n):  # each pixel's list: drop what the opaque surface hides, sort back to front, blend
-            a, b = start[q], start[q + 1]
-            if a == b:
-                continue
-            p = p0 + q
-            z = zbuf[p]
-            m = a  # lists[a:m]: the kept fragments so far, farthest first
-            for j in range(a, b):
-                f = lists[j]
-                if depth[f] < z:
-                    k = m - 1
-                    while k >= a and depth[lists[k]] < depth[f]:
-                        lists[k + 1] = lists[k]
-                        k -= 1
-                    lists[k + 1] = f
-                    m += 1
-            d0, d1, d2, d3 = _load(color, p)  # the pixel stays in registers while its list is blended
-            for j in range(a, m):
-                f = lists[j]
-                d = draw_of_tri[tri[f]]
-                if d != last:
-                    last, state = d, _state(codes, d)
-                    k0, k1, k2, k3 = _constant(constant, d)
-                s0, s1, s2, s3 = np.int64(src[f, 0]), np.int64(src[f, 1]), np.int64(src[f, 2]), np.int64(src[f, 3])
-                d0, d1, d2, d3 = _blend_values(s0, s1, s2, s3, d0, d1, d2, d3, state, k0, k1, k2, k3)
-            _store(color, p, d0, d1, d2, d3)
-        ### END SOLUTION
+        p = p0 + q
+        z = zbuf[p]
+        m = a  # lists[a:m]: the kept fragments so far, farthest first
+        for j in range(a, b):
+            f = lists[j]
+            if depth[f] < z:
+                k = m - 1
+                while k >= a and depth[lists[k]] < depth[f]:
+                    lists[k + 1] = lists[k]
+                    k -= 1
+                lists[k + 1] = f
+                m += 1
+        d0, d1, d2, d3 = _load(color, p)  # the pixel stays in registers while its list is blended
+        for j in range(a, m):
+            f = lists[j]
+            d = draw_of_tri[tri[f]]
+            if d != last:
+                last, state = d, _state(codes, d)
+                k0, k1, k2, k3 = _constant(constant, d)
+            s0, s1, s2, s3 = np.int64(src[f, 0]), np.int64(src[f, 1]), np.int64(src[f, 2]), np.int64(src[f, 3])
+            d0, d1, d2, d3 = _blend_values(s0, s1, s2, s3, d0, d1, d2, d3, state, k0, k1, k2, k3)
+        _store(color, p, d0, d1, d2, d3)
+    ### END SOLUTION
 
 
 # Final composite as OpenGL's blend stage does it on RGBA8: (src factor, dst factor) for colour and alpha.

@@ -52,13 +52,7 @@ def transparent_fragments(scene, draws, order, fb, bound=None, cap=None, budgete
     try:
         frags = rasterize_stream(scene, b, bound, cap)
     except TooManyFragments as e:
-        if budgeted:
-            raise SceneError(f"{scene.render.transparency}: the scene makes {e.count} transparent fragments, about "
-                             f"{size_text(e.count * FRAGMENT_BYTES)}; the memory budget of "
-                             f"{size_text(memory_budget())} holds {cap} beside the frame (set {ENV} or "
-                             f"--memory-budget to change it)", scene.path, "render.transparency") from None
-        raise SceneError(f"{scene.render.transparency}: the scene makes {e.count} transparent fragments, more than "
-                         f"the A-buffer's cap of {cap}", scene.path, "render.transparency") from None
+        raise too_many_fragments(scene, e, budgeted) from None
     rgba = None
     for rows, colors in shade(draws, b, None, frags.tri, frags.b1, frags.b2, frags.pixel, fb.depth.shape[1],
                               coverage=frags.coverage, lines=scene.render.mode == "line"):
@@ -71,6 +65,18 @@ def transparent_fragments(scene, draws, order, fb, bound=None, cap=None, budgete
     if rgba is None:
         rgba = np.empty((0, 4), np.float32)
     return b, frags, rgba
+
+
+def too_many_fragments(scene, e: TooManyFragments, budgeted: bool = False) -> SceneError:
+    """The error of a frame with more transparent fragments than its cap ``e.cap`` (``budgeted``: the memory
+    budget's cap, :func:`transparent_fragments`)."""
+    if budgeted:
+        return SceneError(f"{scene.render.transparency}: the scene makes {e.count} transparent fragments, about "
+                          f"{size_text(e.count * FRAGMENT_BYTES)}; the memory budget of "
+                          f"{size_text(memory_budget())} holds {e.cap} beside the frame (set {ENV} or "
+                          f"--memory-budget to change it)", scene.path, "render.transparency")
+    return SceneError(f"{scene.render.transparency}: the scene makes {e.count} transparent fragments, more than "
+                      f"the A-buffer's cap of {e.cap}", scene.path, "render.transparency")
 
 
 def draw_states(scene, draws):
