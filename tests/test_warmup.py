@@ -38,7 +38,7 @@ counts = specializations()
 print(" ".join(f"{k}={counts.get(k, 0)}" for k in (
     "softrender.shading.lighting.light_points", "softrender.pipeline.fragment.interpolate",
     "softrender.pipeline.fragment.interpolate_runs", "softrender.pipeline.planes.interpolate",
-    "softrender.pipeline.fused._fused_kernel")))
+    "softrender.pipeline.fused._fused_kernel", "softrender.transparency.abuffer._abuffer_kernel")))
 """
 
 
@@ -50,5 +50,5 @@ def test_kernels_fed_arrays_of_one_layout_are_compiled_once():
     done = subprocess.run([sys.executable, "-c", ONE_EACH], cwd=ROOT, capture_output=True, text=True, check=True)
     counts = {k: int(v) for k, v in (item.split("=") for item in done.stdout.split())}
     assert all(n <= 1 for n in counts.values()), counts  # the array path's interpolation serves lines only
-    for k in ("light_points", "planes.interpolate", "_fused_kernel"):
+    for k in ("light_points", "planes.interpolate", "_fused_kernel", "_abuffer_kernel"):
         assert next(n for name, n in counts.items() if name.endswith(k)) == 1, counts

@@ -38,7 +38,7 @@ from softrender.algorithms.variants import selected
 from softrender.pipeline import fused
 from softrender.pipeline.draw import batch
 from softrender.pipeline.merge import _unorm8, resolve_abuffer, resolve_band, unorm8_colors
-from softrender.pipeline.planes import setup_varyings, varying_at, w_at
+from softrender.pipeline.planes import setup_varyings, value_at
 from softrender.pipeline.rasterize import (
     BAND_ROWS,
     TIE_HORIZONTAL_B_POSITIVE,
@@ -47,20 +47,14 @@ from softrender.pipeline.rasterize import (
     _row,
     _sample,
     _setup,
-    _span_counts,
     _stream_kernel,
     bin_by_band,
     fragment_stream,
     pixel_bounds,
 )
 from softrender.shading.lighting import FRAGMENT_UNLIT, light_one
-from softrender.transparency.common import (
-    ABUFFER_CAP,
-    draw_states,
-    opaque_first,
-    too_many_fragments,
-    transparent_fragments,
-)
+from softrender.transparency import common
+from softrender.transparency.common import draw_states, opaque_first, too_many_fragments, transparent_fragments
 from softrender.transparency.registry import Method
 
 VARYINGS = fused.VARYINGS
@@ -111,7 +105,7 @@ def draw_fused(scene, draws, order, fb) -> bool:
     args = (s.x, s.y, s.zplane, s.area2, x0, x1, y0, y1, BAND_ROWS, start, band_tris, TIE_LEFT_A_POSITIVE,
             TIE_HORIZONTAL_B_POSITIVE)
     try:
-        room = _band_room(args, fb.depth, ABUFFER_CAP)
+        room = _band_room(args, fb.depth, common.ABUFFER_CAP)  # read now: tests and users may change it
     except TooManyFragments as e:
         raise too_many_fragments(scene, e) from None
     codes, constant, _ = draw_states(scene, draws)
@@ -127,13 +121,18 @@ def draw_fused(scene, draws, order, fb) -> bool:
 
 
 def _band_room(args, bound, cap):
-    """Room for each band's fragments: its covered pixels (row spans are cheap to count), or, when those add up
-    to more than ``cap``, its exact count of fragments nearer than ``bound``; more than ``cap`` in all raises
-    :class:`TooManyFragments`, as ``rasterize.fragment_stream`` does for the array path."""
+    """Room for each band's fragments: the pixels of its triangles' bounding boxes in its rows (counted in
+    numpy: no pass over the triangles' rows), or, when those add up to more than ``cap``, its exact count of
+    fragments nearer than ``bound``; more than ``cap`` in all raises :class:`TooManyFragments`, the error of
+    the array path (``rasterize.fragment_stream``, which counts the same fragments)."""
+    x0, x1, y0, y1, band_rows, start, band_tris = args[4:11]
     height = bound.shape[0]
-    n_bands = len(args[9]) - 1
+    n_bands = len(start) - 1
+    band = np.repeat(np.arange(n_bands), np.diff(start))
+    lo = np.maximum(y0[band_tris], band * band_rows)
+    hi = np.minimum(y1[band_tris], np.minimum(band * band_rows + band_rows, height) - 1)
     room = np.zeros(n_bands, np.int64)
-    _span_counts(*args, height, room)
+    np.add.at(room, band, (hi - lo + 1) * (x1[band_tris] - x0[band_tris] + 1))
     if room.sum() > cap:
         empty_i64, empty_i32 = np.zeros(0, np.int64), np.zeros(0, np.int32)
         empty_f32, empty_u32 = np.zeros(0, np.float32), np.zeros(0, np.uint32)
@@ -142,6 +141,20 @@ def _band_room(args, bound, cap):
         if room.sum() > cap:
             raise TooManyFragments(room.sum(), cap)
     return room
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _interpolate_span(C, nv, xs, cnt, y, W, V):
+    """Varyings ``0..nv-1`` of the set-up planes ``C`` at pixels ``(xs[i], y)``, ``i < cnt``, into ``V[c, i]``
+    (``W[i]``: the pixels' ``w``): ``planes.w_at`` and ``planes.varying_at``, a plane at a time, so that each
+    loop runs over the pixels alone (the compiler turns it into vector instructions, the same roundings)."""
+    fy = np.float32(y)
+    for i in range(cnt):
+        W[i] = np.float32(1.0) / value_at(C[0, 0], C[0, 1], C[0, 2], xs[i], fy)
+    for c in range(nv):
+        a_0, dadx, dady = C[c + 1, 0], C[c + 1, 1], C[c + 1, 2]
+        for i in range(cnt):
+            V[c, i] = value_at(a_0, dadx, dady, xs[i], fy) * W[i]
 
 
 @nb.njit(parallel=True, cache=True, nogil=True)
@@ -157,7 +170,11 @@ def _abuffer_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_
     each is shaded as ``draw.shade`` shades it: the varyings from their planes
     at the pixel (``planes.interpolate``), then the draw's fragment function
     (the ``fused`` module docstring), in float32 where the array path stores
-    float32, and converted to unorm8 as ``merge.unorm8_colors`` does.
+    float32, and converted to unorm8 as ``merge.unorm8_colors`` does. A row
+    of a triangle goes stage by stage (depth test, interpolation, lighting,
+    store), each a short loop over the row's fragments, so that the
+    processor overlaps the fragments' long chains of operations (a square
+    root and divisions per fragment) instead of waiting on each in turn.
     """
     for band in nb.prange(band_start.shape[0] - 1):
         n = room[band]
@@ -165,54 +182,59 @@ def _abuffer_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_
             continue
         row_lo = band * band_rows
         row_hi = min(height, row_lo + band_rows) - 1
-        pixel = np.empty(n, np.int64)
+        pixel = np.empty(n, np.int64)  # the band's fragments, as resolve_band takes them
         depth = np.empty(n, np.uint32)
         tri = np.empty(n, np.int32)
         src = np.empty((n, 4), np.uint8)
         C = np.empty((VARYINGS + 1, 3), np.float32)  # the 1/w plane, then each varying's
         a = np.empty(3, np.float32)
-        val = np.empty(VARYINGS, np.float32)
+        xs = np.empty(width, np.int64)  # one row of a triangle: its fragments' x,
+        W = np.empty(width, np.float32)  # w,
+        V = np.empty((VARYINGS, width), np.float32)  # varyings (the colour's rows take the lit colour)
         m = 0
         for j in range(band_start[band], band_start[band + 1]):
             t = band_tris[j]
             e = _setup(X, Y, P, area2, t, tie_left_pos, tie_horiz_pos)
             d = tri_draw[t]
-            k = kind[d]
-            nv = 3 if k == FRAGMENT_UNLIT else VARYINGS
+            lit = kind[d] != FRAGMENT_UNLIT
+            nv = VARYINGS if lit else 3
+            rgb = 6 if lit else 0  # the row of V where the colour is
             alpha = _unorm8(np.float32(params[d, 0]))
             ready = False  # the planes are set up at the triangle's first fragment in the band
             for y in range(max(y0[t], row_lo), min(y1[t], row_hi) + 1):
                 r1, r2, xa, xb = _row(e, y, x0[t], x1[t])
+                base = y * width
+                cnt = 0
                 for x in range(xa, xb + 1):
                     _, _, z = _sample(e, x, y, r1, r2)
-                    p = y * width + x
-                    if z >= zbuf[p]:  # cannot pass LESS against the opaque depth: never stored, never shaded
-                        continue
-                    if not ready:
-                        ready = True
-                        sv = tri_base[d] + source[t]
-                        setup_varyings(C, a, winpos, area2, weights, t, indices[sv, 0], indices[sv, 1],
-                                       indices[sv, 2], varyings, nv)
-                    w = w_at(C, x, y)
-                    for c in range(nv):
-                        val[c] = varying_at(C, c, x, y, w)
-                    if k == FRAGMENT_UNLIT:  # the interpolated colour
-                        r, g, bl = val[0], val[1], val[2]
-                    else:  # FRAGMENT_LIT: world, normal, colour, then lit (float64, stored as float32)
-                        rr, gg, bb = light_one(np.int64(params[d, 3]), val[0], val[1], val[2], val[3], val[4],
-                                               val[5], val[6], val[7], val[8],
-                                               (ambient[d, 0], ambient[d, 1], ambient[d, 2]), lights, light_start[d],
-                                               light_start[d + 1], (eye[d, 0], eye[d, 1], eye[d, 2]), params[d, 1],
-                                               params[d, 2])
-                        r, g, bl = np.float32(rr), np.float32(gg), np.float32(bb)
-                    pixel[m] = p
-                    depth[m] = z
-                    tri[m] = t
-                    src[m, 0] = _unorm8(r)
-                    src[m, 1] = _unorm8(g)
-                    src[m, 2] = _unorm8(bl)
-                    src[m, 3] = alpha
-                    m += 1
+                    if z < zbuf[base + x]:  # the rest cannot pass LESS against the opaque depth: never shaded
+                        xs[cnt] = x
+                        depth[m + cnt] = z
+                        cnt += 1
+                if cnt == 0:
+                    continue
+                if not ready:
+                    ready = True
+                    sv = tri_base[d] + source[t]
+                    setup_varyings(C, a, winpos, area2, weights, t, indices[sv, 0], indices[sv, 1], indices[sv, 2],
+                                   varyings, nv)
+                _interpolate_span(C, nv, xs, cnt, y, W, V)
+                if lit:  # FRAGMENT_LIT: world, normal, colour, then lit (float64, stored as float32)
+                    model, first, last = np.int64(params[d, 3]), light_start[d], light_start[d + 1]
+                    amb, at = (ambient[d, 0], ambient[d, 1], ambient[d, 2]), (eye[d, 0], eye[d, 1], eye[d, 2])
+                    for i in range(cnt):
+                        rr, gg, bb = light_one(model, V[0, i], V[1, i], V[2, i], V[3, i], V[4, i], V[5, i],
+                                               V[6, i], V[7, i], V[8, i], amb, lights, first, last, at,
+                                               params[d, 1], params[d, 2])
+                        V[6, i], V[7, i], V[8, i] = np.float32(rr), np.float32(gg), np.float32(bb)
+                for i in range(cnt):
+                    pixel[m + i] = base + xs[i]
+                    tri[m + i] = t
+                    src[m + i, 0] = _unorm8(V[rgb, i])
+                    src[m + i, 1] = _unorm8(V[rgb + 1, i])
+                    src[m + i, 2] = _unorm8(V[rgb + 2, i])
+                    src[m + i, 3] = alpha
+                m += cnt
         resolve_band(0, m, pixel, depth, tri, tri_draw, src, codes, constant, zbuf, color)
 
 
