@@ -110,7 +110,7 @@ def draw_fused(scene, draws, order, fb) -> bool:
         raise too_many_fragments(scene, e) from None
     codes, constant, _ = draw_states(scene, draws)
     try:
-        _abuffer_kernel(*args, room, s.winpos, b.weights, b.source, b.draw, table.kind, table.tri_base,
+        _abuffer_kernel(*args, _dealt(len(room)), room, s.winpos, b.weights, b.source, b.draw, table.kind, table.tri_base,
                         table.indices, table.varyings, table.params, table.ambient, table.eye, table.lights,
                         table.light_start, codes, constant, width, height, fb.depth.reshape(-1),
                         fb.color.reshape(-1, 4))
@@ -118,6 +118,14 @@ def draw_fused(scene, draws, order, fb) -> bool:
         _unavailable.append(str(e).splitlines()[0])
         return False
     return True
+
+
+def _dealt(n_bands: int) -> np.ndarray:
+    """The bands in the order the kernel's loop takes them: dealt round the threads like cards (0, T, 2T, ...,
+    then 1, T + 1, ...), since the loop gives each of its T threads one run of consecutive iterations and
+    a picture's fragments crowd in some rows. Which thread draws a band never changes the image."""
+    threads = nb.get_num_threads()
+    return np.concatenate([np.arange(r, n_bands, threads) for r in range(threads)]).astype(np.int64)
 
 
 def _band_room(args, bound, cap):
@@ -159,7 +167,7 @@ def _interpolate_span(C, nv, xs, cnt, y, W, V):
 
 @nb.njit(parallel=True, cache=True, nogil=True)
 def _abuffer_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
-                    room, winpos, weights, source, tri_draw, kind, tri_base, indices, varyings, params, ambient, eye,
+                    bands, room, winpos, weights, source, tri_draw, kind, tri_base, indices, varyings, params, ambient, eye,
                     lights, light_start, codes, constant, width, height, zbuf, color):
     """Rasterize, shade and resolve each band's transparent fragments (``zbuf`` (P,) and ``color`` (P, 4): the
     framebuffer's depth and colour, flat, P = width * height).
@@ -175,8 +183,10 @@ def _abuffer_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_
     store), each a short loop over the row's fragments, so that the
     processor overlaps the fragments' long chains of operations (a square
     root and divisions per fragment) instead of waiting on each in turn.
+    ``bands`` is the order the bands are taken in (:func:`_dealt`).
     """
-    for band in nb.prange(band_start.shape[0] - 1):
+    for turn in nb.prange(bands.shape[0]):
+        band = bands[turn]
         n = room[band]
         if n == 0:
             continue
