@@ -18,11 +18,13 @@ A frame::
     events (mouse and keys edit the session) -> file watch -> script step -> one camera edit for the drag
     -> scene changed? submit a snapshot to the software worker; draw it with glref into the GL framebuffer
     -> a new software frame finished? upload it; else both at the same generation? compare, heat map
-    (a new frame goes on screen first, compared at the next frame)
-    -> panels (imgui widgets edit the session and the view, and record intents) -> the overlay (the selection's
-    outline, the axes, the lights: imgui lines over the images) -> the intents run -> a panel's edit to the
-    software worker (it starts now, not a frame later)
-    -> compositor draws the layout -> (screenshot: cut out the images) -> imgui draws over it
+    (a new frame goes on screen first, compared at the next frame; interactive: the comparison runs on a
+    thread of its own and its result is taken in at a later frame)
+    -> panels (imgui widgets edit the session and the view, and record intents) -> a panel's edit to the
+    software worker (it starts now, not a frame later) -> the overlay (the selection's outline, the axes, the
+    lights: imgui lines over the images) -> the intents run -> their edits to the software worker
+    -> (interactive) a software frame finished meanwhile is taken in, and a drag's newest motion goes to the
+    worker if it is free -> compositor draws the layout -> (screenshot: cut out the images) -> imgui draws over it
     -> (screenshot: the window) -> swap
 
 A frame is drawn straight into the window, except a screenshot frame: that one
@@ -81,6 +83,10 @@ NO_DISPLAY = ("softrender view: no display (DISPLAY and WAYLAND_DISPLAY are unse
 KEY_NAMES = ("W", "A", "S", "D", "Q", "E", "C", "O", "L", "R", "P", "TAB", "SPACE", "LEFT_BRACKET",
              "RIGHT_BRACKET", "F1", "F2", "F5", "F12", "ESCAPE", "1", "2", "3", "4", "5", "6", "Z", "Y", "F", "0", "EQUAL",
              "MINUS", "KP_ADD", "KP_SUBTRACT", "G", "DELETE")
+# The interface thread hands the GIL back and forth with the software worker (numba's kernels run without it,
+# their Python glue with it). Each of the interface's calls that release it (GLFW through ctypes, the swap)
+# waits for the worker's next switch to get it back: at Python's default of 5 ms a frame lost 8 to 13 ms so.
+SWITCH_INTERVAL = 0.0005
 UI_SCALE_ENV = "SOFTRENDER_UI_SCALE"   # overrides the window's content scale (HiDPI; tests fake one with it)
 
 
@@ -110,9 +116,54 @@ def content_scale(glfw, window) -> float:
         return 1.0
 
 
+def monitor_scale(glfw, monitor) -> float:
+    """The content scale a window opened on ``monitor`` will have: :data:`UI_SCALE_ENV` if set, else the
+    monitor's (1 on a plain screen)."""
+    text = os.environ.get(UI_SCALE_ENV, "").strip()
+    if text:
+        try:
+            value = float(text)
+        except ValueError:
+            value = 0.0
+        if 0.5 <= value <= 4.0:
+            return value
+    try:
+        xs, ys = glfw.get_monitor_content_scale(monitor)
+        return min(max(float(max(xs, ys)), 0.5), 4.0)
+    except Exception:
+        return 1.0
+
+
 def window_title(session) -> str:
     name = Path(session.path or session.origin).name if (session.path or session.origin) else "built-in scene"
     return f"softrender view - {UNSAVED_MARK if session.dirty else ''}{name}"
+
+
+class WidgetDrag:
+    """A panel widget held across frames that keeps editing the scene (a slider dragged) is a drag, as an
+    orbit is: its frames may be reduced, and the full-size frame follows the release.
+
+    The edit of the frame a widget is pressed in (a click on a slider: the value jumps there) comes while
+    no widget was held yet: it renders at full size, so a click shows at full size at once. Only the edits
+    made while the widget is held from an earlier frame make it a drag.
+
+    While it is a drag, the pointer's motion draws a frame (in which the slider edits) only when the worker
+    can take the edit, as an orbit's motion does: the software half stays within one edit of the slider.
+    """
+
+    def __init__(self):
+        self.edits = 0
+        self.motion = False  # the pointer moved since the last frame, while a drag
+
+    def update(self, held: bool, edited: bool) -> None:
+        """After the panels of a frame: ``held``, a widget was held from the last frame; ``edited``, the
+        panels changed the scene."""
+        self.edits = (self.edits + int(edited)) if held else 0
+        self.motion = False
+
+    @property
+    def dragging(self) -> bool:
+        return self.edits > 0
 
 
 class App:
@@ -131,6 +182,9 @@ class App:
         from imgui_bundle import imgui
 
         self.glfw, self.imgui = glfw, imgui
+        self._switch_interval = sys.getswitchinterval()
+        if interactive:
+            sys.setswitchinterval(SWITCH_INTERVAL)
         self.session = session
         self.view = ViewState()
         self.interactive = interactive
@@ -192,7 +246,10 @@ class App:
         self.camera = CameraController(session, v)
         self.objects = ObjectController(session, v)
         self.camera.on_click = self.objects.click   # a left click on an image picks the object there
-        self.renderers = Renderers(self.ctx, session, v, self.worker, self.compositor, interactive)
+        # interactive: the comparisons of the two halves on a thread of their own (numpy only; see Renderers).
+        # Normal priority: a lowered one would hold the GIL while the scheduler keeps it waiting.
+        self.comparer = SoftWorker(on_done=glfw.post_empty_event) if interactive else None
+        self.renderers = Renderers(self.ctx, session, v, self.worker, self.compositor, interactive, self.comparer)
         self.shots = Screenshots(session, v)
         self.inspector = Inspector(session, v, self.worker)
         self.grid = GridController(session, v, self.compositor)
@@ -206,22 +263,55 @@ class App:
         self._input_frames = INPUT_FRAMES   # frames still to draw for input (and the first frames)
         self._drawn = None                  # what the last frame showed (see _drawn_state)
         self._last_progress_t = 0.0
+        self.widget_drag = WidgetDrag()     # a slider dragged: its edits are a drag (reduced frames)
         self.driver = None                  # the --bench driver: feeds input, measures (viewer.bench)
         self.frame_hook = None              # called after each frame (the bench counts frames)
+
+    @property
+    def dragging(self) -> bool:
+        """A drag lasts: the mouse on the images (camera, object) or a widget held that keeps editing."""
+        return self.camera.dragging or self.objects.dragging or self.widget_drag.dragging
 
     # -- setup ---------------------------------------------------------------
 
     def _default_window_size(self):
+        """The window's size before it exists: the images side by side at 1:1 beside the panel, times the
+        monitor's content scale, within the screen's work area.
+
+        On a HiDPI screen (content scale 2: 192 dpi on X11, 200 % on Windows) the interface is drawn at that
+        scale (:meth:`_apply_scale`), so the window grows with it: at scale k, k times the size it has on a
+        plain screen, images included, never past 95 % x 92 % of the work area (the screen less the task
+        bars). Where screen coordinates are already scaled points (macOS) the factor is 1: the framebuffer
+        carries the scale. :data:`UI_SCALE_ENV` overrides the monitor's scale, as it does the interface's.
+        """
+        glfw = self.glfw
         w, h = self.session.scene.render.size
-        want_w = SIDEBAR_W + 2 * w + 32
-        want_h = h + STATUS_H + 48
-        max_w, max_h = 1600, 900
+        k = 1.0
+        monitor = None
         try:
-            mode = self.glfw.get_video_mode(self.glfw.get_primary_monitor())
-            max_w, max_h = int(mode.size.width * 0.95), int(mode.size.height * 0.92)
+            monitor = glfw.get_primary_monitor()
+            if sys.platform != "darwin":
+                k = monitor_scale(glfw, monitor)
         except Exception:
             pass
-        return max(min(want_w, max_w), min(1000, max_w)), max(min(want_h, max_h), min(640, max_h))
+        want_w = k * (SIDEBAR_W + 2 * w + 32)
+        want_h = k * (h + STATUS_H + 48)
+        max_w, max_h = 1600, 900
+        try:
+            _, _, aw, ah = glfw.get_monitor_workarea(monitor)
+            if aw <= 0 or ah <= 0:
+                raise ValueError("no work area")
+        except Exception:
+            try:
+                mode = glfw.get_video_mode(monitor)
+                aw, ah = mode.size.width, mode.size.height
+            except Exception:
+                aw, ah = None, None
+        if aw is not None:
+            max_w, max_h = int(aw * 0.95), int(ah * 0.92)
+        out_w = max(min(want_w, max_w), min(1000 * k, max_w))
+        out_h = max(min(want_h, max_h), min(640 * k, max_h))
+        return int(round(out_w)), int(round(out_h))
 
     def _apply_scale(self) -> None:
         """Honour the content scale: the layout's sizes (framebuffer pixels) and imgui's fonts and sizes.
@@ -247,6 +337,8 @@ class App:
         if self.view.grid.job is not None:
             self.view.grid.job.cancel()
         self.worker.close()
+        if self.comparer is not None:
+            self.comparer.close()
         imgui, glfw = self.imgui, self.glfw
         try:
             imgui.backends.opengl3_shutdown()
@@ -256,6 +348,7 @@ class App:
             pass
         glfw.destroy_window(self.window)
         glfw.terminate()
+        sys.setswitchinterval(self._switch_interval)
 
     # -- geometry ------------------------------------------------------------
 
@@ -303,10 +396,14 @@ class App:
         if self.objects.mouse_button(names[button], action == glfw.PRESS, x * r, y * r,
                                      ctrl=bool(mods & glfw.MOD_CONTROL)):
             return  # a Ctrl drag moves the selected object
-        self.camera.mouse_button(names[button], action == glfw.PRESS, x * r, y * r)
+        # Space held: a left drag pans the images, as the middle drag does (GLFW's key state: the X server's)
+        space = action == glfw.PRESS and glfw.get_key(window, glfw.KEY_SPACE) == glfw.PRESS
+        self.camera.mouse_button(names[button], action == glfw.PRESS, x * r, y * r, space=space)
 
     def on_cursor_pos(self, window, x, y):
-        if not self.camera.dragging or self.camera.drag[0] in ("wipe", "image"):
+        if self.widget_drag.dragging:
+            self.widget_drag.motion = True  # (a slider's motion draws when the worker can take the edit)
+        elif not self.camera.dragging or self.camera.drag[0] in ("wipe", "image"):
             self.touch()  # (a drag's motion draws when the worker takes it: see wants_frame)
         r = self.view.pixel_ratio
         self.objects.cursor_moved(x * r, y * r)
@@ -330,6 +427,8 @@ class App:
         if action not in (glfw.PRESS, glfw.REPEAT) or self.imgui.get_io().want_capture_keyboard:
             return
         name = self._key_names.get(key)
+        if name == "SPACE" and action == glfw.REPEAT:
+            return  # a held Space is the pan modifier (Space + left drag), not a stream of flips
         if name is not None:
             keyboard.press(self, name, shift=bool(mods & glfw.MOD_SHIFT), ctrl=bool(mods & glfw.MOD_CONTROL))
 
@@ -397,7 +496,7 @@ class App:
             self.objects.apply_drag()
 
         self._follow_window()
-        self.renderers.update(urgent=self.shots.pending, dragging=self.camera.dragging or self.objects.dragging)
+        self.renderers.update(urgent=self.shots.pending, dragging=self.dragging)
         if v.layout == "flip" and v.flip_auto and v.frame_index % max(v.flip_every, 1) == 0 and v.frame_index:
             v.flip_shows_gl = not v.flip_shows_gl
         v.placements = place(v.layout, self.view_rect(), v.rendered(s.scene).render.size, v.flip_shows_gl,
@@ -413,12 +512,17 @@ class App:
         imgui.new_frame()
         # a widget held since the last frame (a slider being dragged): its edits merge into one undo step
         s.merging = imgui.is_any_item_active()
+        generation = s.generation
         try:
             panels.draw(s, v)
         except Exception as e:  # a bug in a panel: say so, keep the frame going
             self.report_exception("panels", e)
         finally:
+            # (a text field holds the keyboard as long as it has focus: typing is no drag)
+            self.widget_drag.update(s.merging and not keyboard.text_field_focused(imgui), s.generation != generation)
             s.merging = False
+        # a panel's edit (a slider) to the worker at once: the overlay and the intents take tens of ms
+        self.renderers.submit(urgent=self.shots.pending, dragging=self.dragging)
         try:  # the outline, the axes and the lights over the images (never in the compared images)
             overlay.draw(v.edit.overlay, s, v, v.pixel_ratio)
         except Exception as e:
@@ -430,11 +534,13 @@ class App:
             except Exception as e:
                 self.report_exception(f"panel action {action[0]}", e)
         # a panel's edit to the worker now, not at the next frame's update (a slider's latency)
-        self.renderers.submit(urgent=self.shots.pending, dragging=self.camera.dragging or self.objects.dragging)
+        self.renderers.submit(urgent=self.shots.pending, dragging=self.dragging)
         if window_title(s) != v.title:
             v.title = window_title(s)
             self.glfw.set_window_title(self.window, v.title)
 
+        if self.interactive:
+            self._late_take()
         self.shots.check_failed(self.renderers.reported)
         capture = self.shots.ready(self.renderers)
 
@@ -466,6 +572,26 @@ class App:
         if self.frame_hook is not None:
             self.frame_hook(self)
 
+    def _late_take(self) -> None:
+        """Just before the compositor draws: a software frame finished during this frame goes on screen now,
+        and while a drag lasts its motion so far goes to the worker if it has become free.
+
+        The worker would otherwise wait for the next frame's start (measured under Xvfb on 2 cores: a frame
+        of the interface took 60 to 120 ms, the worker stood idle a median 57 ms after each drag frame).
+        The frame then shows software frame g with the session at g + 1: one edit behind, as at the start.
+        """
+        r = self.renderers
+        dragging = self.dragging
+        if dragging and r.can_take_edit():
+            # the motion since the frame's start (the events' callbacks only record input here; a key's
+            # action that changes the view shows at the next frame)
+            self.glfw.poll_events()
+        r.take_frame()
+        if (self.camera.motion_pending or self.objects.motion_pending) and r.can_take_edit():
+            self.camera.apply_drag()
+            self.objects.apply_drag()
+            r.submit(urgent=self.shots.pending, dragging=dragging)
+
     def _follow_window(self) -> None:
         """While the render size follows the window, render at the pane's pixel size (a new size: a new render)."""
         v = self.view
@@ -488,6 +614,7 @@ class App:
         """What a frame shows that can change without input: when it differs from the last frame's, draw."""
         v = self.view
         return (self.session.generation, v.shown.soft, self.worker.latest, self.worker.result("fragments"),
+                self.comparer.result("compare") if self.comparer is not None else None,
                 v.shown.gl_generation, self.grid.progress(), v.shown.soft_busy is not None,
                 v.inspector.inspect_at, len(self.session.messages), v.zoom, v.center, v.follow_window,
                 v.sidebar_w, v.show_sidebar)
@@ -497,12 +624,13 @@ class App:
         v, r = self.view, self.renderers
         if self._input_frames > 0 or self.script.busy or self.shots.pending:
             return True
-        if (self.camera.motion_pending or self.objects.motion_pending) and r.can_take_edit():
+        if (self.camera.motion_pending or self.objects.motion_pending or self.widget_drag.motion) \
+                and r.can_take_edit():
             return True
         if v.layout == "flip" and v.flip_auto:
             return True  # an animation
         if self._drawn_state() != self._drawn or self.session.generation != r.submitted \
-                or r.needs_refine(self.camera.dragging or self.objects.dragging) or r.comparison_due():
+                or r.needs_refine(self.dragging) or r.comparison_due():
             return True
         if v.shown.gl_generation != self.session.generation and now >= r._gl_next:
             return True  # the GL redraw that the drag throttle held back

@@ -12,14 +12,17 @@ call, imgui's input events included. The phases:
 2. idle for ``IDLE_SECONDS`` (nothing changes): ``idle_cpu``, the process's CPU time over the wall time (a
    fraction of one core), and ``idle_frames``, the frames drawn meanwhile;
 3. an orbit drag for SECONDS (the left button down on the software image, the pointer swept back and
-   forth at 60 events a second): ``software_fps`` (software frames shown per second), ``interface_fps``
+   forth at 60 events a second, sent from a thread of its own as a mouse sends them whatever the viewer
+   is doing; through the callbacks, from the loop when it wakes): ``software_fps`` (software frames shown per second), ``interface_fps``
    (frames drawn per second), ``max_edits_behind`` (at every frame drawn, the session's generation
    less the shown software frame's), ``edits`` (camera edits made), ``min_drag_scale`` (the smallest
    reduced frame), ``drag_frame_ms`` (the median drag frame's render time) and ``full_frame_ms`` (the
    estimated full-size frame time, which decides the reduction);
 4. the refinement to full size once the button is up;
 5. three clicks on a shader parameter's slider in the Objects panel: ``slider_latency_ms``, the longest
-   from the button press to the frame drawn with a full-size software frame of the changed scene.
+   from the button press to the frame drawn with a full-size software frame of the changed scene;
+6. (XTEST) the same slider dragged back and forth for ``SLIDER_DRAG_SECONDS``: ``slider_drag_fps``,
+   ``slider_drag_edits``, ``slider_drag_max_edits_behind`` and ``slider_drag_min_scale``, as for the orbit.
 
 The result is one JSON line on stdout.
 """
@@ -31,6 +34,7 @@ import ctypes.util
 import json
 import math
 import os
+import threading
 import time
 
 IDLE_SECONDS = 2.0
@@ -38,6 +42,7 @@ SETTLE_SECONDS = 0.5
 EVENT_RATE = 60.0          # pointer events a second while dragging
 FIRST_FRAME_TIMEOUT = 300.0
 STEP_TIMEOUT = 60.0
+SLIDER_DRAG_SECONDS = 2.0
 
 
 class XTestInput:
@@ -64,8 +69,10 @@ class XTestInput:
             raise OSError("the X server has no XTEST extension")
         self.x11, self.xtst = x11, xtst
 
-    def move(self, x: float, y: float) -> None:
-        wx, wy = self.app.glfw.get_window_pos(self.app.window)
+    def move(self, x: float, y: float, window_pos=None) -> None:
+        """The pointer to window point ``(x, y)``; ``window_pos``: the window's position, if known (GLFW
+        may only be asked on the main thread)."""
+        wx, wy = window_pos or self.app.glfw.get_window_pos(self.app.window)
         self.xtst.XTestFakeMotionEvent(self.dpy, -1, int(round(wx + x)), int(round(wy + y)), 0)
         self.x11.XFlush(self.dpy)
 
@@ -105,6 +112,33 @@ class CallbackInput:
         app, glfw = self.app, self.app.glfw
         app.imgui.get_io().add_mouse_button_event(0, bool(pressed))
         app.on_mouse_button(app.window, glfw.MOUSE_BUTTON_LEFT, glfw.PRESS if pressed else glfw.RELEASE, 0)
+
+
+def sweep_point(centre, amplitude: float, t: float) -> tuple[float, float]:
+    """Where the drag's pointer is ``t`` seconds into it: back and forth across the image, a little up and down."""
+    return (centre[0] + amplitude * math.sin(2 * math.pi * t / 2.0),
+            centre[1] + 20 * math.sin(2 * math.pi * t / 3.0))
+
+
+class Sweep(threading.Thread):
+    """The drag's pointer motion at ``EVENT_RATE`` events a second on a thread and X connection of its own:
+    a mouse moves whatever the viewer is doing (drawing a frame, waiting for its buffer swap), and its
+    events queue up in the X server until the viewer takes them in."""
+
+    def __init__(self, app, centre, amplitude: float, seconds: float):
+        super().__init__(name="bench-sweep", daemon=True)
+        self.input = XTestInput(app)
+        self.window_pos = app.glfw.get_window_pos(app.window)  # asked here, on the main thread
+        self.centre, self.amplitude, self.seconds = centre, amplitude, seconds
+
+    def run(self) -> None:
+        t0 = time.perf_counter()
+        while True:
+            t = time.perf_counter() - t0
+            if t >= self.seconds:
+                return
+            self.input.move(*sweep_point(self.centre, self.amplitude, t), window_pos=self.window_pos)
+            time.sleep(max(t0 + (math.floor(t * EVENT_RATE) + 1) / EVENT_RATE - time.perf_counter(), 0.0))
 
 
 def make_input(app):
@@ -194,7 +228,10 @@ class BenchDriver:
         if not getattr(self, "_moved_away", False):
             self._moved_away = True
             self.input.move(app.framebuffer_size()[0] / app.view.pixel_ratio - 2, 2)
-        if now - self.t_phase >= SETTLE_SECONDS and not app.wants_frame(now) and app.renderers.current():
+        comparer = getattr(app, "comparer", None)
+        comparing = comparer is not None and comparer.busy  # the first frame's comparison is still work
+        if now - self.t_phase >= SETTLE_SECONDS and not app.wants_frame(now) and app.renderers.current() \
+                and not comparing:
             self._to("idle", now)
             self._cpu0, self._frames0 = time.process_time(), app.view.frame_index
             self.next_time = now + IDLE_SECONDS
@@ -216,12 +253,18 @@ class BenchDriver:
         self.input.button(True)
         self._to("drag", now)
         self._gen0 = app.session.generation
+        self._sweep = None
+        if isinstance(self.input, XTestInput):  # the motion from a thread of its own, as a mouse's
+            self._sweep = Sweep(app, self._centre, self._amplitude, self.seconds)
+            self._sweep.start()
 
     def _drag(self, app, now):
         t = now - self.t_phase
-        if t < self.seconds:
-            x = self._centre[0] + self._amplitude * math.sin(2 * math.pi * t / 2.0)
-            self.input.move(x, self._centre[1] + 20 * math.sin(2 * math.pi * t / 3.0))
+        if self._sweep is not None and self._sweep.is_alive():
+            self.next_time = now + 0.05
+            return
+        if self._sweep is None and t < self.seconds:  # callbacks: the motion from the loop, at its wakes
+            self.input.move(*sweep_point(self._centre, self._amplitude, t))
             self.next_time = self.t_phase + (math.floor(t * EVENT_RATE) + 1) / EVENT_RATE
             return
         self.input.button(False)
@@ -267,7 +310,15 @@ class BenchDriver:
             return
         if not self._clicks:
             self.result["slider_latency_ms"] = round(1000 * max(self._latencies), 1)
-            return self._done(app)
+            if not isinstance(self.input, XTestInput):
+                return self._done(app)
+            # then the slider dragged back and forth for SLIDER_DRAG_SECONDS (from the sweep's thread)
+            self._centre = ((rect[0] + rect[2]) / 2, (rect[1] + rect[3]) / 2)
+            self._amplitude = (rect[2] - rect[0]) / 3
+            self.input.move(*self._centre)
+            self._to("slider_drag_press", now)
+            self.next_time = now + 0.15
+            return
         f = self._clicks.pop(0)
         self._slider_at = (rect[0] + f * (rect[2] - rect[0]), (rect[1] + rect[3]) / 2)
         self.input.move(*self._slider_at)
@@ -298,6 +349,29 @@ class BenchDriver:
                 "the software frame after the slider change did not arrive"
             return self._finish(app, f"{what} within {STEP_TIMEOUT:.0f} s")
         self.next_time = now + 0.01
+
+    def _slider_drag_press(self, app, now):
+        self.input.button(True)
+        self._to("slider_drag", now)
+        self._gen0 = app.session.generation
+        self._sweep = Sweep(app, self._centre, self._amplitude, SLIDER_DRAG_SECONDS)
+        self._sweep.start()
+
+    def _slider_drag(self, app, now):
+        if self._sweep.is_alive():
+            self.next_time = now + 0.05
+            return
+        self.input.button(False)
+        t = now - self.t_phase
+        frames = self._frames
+        shown = {id(f[2]): f[2] for f in frames if f[2] is not None and f[2].generation > self._gen0}
+        self.result["slider_drag_fps"] = round(len(shown) / t, 2)
+        self.result["slider_drag_edits"] = app.session.generation - self._gen0
+        self.result["slider_drag_max_edits_behind"] = max((g - f.generation for _, g, f in frames if f is not None),
+                                                          default=0)
+        self.result["slider_drag_min_scale"] = min((f.scale for f in shown.values()), default=1.0)
+        self.input.move(app.framebuffer_size()[0] / app.view.pixel_ratio - 2, 2)
+        self._done(app)
 
     def _done(self, app):
         self.result["input"] = self.input.name
