@@ -110,9 +110,9 @@ def draw_fused(scene, draws, order, fb) -> bool:
         raise too_many_fragments(scene, e) from None
     codes, constant, _ = draw_states(scene, draws)
     try:
-        _abuffer_kernel(*args, _dealt(len(room)), room, s.winpos, b.weights, b.source, b.draw, table.kind, table.tri_base,
-                        table.indices, table.varyings, table.params, table.ambient, table.eye, table.lights,
-                        table.light_start, codes, constant, width, height, fb.depth.reshape(-1),
+        _abuffer_kernel(*args, _dealt(len(room)), room, s.winpos, b.weights, b.source, b.draw, table.kind,
+                        table.tri_base, table.indices, table.varyings, table.params, table.ambient, table.eye,
+                        table.lights, table.light_start, codes, constant, width, height, fb.depth.reshape(-1),
                         fb.color.reshape(-1, 4))
     except TypingError as e:
         _unavailable.append(str(e).splitlines()[0])
