@@ -52,9 +52,13 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
+from softrender.pipeline.fragment import frozen
+
 # The six planes as (axis, sign): distance = w + sign * coordinate[axis].
 PLANES = ((0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0), (2, 1.0), (2, -1.0))
 MAX_POLY = 9  # a triangle clipped by six planes has at most 3 + 6 vertices
+_PLANE_AXES = np.array([a for a, _ in PLANES], np.int64)
+_PLANE_SIGNS = np.array([s for _, s in PLANES], np.float64)
 
 
 @dataclass(frozen=True)
@@ -268,7 +272,104 @@ def clip_with(kernel, clip: np.ndarray, indices: np.ndarray) -> ClippedTriangles
     plane and returns ``(clip (j, 3, 4), weights (j, 3, 3), source (j,), edges (j, 3))``,
     the pieces of each input triangle together and in input order (``source``
     indexes the input). Every clipper shares this part.
+
+    Compiled: the outcodes, the cases and the assembly of the result in
+    submission order are one pass each over the triangles (:func:`_cases`,
+    :func:`_assemble`), with no temporaries; :func:`reference_clip_with` is the
+    same in numpy, the readable statement (tested equal, bit for bit).
     """
+    clip = np.asarray(clip, np.float64)
+    indices = np.asarray(indices)
+    if not (indices.ndim == 2 and indices.shape[1] == 3 and indices.dtype.kind == "i"
+            and clip.ndim == 2 and clip.shape[1] == 4):
+        return reference_clip_with(kernel, clip, indices)
+    clip, indices = np.ascontiguousarray(clip), frozen(np.ascontiguousarray(indices))  # one type for the kernels
+    case, n_out = _cases(clip, indices)
+    if n_out < 0:  # an index out of range: numpy's own error (or its negative indexing)
+        return reference_clip_with(kernel, clip, indices)
+    todo = np.flatnonzero(case == CASE_CLIP)
+    if len(todo) == 0:
+        pieces = _NO_PIECES
+    else:
+        pieces = kernel(np.take(clip, np.take(indices, todo, axis=0), axis=0))
+        c_src = np.asarray(pieces[2])
+        if len(c_src) and not (c_src[0] >= 0 and c_src[-1] < len(todo) and (np.diff(c_src) >= 0).all()):
+            return reference_clip_with(kernel, clip, indices)  # not in input order: the reference sorts them
+        n_out += len(c_src)
+        pieces = (np.ascontiguousarray(pieces[0], np.float64), np.ascontiguousarray(pieces[1], np.float64),
+                  np.ascontiguousarray(c_src, np.int64), np.ascontiguousarray(pieces[3], np.bool_))
+    return ClippedTriangles(*_assemble(clip, indices, case, *pieces, n_out))
+
+
+CASE_ACCEPT, CASE_REJECT, CASE_CLIP = 1, 2, 3  # the module docstring's cases
+_NO_PIECES = (np.zeros((0, 3, 4)), np.zeros((0, 3, 3)), np.zeros(0, np.int64), np.zeros((0, 3), np.bool_))
+
+
+@nb.njit(cache=True, nogil=True)
+def _cases(clip, indices):
+    """Each triangle's case (m,) int8 from its vertices' :func:`outcodes`, and how many are accepted.
+
+    Returns ``(case, n_accepted)``; ``n_accepted`` is -1 when an index is out of range (nothing is read there).
+    """
+    n, m = clip.shape[0], indices.shape[0]
+    code = np.empty(n, np.int64)
+    for v in range(n):
+        w = clip[v, 3]
+        c = 0
+        for p in range(6):
+            axis, sign = _PLANE_AXES[p], _PLANE_SIGNS[p]
+            if not (w + sign * clip[v, axis] >= 0.0):  # NaN counts as outside
+                c |= 1 << p
+        code[v] = c
+    case = np.empty(m, np.int8)
+    accepted = 0
+    for t in range(m):
+        i0, i1, i2 = indices[t, 0], indices[t, 1], indices[t, 2]
+        if not (0 <= i0 < n and 0 <= i1 < n and 0 <= i2 < n):
+            return case, -1
+        c0, c1, c2 = code[i0], code[i1], code[i2]
+        if (c0 | c1 | c2) == 0:
+            case[t] = CASE_ACCEPT
+            accepted += 1
+        elif (c0 & c1 & c2) != 0:
+            case[t] = CASE_REJECT
+        else:
+            case[t] = CASE_CLIP
+    return case, accepted
+
+
+@nb.njit(cache=True, nogil=True)
+def _assemble(clip, indices, case, c_clip, c_w, c_src, c_edges, k):
+    """The ``k`` output triangles in submission order: each accepted one as it is (weights the identity,
+    every edge flagged), each clipped one's pieces ``c_*`` (``c_src`` counts the clipped triangles in order)."""
+    out_clip = np.empty((k, 3, 4))
+    out_w = np.zeros((k, 3, 3))
+    out_src = np.empty(k, np.int64)
+    out_edges = np.empty((k, 3), np.bool_)
+    o = j = q = 0  # next output row, next piece, clipped triangles seen
+    for t in range(case.shape[0]):
+        if case[t] == CASE_ACCEPT:
+            for i in range(3):
+                for c in range(4):
+                    out_clip[o, i, c] = clip[indices[t, i], c]
+                out_w[o, i, i] = 1.0
+                out_edges[o, i] = True
+            out_src[o] = t
+            o += 1
+        elif case[t] == CASE_CLIP:
+            while j < c_src.shape[0] and c_src[j] == q:
+                out_clip[o] = c_clip[j]
+                out_w[o] = c_w[j]
+                out_edges[o] = c_edges[j]
+                out_src[o] = t
+                o += 1
+                j += 1
+            q += 1
+    return out_clip, out_w, out_src, out_edges
+
+
+def reference_clip_with(kernel, clip: np.ndarray, indices: np.ndarray) -> ClippedTriangles:
+    """:func:`clip_with` in numpy: the cases of every triangle as array operations."""
     clip = np.asarray(clip, np.float64)
     # np.take gathers rows several times faster than fancy indexing, with the same result
     code = np.take(outcodes(clip), indices)                   # (m, 3)

@@ -118,7 +118,8 @@ def vertex_stage(scene: Scene) -> list[Draw]:
     draws = []
     for item in draw_list(scene):
         clip, varyings = item.shader.vertex(item.uniforms, item.mesh)
-        varyings = np.ascontiguousarray(varyings)  # one layout for the kernels that read them (one specialization)
+        # one layout for the kernels that read them, read-only (cached vertex arrays are): one specialization
+        varyings = frozen(np.ascontiguousarray(varyings))
         tris = clipper.clip(clip, item.mesh.indices, width, height)
         screen = to_window(tris.clip, width, height, made_by_clipping(tris.weights))
         screen = screen.take(culler.mask(screen, tris.clip, scene.render.cull))

@@ -132,7 +132,7 @@ def draw_table(draws, order) -> DrawTable | None:
     widths = {d.varyings.shape[1] for d, k in zip(draws, kinds) if k != NOT_FUSED}
     if len(draws) == 1:
         indices = frozen(np.ascontiguousarray(draws[0].mesh.indices, np.int32))  # read-only either way: one type
-        varyings = np.ascontiguousarray(draws[0].varyings, np.float32)
+        varyings = frozen(np.ascontiguousarray(draws[0].varyings, np.float32))  # read-only either way: one type
         tri_base = np.zeros(1, np.int64)
     else:
         c = widths.pop() if len(widths) == 1 else VARYINGS
@@ -144,6 +144,7 @@ def draw_table(draws, order) -> DrawTable | None:
         for i, (d, k) in enumerate(zip(draws, kinds)):
             if k != NOT_FUSED:
                 varyings[vbase[i]:vbase[i + 1], :d.varyings.shape[1]] = d.varyings
+        varyings = frozen(varyings)
     params = np.zeros((len(draws), 4))
     ambient, eye = np.zeros((len(draws), 3)), np.zeros((len(draws), 3))
     tables = []

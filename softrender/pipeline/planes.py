@@ -191,22 +191,31 @@ def value_at(a_0, dadx, dady, x, y):
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _depth_planes(clip, area2, width, height, fresh, out, winpos):
-    hw, hh, hz = np.float32(width / 2), np.float32(height / 2), np.float32(0.5)
     z = np.empty(3, np.float32)
     for t in range(clip.shape[0]):
-        for i in range(3):
-            j = setup_vertex(area2, t, i)
-            oow = np.float32(1.0) / clip[t, j, 3]
-            if fresh[t, j]:  # made by clipping: mapped by the clipper, two roundings
-                winpos[t, i, 0] = clip[t, j, 0] * oow * hw + hw
-                winpos[t, i, 1] = clip[t, j, 1] * oow * hh + hh
-                z[i] = clip[t, j, 2] * oow * hz + hz
-            else:  # the vertex shader's viewport: one fused multiply-add
-                winpos[t, i, 0] = fma32_jit(clip[t, j, 0] * oow, hw, hw)
-                winpos[t, i, 1] = fma32_jit(clip[t, j, 1] * oow, hh, hh)
-                z[i] = fma32_jit(clip[t, j, 2] * oow, hz, hz)
-            winpos[t, i, 2] = oow
-        out[t, 0], out[t, 1], out[t, 2] = coefficients(triangle_setup(winpos, t), z[0], z[1], z[2])
+        setup_triangle(clip, area2, width, height, fresh, out, winpos, z, t)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def setup_triangle(clip, area2, width, height, fresh, out, winpos, z, t):
+    """Triangle ``t`` of :func:`depth_setup`: its ``winpos`` and depth plane ``out[t]`` (``z``: (3,) float32
+    scratch); ``clip`` float32, or float64 holding float32 values (read as float32)."""
+    hw, hh, hz = np.float32(width / 2), np.float32(height / 2), np.float32(0.5)
+    for i in range(3):
+        j = setup_vertex(area2, t, i)
+        cx, cy = np.float32(clip[t, j, 0]), np.float32(clip[t, j, 1])
+        cz, cw = np.float32(clip[t, j, 2]), np.float32(clip[t, j, 3])
+        oow = np.float32(1.0) / cw
+        if fresh[t, j]:  # made by clipping: mapped by the clipper, two roundings
+            winpos[t, i, 0] = cx * oow * hw + hw
+            winpos[t, i, 1] = cy * oow * hh + hh
+            z[i] = cz * oow * hz + hz
+        else:  # the vertex shader's viewport: one fused multiply-add
+            winpos[t, i, 0] = fma32_jit(cx * oow, hw, hw)
+            winpos[t, i, 1] = fma32_jit(cy * oow, hh, hh)
+            z[i] = fma32_jit(cz * oow, hz, hz)
+        winpos[t, i, 2] = oow
+    out[t, 0], out[t, 1], out[t, 2] = coefficients(triangle_setup(winpos, t), z[0], z[1], z[2])
 
 
 @nb.njit(parallel=True, cache=True, nogil=True)

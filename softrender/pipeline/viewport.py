@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from softrender.pipeline.planes import depth_setup, fma32_jit, plane_coefficients, setup_order
+from softrender.pipeline.planes import fma32_jit, plane_coefficients, setup_order, setup_triangle
 
 SUBPIXEL_BITS = 8
 FIXED_ONE = 1 << SUBPIXEL_BITS
@@ -96,21 +96,51 @@ def to_window(clip: np.ndarray, width: int, height: int, fresh: np.ndarray | Non
     these are the vertex shader's, as in OpenGL. ``fresh`` (k, 3) bool marks
     the vertices made by clipping (:func:`made_by_clipping`), whose window
     positions llvmpipe maps in its clipper's own arithmetic; None: none are.
+
+    The signed areas and the depth setup are one compiled pass
+    (:func:`_window_setup`: :func:`signed_area2` and ``planes.depth_setup``
+    per triangle, without the float32 copy of ``clip`` they would take).
     """
     k = len(clip)
+    clip = np.ascontiguousarray(clip, np.float64)
     x, y = np.empty((k, 3), np.int64), np.empty((k, 3), np.int64)
     z, inv_w = np.empty((k, 3)), np.empty((k, 3))
     window = np.empty((k, 3, 2), np.float32)
-    _to_window(np.asarray(clip, np.float64), width, height, x, y, z, inv_w, window)
-    area2 = signed_area2(x, y)
-    zplane, winpos = depth_setup(np.asarray(clip, np.float32), area2, width, height, fresh)
+    _to_window(clip, width, height, x, y, z, inv_w, window)
+    area2, zplane, winpos = np.empty(k, np.int64), np.empty((k, 3), np.float32), np.empty((k, 3, 3), np.float32)
+    fresh = np.zeros((k, 3), np.bool_) if fresh is None else np.ascontiguousarray(fresh, np.bool_)
+    _window_setup(clip, x, y, width, height, fresh, area2, zplane, winpos)
     return ScreenTriangles(x, y, z, inv_w, np.arange(k, dtype=np.int64), area2, window, zplane, winpos)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _window_setup(clip, x, y, width, height, fresh, area2, zplane, winpos):
+    """Per triangle: :func:`signed_area2` of the snapped ``x, y``, then ``planes.depth_setup`` from ``clip``."""
+    z = np.empty(3, np.float32)
+    for t in range(clip.shape[0]):
+        area2[t] = (x[t, 1] - x[t, 0]) * (y[t, 2] - y[t, 0]) - (x[t, 2] - x[t, 0]) * (y[t, 1] - y[t, 0])
+        setup_triangle(clip, area2, width, height, fresh, zplane, winpos, z, t)
 
 
 def made_by_clipping(weights: np.ndarray) -> np.ndarray:
     """(k, 3) bool: which vertices of clipped triangles were made by clipping, from their weights (k, 3, 3) on
-    the source triangle's vertices (a source vertex has one weight 1 and two 0)."""
+    the source triangle's vertices (a source vertex has one weight 1 and two 0): compiled
+    ``np.count_nonzero(weights, axis=2) != 1`` (:func:`reference_made_by_clipping`)."""
+    weights = np.ascontiguousarray(weights, np.float64)
+    out = np.empty(weights.shape[:2], np.bool_)
+    _made_by_clipping(weights.reshape(-1, 3), out.reshape(-1))
+    return out
+
+
+def reference_made_by_clipping(weights: np.ndarray) -> np.ndarray:
+    """:func:`made_by_clipping` in numpy."""
     return np.count_nonzero(weights, axis=2) != 1
+
+
+@nb.njit(cache=True, nogil=True)
+def _made_by_clipping(weights, out):
+    for v in range(weights.shape[0]):
+        out[v] = ((weights[v, 0] != 0.0) + (weights[v, 1] != 0.0) + (weights[v, 2] != 0.0)) != 1
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")

@@ -31,13 +31,16 @@ reference, and the tests hold the two together.
 from __future__ import annotations
 
 import importlib.util
+import weakref
 from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
 
+import numba as nb
 import numpy as np
 
 from softrender.errors import SceneError
+from softrender.pipeline.fragment import frozen
 from softrender.shading.lighting import (
     BLINN,
     FRAGMENT_LIT,
@@ -304,9 +307,10 @@ def common_vertex(u: dict, mesh):
 
     World positions (n, 3), unit world normals (n, 3), the unlit colour (base
     colour times vertex colour, (n, 3)) and clip positions (n, 4), computed as
-    the built-in shaders (and ``common.glsl``) compute them.
+    the built-in shaders (and ``common.glsl``) compute them; arrays of the
+    caller's own, which it may change.
     """
-    return _vertex_common(u, mesh)
+    return tuple(np.array(a) for a in _vertex_common(u, mesh))
 
 
 def light_directions(u: dict, p: np.ndarray):
@@ -329,6 +333,7 @@ def transform_points(m: np.ndarray, xyz: np.ndarray, w) -> np.ndarray:
     transform feedback). Doing the same here makes the clip coordinates, and
     everything set up from them, equal to OpenGL's bit for bit. ``w`` is a
     scalar 1 (``vec4(p, 1.0)``, whose last product the compiler drops) or (n,).
+    :func:`transform_points_compiled` is the same in one compiled pass.
     """
     m = np.asarray(m, np.float32)
     x, y, z = xyz[:, 0:1], xyz[:, 1:2], xyz[:, 2:3]
@@ -341,17 +346,79 @@ def transform_points(m: np.ndarray, xyz: np.ndarray, w) -> np.ndarray:
     return out
 
 
-def _vertex_common(u: dict, mesh):
-    """World positions, unit world normals, unlit colour (base times vertex colour), clip positions."""
+def transform_points_compiled(m: np.ndarray, xyz: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """:func:`transform_points` with ``w`` (n,) float32, compiled: the same operations in the same order, each
+    rounded to float32 (numba, like numpy, fuses no multiply-add), without the (n, 4) temporaries."""
+    out = np.empty((len(xyz), 4), np.float32)
+    _transform_points(np.ascontiguousarray(m, np.float32), frozen(np.asarray(xyz, np.float32)),
+                      frozen(np.asarray(w, np.float32)), out)
+    return out
+
+
+@nb.njit(cache=True, nogil=True)
+def _transform_points(m, xyz, w, out):
+    for v in range(xyz.shape[0]):
+        x, y, z, ww = xyz[v, 0], xyz[v, 1], xyz[v, 2], w[v]
+        for r in range(4):
+            out[v, r] = ((m[r, 0] * x + m[r, 1] * y) + m[r, 2] * z) + m[r, 3] * ww
+
+
+# What the built-in vertex shaders compute from an object alone, not from the camera, per mesh: the world
+# positions, normals and unlit colours stay the same while only the camera moves (an orbit in the viewer), the
+# way an OpenGL program keeps its vertex buffers. Only meshes whose arrays are read-only (shapes and mesh files:
+# immutable, shared) are kept, weakly (an entry goes with its mesh), under the exact bytes of the uniforms the
+# values come from, a few per mesh (an object being moved makes a new entry each frame). The arrays handed
+# out are read-only, so that nothing can change what the next frame reads.
+_OBJECT_SPACE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_PER_MESH = 4
+
+
+@dataclass(frozen=True)
+class _ObjectSpace:
+    """A mesh under one model matrix and base colour: ``world`` (n, 3), ``w`` (n,) (world's w, 1 for an affine
+    model), unit ``normals`` (n, 3), ``color`` (n, 3), all float32 and read-only."""
+
+    world: np.ndarray
+    w: np.ndarray
+    normals: np.ndarray
+    color: np.ndarray
+    extra: dict  # other arrays derived from these alone (the Phong shaders' varyings), made on first use
+
+
+def _immutable(mesh) -> bool:
+    return all(a is None or not a.flags.writeable for a in (mesh.positions, mesh.normals, mesh.colors))
+
+
+def _object_space(u: dict, mesh) -> _ObjectSpace:
+    """The world positions, unit world normals and unlit colour of ``mesh`` (cached, see ``_OBJECT_SPACE``)."""
+    key = (u["model"].tobytes(), u["normal_matrix"].tobytes(), np.asarray(u["base_color"], np.float32).tobytes())
+    cached = _OBJECT_SPACE.get(mesh) if _immutable(mesh) else None
+    if cached is not None and key in cached:
+        return cached[key]
     pos = np.asarray(mesh.positions, np.float32)
     world4 = transform_points(u["model"], pos, np.float32(1.0))
-    world = world4[:, :3]
-    clip = transform_points(u["view_proj"], world, world4[:, 3])
     normals = _normalize((mesh.normals @ u["normal_matrix"].T).astype(np.float32))
     color = np.broadcast_to(u["base_color"], (len(pos), 3))
     if mesh.colors is not None:
         color = color * mesh.colors
-    return np.ascontiguousarray(world), normals, color.astype(np.float32), clip
+    out = _ObjectSpace(*(frozen(np.ascontiguousarray(a, np.float32))
+                         for a in (world4[:, :3], world4[:, 3], normals, color)), {})
+    if _immutable(mesh):
+        cached = _OBJECT_SPACE.setdefault(mesh, {})
+        if len(cached) >= _PER_MESH:
+            cached.pop(next(iter(cached)))  # the oldest
+        cached[key] = out
+    return out
+
+
+def _vertex_common(u: dict, mesh):
+    """World positions, unit world normals, unlit colour (base times vertex colour), clip positions.
+
+    The first three come from :func:`_object_space` (read-only arrays); the clip positions, which depend on the
+    camera, are computed each time.
+    """
+    obj = _object_space(u, mesh)
+    return obj.world, obj.normals, obj.color, transform_points_compiled(u["view_proj"], obj.world, obj.w)
 
 
 class ColorShader(Shader):
@@ -371,6 +438,8 @@ class ColorShader(Shader):
 def light(model: int, u: dict, world, normal, color) -> np.ndarray:
     """Lit, clamped colour with the shader's alpha, (P, 4) float32; ``model`` is ``LAMBERT`` or ``BLINN``."""
     blinn_ = model == BLINN
+    # light_points takes writable arrays (its one signature): the cached vertex arrays are copied
+    world, normal, color = (a if a.flags.writeable else np.array(a) for a in (world, normal, color))
     return light_points(model, world, normal, color, u["ambient"].astype(np.float64), light_table(u),
                         u["eye"].astype(np.float64), float(u["shininess"]) if blinn_ else 1.0,
                         float(u["specular"]) if blinn_ else 0.0, float(u["alpha"]))
@@ -411,7 +480,10 @@ class _Phong(Shader):
 
     def vertex(self, u, mesh):
         world, n, color, clip = _vertex_common(u, mesh)
-        return clip, np.hstack([world, n, color])
+        extra = _object_space(u, mesh).extra
+        if "phong" not in extra:  # the varyings depend on the object alone: made once per cached entry
+            extra["phong"] = frozen(np.hstack([world, n, color]))
+        return clip, extra["phong"]
 
     alpha_modes = ALPHA_MODES
 
