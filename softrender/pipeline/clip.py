@@ -343,16 +343,18 @@ def _assemble(clip, indices, case, c_clip, c_w, c_src, c_edges, k):
     """The ``k`` output triangles in submission order: each accepted one as it is (weights the identity,
     every edge flagged), each clipped one's pieces ``c_*`` (``c_src`` counts the clipped triangles in order)."""
     out_clip = np.empty((k, 3, 4))
-    out_w = np.zeros((k, 3, 3))
+    out_w = np.empty((k, 3, 3))
     out_src = np.empty(k, np.int64)
     out_edges = np.empty((k, 3), np.bool_)
     o = j = q = 0  # next output row, next piece, clipped triangles seen
     for t in range(case.shape[0]):
         if case[t] == CASE_ACCEPT:
             for i in range(3):
+                v = indices[t, i]
                 for c in range(4):
-                    out_clip[o, i, c] = clip[indices[t, i], c]
-                out_w[o, i, i] = 1.0
+                    out_clip[o, i, c] = clip[v, c]
+                for c in range(3):
+                    out_w[o, i, c] = 1.0 if c == i else 0.0
                 out_edges[o, i] = True
             out_src[o] = t
             o += 1

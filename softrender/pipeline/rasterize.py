@@ -275,22 +275,40 @@ def bin_by_band(y0: np.ndarray, y1: np.ndarray, empty: np.ndarray, band_rows: in
 
 @nb.njit(cache=True, nogil=True)
 def _bin_by_band(y0, y1, empty, band_rows, n_bands):
-    """Counting sort of (triangle, band) pairs by band; a band's triangles in submission order."""
+    """Counting sort of (triangle, band) pairs by band; a band's triangles in submission order.
+
+    Each triangle's first and last band are found once and kept for the second pass, from a table of each
+    row's band (an integer division per row end is the costly part of a triangle that spans a band or two).
+    """
+    m = y0.shape[0]
+    first, last = np.empty(m, np.int64), np.empty(m, np.int64)
     start = np.zeros(n_bands + 1, np.int64)
-    for t in range(y0.shape[0]):
-        if not empty[t]:
-            for band in range(y0[t] // band_rows, y1[t] // band_rows + 1):
-                start[band + 1] += 1
+    band_of = np.arange(n_bands * band_rows) // band_rows  # the rows of a non-empty triangle are in the window
+    for t in range(m):
+        if empty[t]:
+            first[t], last[t] = 0, -1
+            continue
+        first[t], last[t] = band_of[y0[t]], band_of[y1[t]]
+        for band in range(first[t], last[t] + 1):
+            start[band + 1] += 1
     for band in range(n_bands):
         start[band + 1] += start[band]
     fill = start[:-1].copy()
     tris = np.empty(start[-1], np.int64)
-    for t in range(y0.shape[0]):
-        if not empty[t]:
-            for band in range(y0[t] // band_rows, y1[t] // band_rows + 1):
-                tris[fill[band]] = t
-                fill[band] += 1
+    for t in range(m):
+        for band in range(first[t], last[t] + 1):
+            tris[fill[band]] = t
+            fill[band] += 1
     return start, tris
+
+
+def reference_bin_by_band(y0, y1, empty, band_rows, height):
+    """:func:`bin_by_band` in plain Python: band by band, the triangles whose rows meet it, in order."""
+    n_bands = (height + band_rows - 1) // band_rows
+    lists = [[t for t in range(len(y0)) if not empty[t] and y0[t] // band_rows <= band <= y1[t] // band_rows]
+             for band in range(n_bands)]
+    start = np.cumsum([0] + [len(ts) for ts in lists]).astype(np.int64)
+    return start, np.array([t for ts in lists for t in ts], np.int64)
 
 
 def pixel_bounds(tris: ScreenTriangles, width: int, height: int):

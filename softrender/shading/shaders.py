@@ -31,6 +31,8 @@ reference, and the tests hold the two together.
 from __future__ import annotations
 
 import importlib.util
+import struct
+import threading
 import weakref
 from dataclasses import dataclass
 from pathlib import Path
@@ -169,11 +171,53 @@ class Shader:
 # Uniforms: what both back ends feed a shader for one object
 
 
+def _bits(*groups) -> bytes:
+    """The exact float64 bits of numbers and sequences of numbers, each group with its length: a cache key
+    under which values are equal only when every function of them is (-0.0 and 0.0 differ, as do NaNs)."""
+    flat = []
+    for g in groups:
+        g = (g,) if isinstance(g, (int, float, np.number)) else tuple(g)
+        flat.append(len(g))
+        flat.extend(g)
+    return struct.pack(f"{len(flat)}d", *flat)
+
+
+def _read_only(*arrays):
+    for a in arrays:
+        a.flags.writeable = False
+    return arrays
+
+
+_MEMO_LOCK = threading.Lock()  # the viewer's render worker and its interface (glref) both make uniforms
+
+
+def _memo(table: dict, key, make, size: int = 64):
+    """``table[key]``, made by ``make()`` on a miss; the oldest entry goes when the table holds ``size``."""
+    value = table.get(key)
+    if value is None:
+        value = make()
+        with _MEMO_LOCK:
+            if len(table) >= size:
+                table.pop(next(iter(table)))
+            table[key] = value
+    return value
+
+
+# Uniforms that depend on a few numbers of the scene, made once per exact value of those numbers (``_bits``)
+# and handed out read-only: the camera's matrices, the model matrices of each placement, the packed lights.
+_CAMERAS: dict = {}
+_VIEW_PROJ: dict = {}
+_PLACEMENTS: dict = {}
+_LIGHTS: dict = {}
+
+
 def camera_matrices(scene) -> tuple[np.ndarray, np.ndarray]:
-    """(view, projection) as float64 (4, 4)."""
+    """(view, projection) as float64 (4, 4), read-only (made once per camera and size)."""
     cam = scene.camera
     w, h = scene.render.size
-    return look_at(cam.eye, cam.target, cam.up), perspective(cam.fov_y, w / h, cam.near, cam.far)
+    return _memo(_CAMERAS, _bits(cam.eye, cam.target, cam.up, cam.fov_y, cam.near, cam.far, w, h),
+                 lambda: _read_only(look_at(cam.eye, cam.target, cam.up),
+                                    perspective(cam.fov_y, w / h, cam.near, cam.far)))
 
 
 def light_uniforms(scene) -> dict:
@@ -183,7 +227,16 @@ def light_uniforms(scene) -> dict:
     ``light_type`` (0 directional, 1 point), ``light_vector`` (the unit
     direction towards a directional light, or a point light's position),
     ``light_color`` (colour times intensity) and ``light_attenuation``.
+    The arrays are read-only and made once per set of lights (a new dict each call).
     """
+    key = (tuple(light.kind for light in scene.lights),
+           _bits(*(v for light in scene.lights for v in (light.color, light.intensity, light.direction,
+                                                        light.position, light.attenuation))))
+    packed = _memo(_LIGHTS, key, lambda: _pack_lights(scene))
+    return dict(packed)
+
+
+def _pack_lights(scene) -> dict:
     ambient = np.zeros(3, np.float32)
     types, vectors, colors, atten = [], [], [], []
     for light in scene.lights:
@@ -211,12 +264,12 @@ def light_uniforms(scene) -> dict:
                          scene.path, "lights")
     pad = lambda rows: np.array(list(rows) + [(0.0, 0.0, 0.0)] * (MAX_LIGHTS - n), np.float32).reshape(MAX_LIGHTS, 3)
     return {
-        "ambient": ambient,
+        "ambient": _read_only(ambient)[0],
         "light_count": n,
-        "light_type": np.array(types + [0] * (MAX_LIGHTS - n), np.int32),
-        "light_vector": pad(vectors),
-        "light_color": pad(colors),
-        "light_attenuation": pad(atten),
+        "light_type": _read_only(np.array(types + [0] * (MAX_LIGHTS - n), np.int32))[0],
+        "light_vector": _read_only(pad(vectors))[0],
+        "light_color": _read_only(pad(colors))[0],
+        "light_attenuation": _read_only(pad(atten))[0],
     }
 
 
@@ -229,11 +282,14 @@ def object_uniforms(scene, obj, view=None, proj=None, lights=None) -> dict:
     shader = get_shader(obj.shader)
     if view is None:
         view, proj = camera_matrices(scene)
-    model = model_matrix(obj.translate, obj.rotate, obj.scale)
+    model, normals = _memo(_PLACEMENTS, _bits(obj.translate, obj.rotate, obj.scale),
+                           lambda: _model_matrices(obj.translate, obj.rotate, obj.scale), size=256)
     u = {
-        "model": model.astype(np.float32),
-        "view_proj": (proj @ view).astype(np.float32),
-        "normal_matrix": normal_matrix(model).astype(np.float32),
+        "model": model,
+        "view_proj": _memo(_VIEW_PROJ, (view.dtype.str, view.shape, view.tobytes(), proj.dtype.str, proj.shape,
+                                        proj.tobytes()),
+                           lambda: _read_only((proj @ view).astype(np.float32))[0]),
+        "normal_matrix": normals,
         "eye": np.asarray(scene.camera.eye, np.float32),
         "base_color": np.asarray(obj.color, np.float32),
         "alpha": np.float32(obj.alpha),
@@ -246,6 +302,12 @@ def object_uniforms(scene, obj, view=None, proj=None, lights=None) -> dict:
         u[c.name] = np.int32(c.index(obj.params.get(c.name, c.default)))
     u.update(shader.extra_uniforms(scene, obj))
     return u
+
+
+def _model_matrices(translate, rotate, scale):
+    """The model and normal matrices rounded to float32, read-only."""
+    model = model_matrix(translate, rotate, scale)
+    return _read_only(model.astype(np.float32), normal_matrix(model).astype(np.float32))
 
 
 # ---------------------------------------------------------------------------

@@ -168,3 +168,17 @@ def test_a_mesh_file_changed_between_frames_changes_the_image(tmp_path):
     os.utime(obj_file, ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))
     second = render(scene)
     assert (first != second).any()
+
+
+def test_bin_by_band_equals_the_reference():
+    from softrender.pipeline.rasterize import bin_by_band, reference_bin_by_band
+
+    rng = np.random.default_rng(8)
+    y0 = rng.integers(0, 100, 500)
+    y1 = y0 + rng.integers(-3, 40, 500)  # some empty (y1 < y0), some spanning many bands
+    y1 = np.minimum(y1, 99)
+    empty = (y0 > y1) | (rng.random(500) < 0.1)
+    for band_rows in (1, 8, 7):
+        got, want = bin_by_band(y0, y1, empty, band_rows, 100), reference_bin_by_band(y0, y1, empty, band_rows, 100)
+        _same(got[0], want[0])
+        _same(got[1], want[1])
