@@ -75,12 +75,16 @@ class ClippedTriangles:
     edges : (k, 3) bool
         Edge flags of the edges v0 -> v1, v1 -> v2, v2 -> v0: True where the
         edge lies on an edge of the source triangle.
+    fresh : (k, 3) bool or None
+        Which vertices were made by clipping (``viewport.made_by_clipping`` of
+        ``weights``), when the clipper knows it; None: derive it from ``weights``.
     """
 
     clip: np.ndarray
     weights: np.ndarray
     source: np.ndarray
     edges: np.ndarray
+    fresh: np.ndarray | None = None
 
 
 def plane_distances(clip: np.ndarray) -> np.ndarray:
@@ -341,11 +345,13 @@ def _cases(clip, indices):
 @nb.njit(cache=True, nogil=True)
 def _assemble(clip, indices, case, c_clip, c_w, c_src, c_edges, k):
     """The ``k`` output triangles in submission order: each accepted one as it is (weights the identity,
-    every edge flagged), each clipped one's pieces ``c_*`` (``c_src`` counts the clipped triangles in order)."""
+    every edge flagged), each clipped one's pieces ``c_*`` (``c_src`` counts the clipped triangles in order);
+    and which vertices clipping made (``ClippedTriangles.fresh``)."""
     out_clip = np.empty((k, 3, 4))
     out_w = np.empty((k, 3, 3))
     out_src = np.empty(k, np.int64)
     out_edges = np.empty((k, 3), np.bool_)
+    out_fresh = np.empty((k, 3), np.bool_)
     o = j = q = 0  # next output row, next piece, clipped triangles seen
     for t in range(case.shape[0]):
         if case[t] == CASE_ACCEPT:
@@ -356,6 +362,7 @@ def _assemble(clip, indices, case, c_clip, c_w, c_src, c_edges, k):
                 for c in range(3):
                     out_w[o, i, c] = 1.0 if c == i else 0.0
                 out_edges[o, i] = True
+                out_fresh[o, i] = False
             out_src[o] = t
             o += 1
         elif case[t] == CASE_CLIP:
@@ -363,11 +370,13 @@ def _assemble(clip, indices, case, c_clip, c_w, c_src, c_edges, k):
                 out_clip[o] = c_clip[j]
                 out_w[o] = c_w[j]
                 out_edges[o] = c_edges[j]
+                for i in range(3):  # made by clipping unless one weight is 1 and two 0 (viewport.made_by_clipping)
+                    out_fresh[o, i] = ((c_w[j, i, 0] != 0.0) + (c_w[j, i, 1] != 0.0) + (c_w[j, i, 2] != 0.0)) != 1
                 out_src[o] = t
                 o += 1
                 j += 1
             q += 1
-    return out_clip, out_w, out_src, out_edges
+    return out_clip, out_w, out_src, out_edges, out_fresh
 
 
 def reference_clip_with(kernel, clip: np.ndarray, indices: np.ndarray) -> ClippedTriangles:

@@ -121,7 +121,8 @@ def vertex_stage(scene: Scene) -> list[Draw]:
         # one layout for the kernels that read them, read-only (cached vertex arrays are): one specialization
         varyings = frozen(np.ascontiguousarray(varyings))
         tris = clipper.clip(clip, item.mesh.indices, width, height)
-        screen = to_window(tris.clip, width, height, made_by_clipping(tris.weights))
+        fresh = tris.fresh if tris.fresh is not None else made_by_clipping(tris.weights)
+        screen = to_window(tris.clip, width, height, fresh)
         screen = screen.take(culler.mask(screen, tris.clip, scene.render.cull))
         draws.append(Draw(item.object_index, item.shader, item.uniforms, item.mesh, varyings, tris, screen,
                           item.blend, item.opaque and not aa_lines))

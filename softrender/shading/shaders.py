@@ -203,8 +203,9 @@ def _memo(table: dict, key, make, size: int = 64):
     return value
 
 
-# Uniforms that depend on a few numbers of the scene, made once per exact value of those numbers (``_bits``)
-# and handed out read-only: the camera's matrices, the model matrices of each placement, the packed lights.
+# Uniforms that depend on a few numbers of the scene, made once per exact value of those numbers (``_bits``),
+# kept read-only and handed out as copies (a caller may change its own): the camera's matrices, the model
+# matrices of each placement, the packed lights.
 _CAMERAS: dict = {}
 _VIEW_PROJ: dict = {}
 _PLACEMENTS: dict = {}
@@ -212,12 +213,13 @@ _LIGHTS: dict = {}
 
 
 def camera_matrices(scene) -> tuple[np.ndarray, np.ndarray]:
-    """(view, projection) as float64 (4, 4), read-only (made once per camera and size)."""
+    """(view, projection) as float64 (4, 4) (computed once per camera and size; the caller's own copies)."""
     cam = scene.camera
     w, h = scene.render.size
-    return _memo(_CAMERAS, _bits(cam.eye, cam.target, cam.up, cam.fov_y, cam.near, cam.far, w, h),
-                 lambda: _read_only(look_at(cam.eye, cam.target, cam.up),
-                                    perspective(cam.fov_y, w / h, cam.near, cam.far)))
+    view, proj = _memo(_CAMERAS, _bits(cam.eye, cam.target, cam.up, cam.fov_y, cam.near, cam.far, w, h),
+                       lambda: _read_only(look_at(cam.eye, cam.target, cam.up),
+                                          perspective(cam.fov_y, w / h, cam.near, cam.far)))
+    return view.copy(), proj.copy()
 
 
 def light_uniforms(scene) -> dict:
@@ -227,13 +229,13 @@ def light_uniforms(scene) -> dict:
     ``light_type`` (0 directional, 1 point), ``light_vector`` (the unit
     direction towards a directional light, or a point light's position),
     ``light_color`` (colour times intensity) and ``light_attenuation``.
-    The arrays are read-only and made once per set of lights (a new dict each call).
+    Computed once per set of lights; each call gets arrays of its own.
     """
     key = (tuple(light.kind for light in scene.lights),
            _bits(*(v for light in scene.lights for v in (light.color, light.intensity, light.direction,
                                                         light.position, light.attenuation))))
     packed = _memo(_LIGHTS, key, lambda: _pack_lights(scene))
-    return dict(packed)
+    return {k: v.copy() if isinstance(v, np.ndarray) else v for k, v in packed.items()}
 
 
 def _pack_lights(scene) -> dict:
@@ -285,11 +287,11 @@ def object_uniforms(scene, obj, view=None, proj=None, lights=None) -> dict:
     model, normals = _memo(_PLACEMENTS, _bits(obj.translate, obj.rotate, obj.scale),
                            lambda: _model_matrices(obj.translate, obj.rotate, obj.scale), size=256)
     u = {
-        "model": model,
+        "model": model.copy(),
         "view_proj": _memo(_VIEW_PROJ, (view.dtype.str, view.shape, view.tobytes(), proj.dtype.str, proj.shape,
                                         proj.tobytes()),
-                           lambda: _read_only((proj @ view).astype(np.float32))[0]),
-        "normal_matrix": normals,
+                           lambda: _read_only((proj @ view).astype(np.float32))[0]).copy(),
+        "normal_matrix": normals.copy(),
         "eye": np.asarray(scene.camera.eye, np.float32),
         "base_color": np.asarray(obj.color, np.float32),
         "alpha": np.float32(obj.alpha),
@@ -466,10 +468,11 @@ def _object_space(u: dict, mesh) -> _ObjectSpace:
     out = _ObjectSpace(*(frozen(np.ascontiguousarray(a, np.float32))
                          for a in (world4[:, :3], world4[:, 3], normals, color)), {})
     if _immutable(mesh):
-        cached = _OBJECT_SPACE.setdefault(mesh, {})
-        if len(cached) >= _PER_MESH:
-            cached.pop(next(iter(cached)))  # the oldest
-        cached[key] = out
+        with _MEMO_LOCK:
+            cached = _OBJECT_SPACE.setdefault(mesh, {})
+            if len(cached) >= _PER_MESH:
+                cached.pop(next(iter(cached)))  # the oldest
+            cached[key] = out
     return out
 
 

@@ -57,6 +57,7 @@ def test_clip_with_equals_the_numpy_reference(seed, name, monkeypatch):
     want = clipper.clip(clip, indices, W, H)
     for field in ("clip", "weights", "source", "edges"):
         _same(getattr(got, field), getattr(want, field))
+    _same(got.fresh, reference_made_by_clipping(want.weights))
     # the case mix this test needs to mean something: accepted, rejected and clipped triangles
     sources = set(got.source.tolist())
     assert 0 < len(sources) < len(indices) and len(got.source) > len(sources)
@@ -71,6 +72,7 @@ def test_clip_with_all_inside_and_empty_and_bad_indices():
         got, want = clip_module.clip_with(kernel, clip, idx), clip_module.reference_clip_with(kernel, clip, idx)
         for field in ("clip", "weights", "source", "edges"):
             _same(getattr(got, field), getattr(want, field))
+        _same(got.fresh, reference_made_by_clipping(want.weights))
     with pytest.raises(IndexError):
         clip_module.clip_with(kernel, clip, np.array([[0, 1, len(clip)]], np.int32))
 
