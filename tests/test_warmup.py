@@ -38,7 +38,9 @@ counts = specializations()
 print(" ".join(f"{k}={counts.get(k, 0)}" for k in (
     "softrender.shading.lighting.light_points", "softrender.pipeline.fragment.interpolate",
     "softrender.pipeline.fragment.interpolate_runs", "softrender.pipeline.planes.interpolate",
-    "softrender.pipeline.fused._fused_kernel")))
+    "softrender.pipeline.fused._fused_kernel", "softrender.pipeline.clip._cases", "softrender.pipeline.clip._assemble",
+    "softrender.pipeline.viewport._window_setup", "softrender.shading.shaders._transform_points",
+    "softrender.pipeline.rasterize._bin_by_band")))
 """
 
 
@@ -50,5 +52,6 @@ def test_kernels_fed_arrays_of_one_layout_are_compiled_once():
     done = subprocess.run([sys.executable, "-c", ONE_EACH], cwd=ROOT, capture_output=True, text=True, check=True)
     counts = {k: int(v) for k, v in (item.split("=") for item in done.stdout.split())}
     assert all(n <= 1 for n in counts.values()), counts  # the array path's interpolation serves lines only
-    for k in ("light_points", "planes.interpolate", "_fused_kernel"):
+    for k in ("light_points", "planes.interpolate", "_fused_kernel", "_cases", "_assemble", "_window_setup",
+              "_transform_points", "_bin_by_band"):
         assert next(n for name, n in counts.items() if name.endswith(k)) == 1, counts
