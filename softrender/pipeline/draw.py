@@ -67,7 +67,7 @@ class Draw:
     shader : Shader
     uniforms : dict, the shader's uniforms by GLSL name
     mesh : Mesh
-    varyings : (n, c) float32, the vertex shader's outputs per vertex
+    varyings : (n, c) float32, the vertex shader's outputs per vertex (read-only: they may be cached)
     triangles : ClippedTriangles
     screen : ScreenTriangles, the clipped triangles in window space that survived culling
     blend : BlendState
