@@ -67,7 +67,7 @@ class Draw:
     shader : Shader
     uniforms : dict, the shader's uniforms by GLSL name
     mesh : Mesh
-    varyings : (n, c) float32, the vertex shader's outputs per vertex
+    varyings : (n, c) float32, the vertex shader's outputs per vertex (read-only: they may be cached)
     triangles : ClippedTriangles
     screen : ScreenTriangles, the clipped triangles in window space that survived culling
     blend : BlendState
@@ -121,9 +121,11 @@ def vertex_stage(scene: Scene) -> list[Draw]:
     draws = []
     for item in draw_list(scene):
         clip, varyings = item.shader.vertex(item.uniforms, item.mesh)
-        varyings = np.ascontiguousarray(varyings)  # one layout for the kernels that read them (one specialization)
+        # one layout for the kernels that read them, read-only (cached vertex arrays are): one specialization
+        varyings = frozen(np.ascontiguousarray(varyings))
         tris = clipper.clip(clip, item.mesh.indices, width, height)
-        screen = to_window(tris.clip, width, height, made_by_clipping(tris.weights))
+        fresh = tris.fresh if tris.fresh is not None else made_by_clipping(tris.weights)
+        screen = to_window(tris.clip, width, height, fresh)
         if not uncull:
             screen = screen.take(culler.mask(screen, tris.clip, scene.render.cull))
         draws.append(Draw(item.object_index, item.shader, item.uniforms, item.mesh, varyings, tris, screen,
