@@ -49,18 +49,28 @@ import numba as nb
 import numpy as np
 
 from softrender.pipeline.fragment import frozen, source_weights
-from softrender.pipeline.planes import setup_varyings, varying_at, w_at
+from softrender.pipeline.planes import setup_varying_range, value_at, varying_at, w_at
 from softrender.pipeline.rasterize import (
     BAND_ROWS,
     DEPTH_MAX,
     TIE_HORIZONTAL_B_POSITIVE,
     TIE_LEFT_A_POSITIVE,
     _fill_band,
+    lanes,
 )
-from softrender.shading.lighting import BLINN, FRAGMENT_LIT, FRAGMENT_UNLIT, LAMBERT, light_one, light_table
+from softrender.shading.lighting import (
+    BLINN,
+    FRAGMENT_LIT,
+    LAMBERT,
+    LIGHT_DIRECTIONAL,
+    lambert_directional,
+    light_one,
+    light_table,
+)
 
 NOT_FUSED = -1  # a draw the kernel leaves to the array path
 VARYINGS = 9    # the widest built-in layout: world (3), normal (3), colour (3)
+PLANE_SLOTS = 128  # triangles whose planes each band keeps (15 KB, in the first-level cache with the band)
 
 
 def enabled() -> bool:
@@ -96,6 +106,8 @@ class DrawTable:
     Attributes
     ----------
     kind : (D,) int64, each draw's fragment function (``FRAGMENT_*``) or ``NOT_FUSED``
+    shade : (D,) int64, how the kernel runs it (``SHADE_*``: ``SHADE_LAMBERT`` for Lambert under one directional
+        light, a case it has a vectorized loop for)
     tri_base : (D,) int64, the draw's first row in ``indices``
     indices : (m, 3) int32, every draw's triangles, vertex numbers offset into ``varyings``
     varyings : (n, c) float32, every draw's vertex varyings (c = 3, or 9 padded when draws differ)
@@ -103,9 +115,11 @@ class DrawTable:
     ambient, eye : (D, 3) float64
     lights : (L, 10) float64, the draws' light tables one after the other (``lighting.light_table``)
     light_start : (D + 1,) int64, draw ``d``'s lights are rows ``light_start[d]:light_start[d + 1]``
+    light : (D, 6) float64, a ``SHADE_LAMBERT`` draw's light: direction towards it and colour (its table row)
     """
 
     kind: np.ndarray
+    shade: np.ndarray
     tri_base: np.ndarray
     indices: np.ndarray
     varyings: np.ndarray
@@ -114,6 +128,7 @@ class DrawTable:
     eye: np.ndarray
     lights: np.ndarray
     light_start: np.ndarray
+    light: np.ndarray
 
     @property
     def complete(self) -> bool:
@@ -156,8 +171,13 @@ def draw_table(draws, order) -> DrawTable | None:
         ambient[i], eye[i] = u["ambient"].astype(np.float64), u["eye"].astype(np.float64)
         tables.append(light_table(u) if kinds[i] == FRAGMENT_LIT else np.zeros((0, 10)))
     light_start = np.cumsum([0] + [len(t) for t in tables]).astype(np.int64)
-    return DrawTable(kinds, tri_base, indices, varyings, params, ambient, eye,
-                     np.ascontiguousarray(np.concatenate(tables)), light_start)
+    shade = np.where(kinds == FRAGMENT_LIT, SHADE_LIT, SHADE_UNLIT).astype(np.int64)
+    light = np.zeros((len(draws), 6))
+    for i, t in enumerate(tables):
+        if kinds[i] == FRAGMENT_LIT and params[i, 3] == LAMBERT and len(t) == 1 and t[0, 0] == LIGHT_DIRECTIONAL:
+            shade[i], light[i] = SHADE_LAMBERT, t[0, 1:7]
+    return DrawTable(kinds, shade, tri_base, indices, varyings, params, ambient, eye,
+                     np.ascontiguousarray(np.concatenate(tables)), light_start, light)
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
@@ -168,70 +188,159 @@ def _unorm8(v):
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
+def _rgba8(r, g, b, a8):
+    """RGBA8 little-endian in one word: float32 ``r, g, b`` and the alpha byte already in place (``a8``)."""
+    return np.uint32(_unorm8(r) | (_unorm8(g) << np.uint32(8)) | (_unorm8(b) << np.uint32(16)) | a8)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
 def _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, c):
     """Varying ``c`` at the fragment, in float64 and rounded to float32 as ``fragment.interpolate`` stores it."""
     return np.float32(lam0 * varyings[v0, c] + lam1 * varyings[v1, c] + lam2 * varyings[v2, c])
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
+def _plane(planes, s, k):
+    """Plane ``k`` of slot ``s`` of the plane cache as three scalars: a loop that reads them from registers, not
+    from an array its stores might overwrite, is one the compiler can vectorize."""
+    return planes[s, k, 0], planes[s, k, 1], planes[s, k, 2]
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _at(plane, x, y, w):
+    """``planes.varying_at`` of a plane held as scalars (:func:`_plane`)."""
+    return value_at(plane[0], plane[1], plane[2], x, y) * w
+
+
+# How the kernel shades a fused draw's runs of pixels (chosen per draw by ``draw_table``):
+SHADE_UNLIT = 0    # FRAGMENT_UNLIT: the interpolated colour
+SHADE_LIT = 1      # FRAGMENT_LIT, any lights: lighting.light_one per pixel
+SHADE_LAMBERT = 2  # FRAGMENT_LIT, Lambert under one directional light: lighting.lambert_directional, vectorized
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _run_unlit(color, y, xa, xb, planes, s, a8):
+    """Pixels ``xa..xb-1`` of row ``y``, of one triangle (its planes: slot ``s``): the interpolated colour.
+
+    Vectorized over whole vectors of pixels (``rasterize.lanes``); the lanes outside the run keep their pixel
+    (an unsigned index: the wrap-around of negative ones keeps a loop that reads and writes from vectorizing).
+    """
+    pw, pr, pg, pb = _plane(planes, s, 0), _plane(planes, s, 1), _plane(planes, s, 2), _plane(planes, s, 3)
+    xs, xe = lanes(xa, xb, color.shape[1])
+    for x in range(xs, xe):
+        w = np.float32(1.0) / value_at(pw[0], pw[1], pw[2], x, y)  # planes.w_at
+        rgba = _rgba8(_at(pr, x, y, w), _at(pg, x, y, w), _at(pb, x, y, w), a8)
+        i = np.uint64(x)
+        color[y, i] = rgba if (x >= xa) & (x < xb) else color[y, i]
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _run_lambert(color, y, xa, xb, planes, s, ambient, light, a8):
+    """:func:`_run_unlit` for ``SHADE_LAMBERT``: the normal and colour (varyings 3..8; Lambert under a
+    directional light does not read the world position), lit by ``light``; branch-free, vectorized."""
+    pw = _plane(planes, s, 0)
+    n0, n1, n2 = _plane(planes, s, 4), _plane(planes, s, 5), _plane(planes, s, 6)
+    c0, c1, c2 = _plane(planes, s, 7), _plane(planes, s, 8), _plane(planes, s, 9)
+    xs, xe = lanes(xa, xb, color.shape[1])
+    for x in range(xs, xe):
+        w = np.float32(1.0) / value_at(pw[0], pw[1], pw[2], x, y)
+        r, g, b = lambert_directional(_at(n0, x, y, w), _at(n1, x, y, w), _at(n2, x, y, w), _at(c0, x, y, w),
+                                      _at(c1, x, y, w), _at(c2, x, y, w), ambient, light)
+        rgba = _rgba8(np.float32(r), np.float32(g), np.float32(b), a8)
+        i = np.uint64(x)
+        color[y, i] = rgba if (x >= xa) & (x < xb) else color[y, i]
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _run_lit(color, y, xa, xb, C, model, ambient, lights, first, last, eye, shininess, specular, a8):
+    """:func:`_run_unlit` for ``SHADE_LIT``: ``lighting.light_one`` of the world, normal and colour."""
+    for x in range(xa, xb):
+        w = w_at(C, x, y)
+        r, g, b = light_one(model, varying_at(C, 0, x, y, w), varying_at(C, 1, x, y, w), varying_at(C, 2, x, y, w),
+                            varying_at(C, 3, x, y, w), varying_at(C, 4, x, y, w), varying_at(C, 5, x, y, w),
+                            varying_at(C, 6, x, y, w), varying_at(C, 7, x, y, w), varying_at(C, 8, x, y, w),
+                            ambient, lights, first, last, eye, shininess, specular)
+        color[y, x] = _rgba8(np.float32(r), np.float32(g), np.float32(b), a8)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _run_barycentric(color, y, xa, xb, t, v0, v1, v2, n, vis_b1, vis_b2, inv_w, weights, varyings, val, lit, model,
+                     ambient, lights, first, last, eye, shininess, specular, a8):
+    """A run of pixels whose varyings come from the visibility buffer's barycentrics (``fragment.interpolate``,
+    lines): ``n`` varyings into ``val``, then the colour, or ``light_one`` of them when ``lit``."""
+    for x in range(xa, xb):
+        lam0, lam1, lam2 = source_weights(np.float64(vis_b1[y, x]), np.float64(vis_b2[y, x]), inv_w, weights, t)
+        for c in range(n):
+            val[c] = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, c)
+        if lit:
+            rr, gg, bb = light_one(model, val[0], val[1], val[2], val[3], val[4], val[5], val[6], val[7], val[8],
+                                   ambient, lights, first, last, eye, shininess, specular)
+            r, g, b = np.float32(rr), np.float32(gg), np.float32(bb)
+        else:
+            r, g, b = val[0], val[1], val[2]
+        color[y, x] = _rgba8(r, g, b, a8)
+
+
+# compiled on its own (not inlined into the parallel kernel, whose array analysis trips over its tuples)
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source, winpos, area2, at_pixels, tri_draw,
-                kind, tri_base, indices, varyings, params, ambient, eye, lights, light_start, color):
+                kind, shade, tri_base, indices, varyings, params, ambient, eye, lights, light_start, light, color):
     """Shade the covered pixels of rows ``row_lo..row_hi`` whose draw is fused, writing ``color`` (H, W) uint32.
 
+    Each row is walked as runs of pixels of one triangle (``x`` from ``xa`` to ``xb - 1``), and each run is
+    shaded by a loop without branches over its pixels (``_run_*``, by the draw's ``shade``).
     ``at_pixels``: the varyings from their planes at the pixel (``planes.interpolate``, filled triangles);
     otherwise from the visibility buffer's barycentrics (``fragment.interpolate``, lines).
     """
     width = vis_tri.shape[1]
-    last = -1  # the triangle whose draw, vertices, planes and alpha are loaded (pixels come in runs of one triangle)
-    d = k = v0 = v1 = v2 = 0
-    alpha = np.float32(0.0)
-    C = np.empty((VARYINGS + 1, 3), np.float32)
+    # The planes of the band's triangles (the 1/w plane, then each varying's), set up once per band and
+    # triangle (not once per run: a small triangle has runs on several rows): slot t % PLANE_SLOTS holds
+    # triangle tag[slot]'s.
+    planes = np.empty((PLANE_SLOTS, VARYINGS + 1, 3), np.float32)
+    tag = np.full(PLANE_SLOTS, -1, np.int64)
     a = np.empty(3, np.float32)
     val = np.empty(VARYINGS, np.float32)
     for y in range(row_lo, row_hi + 1):
-        for x in range(width):
-            t = vis_tri[y, x]
-            if t < 0:
-                continue
-            if t != last:
-                last = t
+        xa = 0
+        while xa < width:
+            t = vis_tri[y, xa]
+            xb = xa + 1
+            while xb < width and vis_tri[y, xb] == t:
+                xb += 1
+            if t >= 0 and kind[tri_draw[t]] != NOT_FUSED:
                 d = tri_draw[t]
-                k = kind[d]
                 src = tri_base[d] + source[t]
                 v0, v1, v2 = indices[src, 0], indices[src, 1], indices[src, 2]
-                alpha = np.float32(params[d, 0])
-                if at_pixels and k != NOT_FUSED:
-                    setup_varyings(C, a, winpos, area2, weights, t, v0, v1, v2, varyings,
-                                   3 if k == FRAGMENT_UNLIT else VARYINGS)
-            if k == NOT_FUSED:
-                continue
-            n = 3 if k == FRAGMENT_UNLIT else VARYINGS
-            if at_pixels:
-                w = w_at(C, x, y)
-                for c in range(n):
-                    val[c] = varying_at(C, c, x, y, w)
-            else:
-                lam0, lam1, lam2 = source_weights(np.float64(vis_b1[y, x]), np.float64(vis_b2[y, x]), inv_w,
-                                                  weights, t)
-                for c in range(n):
-                    val[c] = _lerp(varyings, v0, v1, v2, lam0, lam1, lam2, c)
-            if k == FRAGMENT_UNLIT:  # the interpolated colour
-                r, g, b = val[0], val[1], val[2]
-            else:  # FRAGMENT_LIT: world, normal, colour, then lit
-                rr, gg, bb = light_one(np.int64(params[d, 3]), val[0], val[1], val[2], val[3], val[4], val[5],
-                                       val[6], val[7], val[8], (ambient[d, 0], ambient[d, 1], ambient[d, 2]), lights,
-                                       light_start[d], light_start[d + 1], (eye[d, 0], eye[d, 1], eye[d, 2]),
-                                       params[d, 1], params[d, 2])
-                r, g, b = np.float32(rr), np.float32(gg), np.float32(bb)
-            # RGBA8 little-endian in one store
-            color[y, x] = _unorm8(r) | (_unorm8(g) << 8) | (_unorm8(b) << 16) | (_unorm8(alpha) << 24)
+                a8 = _unorm8(np.float32(params[d, 0])) << np.uint32(24)
+                how = shade[d]
+                amb, e = (ambient[d, 0], ambient[d, 1], ambient[d, 2]), (eye[d, 0], eye[d, 1], eye[d, 2])
+                model, first, end = np.int64(params[d, 3]), light_start[d], light_start[d + 1]
+                if not at_pixels:
+                    _run_barycentric(color, y, xa, xb, t, v0, v1, v2, 3 if how == SHADE_UNLIT else VARYINGS,
+                                     vis_b1, vis_b2, inv_w, weights, varyings, val, how != SHADE_UNLIT, model, amb,
+                                     lights, first, end, e, params[d, 1], params[d, 2], a8)
+                else:
+                    s = t % PLANE_SLOTS
+                    if tag[s] != t:  # set up the planes of the varyings the draw reads
+                        tag[s] = t
+                        setup_varying_range(planes[s], a, winpos, area2, weights, t, v0, v1, v2, varyings,
+                                            3 if how == SHADE_LAMBERT else 0, 3 if how == SHADE_UNLIT else VARYINGS)
+                    if how == SHADE_UNLIT:
+                        _run_unlit(color, y, xa, xb, planes, s, a8)
+                    elif how == SHADE_LAMBERT:
+                        _run_lambert(color, y, xa, xb, planes, s, amb,
+                                     (light[d, 0], light[d, 1], light[d, 2], light[d, 3], light[d, 4], light[d, 5]), a8)
+                    else:
+                        _run_lit(color, y, xa, xb, planes[s], model, amb, lights, first, end, e, params[d, 1],
+                                 params[d, 2], a8)
+            xa = xb
 
 
-@nb.njit(parallel=True, cache=True, nogil=True)
+@nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
 def _fused_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
                   rasterize, vis_tri, vis_depth, vis_b1, vis_b2, inv_w, weights, source, winpos, at_pixels, tri_draw,
-                  kind, tri_base, indices, varyings, params, ambient, eye, lights, light_start, color, clear,
-                  clear_rgba):
+                  kind, shade, tri_base, indices, varyings, params, ambient, eye, lights, light_start, light, color,
+                  clear, clear_rgba):
     height = vis_tri.shape[0]
     for band in nb.prange((height + band_rows - 1) // band_rows):
         row_lo = band * band_rows
@@ -242,10 +351,12 @@ def _fused_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_tr
                 if clear:
                     vis_depth[y, :] = DEPTH_MAX
                     color[y, :] = clear_rgba
+            # with the varyings from their planes at the pixel, the barycentrics are not needed
             _fill_band(X, Y, P, area2, x0, x1, y0, y1, row_lo, row_hi, band_tris[band_start[band]:band_start[band + 1]],
-                       tie_left_pos, tie_horiz_pos, vis_tri, vis_depth, vis_b1, vis_b2)
+                       tie_left_pos, tie_horiz_pos, vis_tri, vis_depth, vis_b1, vis_b2, not at_pixels)
         _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source, winpos, area2, at_pixels,
-                    tri_draw, kind, tri_base, indices, varyings, params, ambient, eye, lights, light_start, color)
+                    tri_draw, kind, shade, tri_base, indices, varyings, params, ambient, eye, lights, light_start,
+                    light, color)
 
 
 _EMPTY = np.zeros(0, np.int64)
@@ -304,6 +415,6 @@ def _arguments(b, vis, table, color, rasterize, x0, x1, y0, y1, start, band_tris
             BAND_ROWS, start, band_tris, TIE_LEFT_A_POSITIVE, TIE_HORIZONTAL_B_POSITIVE, rasterize,
             vis.tri, vis.depth, vis.b1, vis.b2, s.inv_w, b.weights, b.source,
             _EMPTY_WINPOS if s.winpos is None or not at_pixels else s.winpos, s.winpos is not None and at_pixels,
-            b.draw, table.kind,
+            b.draw, table.kind, table.shade,
             table.tri_base, table.indices, table.varyings, table.params, table.ambient, table.eye,
-            table.lights, table.light_start, color.view(np.uint32).reshape(height, width))
+            table.lights, table.light_start, table.light, color.view(np.uint32).reshape(height, width))

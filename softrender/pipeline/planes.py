@@ -259,9 +259,16 @@ def interpolate(rows, tri, pixel, width, dx, dy, winpos, area2, weights, source,
 def setup_varyings(C, a, winpos, area2, weights, t, v0, v1, v2, varyings, c):
     """Set triangle ``t``'s planes up into ``C`` (c + 1, 3): its ``1 / w``, then varyings ``0..c-1`` of the
     source vertices ``v0, v1, v2`` (``a``: (3,) float32 scratch)."""
+    setup_varying_range(C, a, winpos, area2, weights, t, v0, v1, v2, varyings, 0, c)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def setup_varying_range(C, a, winpos, area2, weights, t, v0, v1, v2, varyings, lo, hi):
+    """:func:`setup_varyings` of varyings ``lo..hi-1`` only (rows ``lo + 1..hi`` of ``C``, and the ``1 / w`` plane
+    in row 0; the other rows are left as they are): a shader that reads only some varyings sets up only those."""
     g = triangle_setup(winpos, t)
     C[0, 0], C[0, 1], C[0, 2] = coefficients(g, winpos[t, 0, 2], winpos[t, 1, 2], winpos[t, 2, 2])
-    for k in range(c):
+    for k in range(lo, hi):
         for i in range(3):
             j = setup_vertex(area2, t, i)
             # the vertex's varying (its source vertex's own when it was not clipped), times its 1 / w

@@ -54,6 +54,7 @@ from softrender.pipeline.viewport import FIXED_ONE, SUBPIXEL_BITS, ScreenTriangl
 DEPTH_BITS = 24
 DEPTH_MAX = (1 << DEPTH_BITS) - 1  # the cleared depth, 1.0 as a 24-bit unorm
 BAND_ROWS = 8
+LANES = 8  # pixels per vector in the vectorized loops (eight float32 in a 256-bit register)
 
 # Fill-rule tie breaks (see the module docstring): pixels on an edge with
 # A > 0 belong to it, and on a horizontal edge (A == 0) when B > 0.
@@ -173,14 +174,41 @@ def _sample(e, x, y, r1, r2):
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
+def lanes(xa, xb, width):
+    """The pixels ``xs..xe-1`` of whole vectors of ``LANES`` that hold pixels ``xa..xb-1``, within a row of
+    ``width``: a loop over them has no scalar remainder, which for the short spans of small triangles would
+    be all of the loop (the lanes outside ``xa..xb-1`` must leave their pixel as it is)."""
+    n = min((max(xb - xa, 0) + LANES - 1) // LANES * LANES, width)
+    xs = max(min(xa, width - n), 0)
+    return xs, xs + n
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
 def _fill_band(X, Y, P, area2, x0, x1, y0, y1, row_lo, row_hi, tris, tie_left_pos, tie_horiz_pos,
-               vis_tri, vis_depth, vis_b1, vis_b2):
-    """Rasterize ``tris`` (one band's triangles, in submission order) into rows ``row_lo..row_hi`` of ``vis``."""
+               vis_tri, vis_depth, vis_b1, vis_b2, barycentrics):
+    """Rasterize ``tris`` (one band's triangles, in submission order) into rows ``row_lo..row_hi`` of ``vis``.
+
+    ``barycentrics`` False: only ``vis``'s depth and triangle are written, not ``b1, b2``: for the fused
+    kernel, which takes the varyings of filled triangles from their planes at the pixel.
+    """
     ### BEGIN SOLUTION (fill=barycentric)
     for t in tris:
         e = _setup(X, Y, P, area2, t, tie_left_pos, tie_horiz_pos)
         for y in range(max(y0[t], row_lo), min(y1[t], row_hi) + 1):
             r1, r2, xa, xb = _row(e, y, x0[t], x1[t])
+            if not barycentrics:
+                # The depth test alone, as a loop the compiler vectorizes: over whole vectors of pixels
+                # (lanes), without branches (each pixel keeps the nearer of its fragment and what is there;
+                # the lanes outside the span keep theirs), with an unsigned index (the wrap-around of negative
+                # indices keeps a loop that reads and writes one array from vectorizing).
+                xs, xe = lanes(xa, xb + 1, vis_depth.shape[1])
+                for x in range(xs, xe):
+                    d = depth_of(e[13], e[14], e[15], x, y)
+                    i = np.uint64(x)
+                    nearer = (d < vis_depth[y, i]) & (x >= xa) & (x <= xb)
+                    vis_tri[y, i] = t if nearer else vis_tri[y, i]
+                    vis_depth[y, i] = d if nearer else vis_depth[y, i]
+                continue
             for x in range(xa, xb + 1):
                 l1, l2, d = _sample(e, x, y, r1, r2)
                 if d < vis_depth[y, x]:
@@ -199,7 +227,7 @@ def _fill_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_tri
         row_lo = band * band_rows
         _fill_band(X, Y, P, area2, x0, x1, y0, y1, row_lo, min(height, row_lo + band_rows) - 1,
                    band_tris[band_start[band]:band_start[band + 1]], tie_left_pos, tie_horiz_pos,
-                   vis_tri, vis_depth, vis_b1, vis_b2)
+                   vis_tri, vis_depth, vis_b1, vis_b2, True)
 
 
 @nb.njit(parallel=True, cache=True, nogil=True)

@@ -84,6 +84,24 @@ def light_one(model, px, py, pz, nx, ny, nz, ar, ag, ab, ambient, lights, first,
     ### END SOLUTION
 
 
+@nb.njit(cache=True, nogil=True, inline="always")
+def lambert_directional(nx, ny, nz, ar, ag, ab, ambient, light):
+    """:func:`light_one` for the Lambert model and one directional light ``light`` (a 6-tuple: the unit vector
+    towards the light, its colour), the same operations in the same order: the same colour bit for bit.
+
+    All scalars (no light table to read per point): in a loop over points it is straight-line code that the
+    compiler vectorizes, which a loop over a table of lights of any kind is not (the fused kernel's common case).
+    """
+    ### BEGIN SOLUTION
+    nx, ny, nz = _normalize3(nx, ny, nz)
+    lx, ly, lz, cr, cg, cb = light
+    k = max(nx * lx + ny * ly + nz * lz, 0.0)
+    dr, dg, db = ambient[0] + cr * k, ambient[1] + cg * k, ambient[2] + cb * k
+    # + 0.0: light_one's (zero) highlight, which turns a -0.0 into 0.0
+    return (min(max(ar * dr + 0.0, 0.0), 1.0), min(max(ag * dg + 0.0, 0.0), 1.0), min(max(ab * db + 0.0, 0.0), 1.0))
+    ### END SOLUTION
+
+
 # One explicit signature, any layout of the points' arrays: callers pass columns of the interpolated varyings
 # (strided), vertex arrays (contiguous) and broadcast colours, which would otherwise each compile a variant.
 _POINTS = nb.float32[:, :]  # layout 'A'
