@@ -99,3 +99,23 @@ def test_the_same_image_for_any_number_of_threads():
                               env={**os.environ, "NUMBA_NUM_THREADS": threads, "SOFTRENDER_FUSED": "1"})
         out.append(done.stdout)
     assert out[0] == out[1]
+
+
+def test_lambert_under_one_directional_light_is_light_one_to_the_bit():
+    """The kernel's vectorized case (``lighting.lambert_directional``) against ``light_one`` it stands for."""
+    from softrender.shading.lighting import LAMBERT, LIGHT_DIRECTIONAL, lambert_directional, light_one
+
+    rng = np.random.default_rng(12)
+    n = rng.normal(size=(300, 3)).astype(np.float32)
+    n[:20] = 0.0  # no normal at all: the clamp of the length
+    albedo = rng.uniform(0.0, 1.5, size=(300, 3)).astype(np.float32)
+    for i in range(len(n)):
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        lights = np.zeros((1, 10))
+        lights[0, 0], lights[0, 1:4], lights[0, 4:7] = LIGHT_DIRECTIONAL, direction, rng.uniform(0.0, 1.2, 3)
+        ambient = tuple(rng.uniform(0.0, 0.3, 3))
+        expected = light_one(LAMBERT, np.float32(0), np.float32(0), np.float32(0), *n[i], *albedo[i], ambient, lights,
+                             0, 1, (0.0, 0.0, 0.0), 1.0, 0.0)
+        got = lambert_directional(*n[i], *albedo[i], ambient, tuple(lights[0, 1:7]))
+        assert np.array(got).tobytes() == np.array(expected).tobytes(), i  # to the bit (a -0.0 too)
