@@ -8,10 +8,20 @@ tile while the tile is in cache (``lp_state_fs.c``, ``lp_rast_tri.c``). This
 module does the same with one compiled kernel per frame: each thread owns a
 band of rows; it rasterizes the band's triangles into the band's part of the
 visibility buffer (``rasterize._fill_band``, the very code of the array
-path), then walks the band's pixels once more while they are in its cache:
-the varyings from their plane equations at the pixel, as llvmpipe
-interpolates them (``planes.setup_varyings``, once per run of one
-triangle), the shader's compiled fragment function, and the RGBA8 store.
+path, without the barycentrics, which it does not need), then walks the
+band's pixels once more while they are in its cache: the varyings from their
+plane equations at the pixel, as llvmpipe interpolates them
+(``planes.setup_varyings``, once per band and triangle), the shader's
+compiled fragment function, and the RGBA8 store.
+
+Each row is walked as runs of pixels of one triangle, and each run is shaded
+by a loop without branches that the compiler vectorizes (eight pixels at a
+time, over whole vectors: ``rasterize.lanes``), as llvmpipe shades a block of
+pixels of one triangle at a time. Lambert under one directional light (the
+common case) has a loop of its own, ``lighting.lambert_directional``, which
+reads the light from registers; other lights run ``lighting.light_one`` per
+pixel. Bands are handed to the threads in a scattered order, so that each
+thread gets its share of the covered pixels.
 
 A built-in shader declares its compiled fragment function with the class
 attribute ``fused`` (``Shader.fused``):
@@ -26,8 +36,7 @@ attribute ``fused`` (``Shader.fused``):
 numba keys a kernel that takes a compiled function as an argument by that
 function's object, which defeats its on-disk cache (see
 ``tests/softrender/test_kernel_cache.py``), so the kernel takes each draw's
-function as this code and calls it by a branch; per pixel the branch is
-always predicted. Shaders without a declaration (custom Python shaders,
+function as this code and calls it by a branch, once per run of pixels. Shaders without a declaration (custom Python shaders,
 textures, the other reflectance models) stay on the array path, and so do
 pixels of draws whose declaration does not cover their uniforms; the kernel
 leaves those pixels for it.
@@ -42,6 +51,7 @@ readable reference.
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 
@@ -227,11 +237,14 @@ def _run_unlit(color, y, xa, xb, planes, s, a8):
     """
     pw, pr, pg, pb = _plane(planes, s, 0), _plane(planes, s, 1), _plane(planes, s, 2), _plane(planes, s, 3)
     xs, xe = lanes(xa, xb, color.shape[1])
+    lo, hi, fy = np.int32(xa), np.int32(xb), np.float32(y)
     for x in range(xs, xe):
-        w = np.float32(1.0) / value_at(pw[0], pw[1], pw[2], x, y)  # planes.w_at
-        rgba = _rgba8(_at(pr, x, y, w), _at(pg, x, y, w), _at(pb, x, y, w), a8)
+        xi = np.int32(x)  # 32-bit lanes: the conversion to float32 (exact) and the comparisons stay vectors
+        fx = np.float32(xi)
+        w = np.float32(1.0) / value_at(pw[0], pw[1], pw[2], fx, fy)  # planes.w_at
+        rgba = _rgba8(_at(pr, fx, fy, w), _at(pg, fx, fy, w), _at(pb, fx, fy, w), a8)
         i = np.uint64(x)
-        color[y, i] = rgba if (x >= xa) & (x < xb) else color[y, i]
+        color[y, i] = rgba if (xi >= lo) & (xi < hi) else color[y, i]
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
@@ -242,13 +255,16 @@ def _run_lambert(color, y, xa, xb, planes, s, ambient, light, a8):
     n0, n1, n2 = _plane(planes, s, 4), _plane(planes, s, 5), _plane(planes, s, 6)
     c0, c1, c2 = _plane(planes, s, 7), _plane(planes, s, 8), _plane(planes, s, 9)
     xs, xe = lanes(xa, xb, color.shape[1])
+    lo, hi, fy = np.int32(xa), np.int32(xb), np.float32(y)
     for x in range(xs, xe):
-        w = np.float32(1.0) / value_at(pw[0], pw[1], pw[2], x, y)
-        r, g, b = lambert_directional(_at(n0, x, y, w), _at(n1, x, y, w), _at(n2, x, y, w), _at(c0, x, y, w),
-                                      _at(c1, x, y, w), _at(c2, x, y, w), ambient, light)
+        xi = np.int32(x)
+        fx = np.float32(xi)
+        w = np.float32(1.0) / value_at(pw[0], pw[1], pw[2], fx, fy)
+        r, g, b = lambert_directional(_at(n0, fx, fy, w), _at(n1, fx, fy, w), _at(n2, fx, fy, w),
+                                      _at(c0, fx, fy, w), _at(c1, fx, fy, w), _at(c2, fx, fy, w), ambient, light)
         rgba = _rgba8(np.float32(r), np.float32(g), np.float32(b), a8)
         i = np.uint64(x)
-        color[y, i] = rgba if (x >= xa) & (x < xb) else color[y, i]
+        color[y, i] = rgba if (xi >= lo) & (xi < hi) else color[y, i]
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
@@ -340,9 +356,14 @@ def _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source,
 def _fused_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
                   rasterize, vis_tri, vis_depth, vis_b1, vis_b2, inv_w, weights, source, winpos, at_pixels, tri_draw,
                   kind, shade, tri_base, indices, varyings, params, ambient, eye, lights, light_start, light, color,
-                  clear, clear_rgba):
+                  clear, clear_rgba, band_stride):
     height = vis_tri.shape[0]
-    for band in nb.prange((height + band_rows - 1) // band_rows):
+    n_bands = (height + band_rows - 1) // band_rows
+    for i in nb.prange(n_bands):
+        # Each thread gets a contiguous range of iterations; visited in this order (a permutation: the stride
+        # is prime to the count), each range holds bands from all over the picture, so the threads share the
+        # work evenly when the covered pixels are in one part of it (the image does not depend on the order).
+        band = (i * band_stride) % n_bands
         row_lo = band * band_rows
         row_hi = min(height, row_lo + band_rows) - 1
         if rasterize:
@@ -357,6 +378,15 @@ def _fused_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_tr
         _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source, winpos, area2, at_pixels,
                     tri_draw, kind, shade, tri_base, indices, varyings, params, ambient, eye, lights, light_start,
                     light, color)
+
+
+def band_stride(n: int) -> int:
+    """A stride prime to ``n`` near ``n`` over the golden ratio: ``i * stride % n`` spreads any range of
+    consecutive ``i`` over all of ``0..n-1`` (the kernel's order of bands)."""
+    s = max(1, round(n * 0.6180339887))
+    while math.gcd(s, n) != 1:
+        s += 1
+    return s
 
 
 _EMPTY = np.zeros(0, np.int64)
@@ -401,7 +431,8 @@ def run(b, vis, table: DrawTable, color: np.ndarray, rasterize: bool, clear=None
         start = np.zeros((height + BAND_ROWS - 1) // BAND_ROWS + 1, np.int64)
     try:
         _fused_kernel(*_arguments(b, vis, table, color, rasterize, x0, x1, y0, y1, start, band_tris, at_pixels),
-                      clear is not None, np.uint32(0 if clear is None else clear))
+                      clear is not None, np.uint32(0 if clear is None else clear),
+                      band_stride((height + BAND_ROWS - 1) // BAND_ROWS))
     except TypingError as e:
         _unavailable.append(str(e).splitlines()[0])
         return False

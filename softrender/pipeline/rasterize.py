@@ -42,6 +42,7 @@ emission are in ``algorithms.lines``), depth tested the same way.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba as nb
@@ -120,13 +121,22 @@ def _edge(ax, ay, bx, by, s, tie_left_pos, tie_horiz_pos):
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
+def floor_div(n, d):
+    """``n // d`` for integers with ``d > 0`` and ``|n| < 2^53``, by a float64 division (a quarter of the time
+    of a 64-bit integer one on this project's machines): the rounded quotient is at least the exact one, and
+    above its floor only when it rounded up to the next integer, which one product detects."""
+    q = np.int64(math.floor(np.float64(n) / np.float64(d)))
+    return q - 1 if q * d > n else q
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
 def _span(A, r, lo, hi):
     """Narrow [lo, hi] to the pixels x where ``A * (x * 256) + r > 0`` (one edge on one row)."""
     ### BEGIN SOLUTION (fill=barycentric)
     if A > 0:
-        lo = max(lo, (-r) // (A * FIXED_ONE) + 1)
+        lo = max(lo, floor_div(-r, A * FIXED_ONE) + 1)
     elif A < 0:
-        hi = min(hi, -((-r) // (-A * FIXED_ONE)) - 1)
+        hi = min(hi, -floor_div(-r, -A * FIXED_ONE) - 1)
     elif r <= 0:
         hi = lo - 1  # a horizontal edge with the row outside it
     return lo, hi
@@ -202,10 +212,12 @@ def _fill_band(X, Y, P, area2, x0, x1, y0, y1, row_lo, row_hi, tris, tie_left_po
                 # the lanes outside the span keep theirs), with an unsigned index (the wrap-around of negative
                 # indices keeps a loop that reads and writes one array from vectorizing).
                 xs, xe = lanes(xa, xb + 1, vis_depth.shape[1])
+                lo, hi, fy = np.int32(xa), np.int32(xb), np.float32(y)
                 for x in range(xs, xe):
-                    d = depth_of(e[13], e[14], e[15], x, y)
+                    xi = np.int32(x)  # 32-bit lanes: the conversion to float32 (exact) and comparisons stay vectors
+                    d = depth_of(e[13], e[14], e[15], np.float32(xi), fy)
                     i = np.uint64(x)
-                    nearer = (d < vis_depth[y, i]) & (x >= xa) & (x <= xb)
+                    nearer = (d < vis_depth[y, i]) & (xi >= lo) & (xi <= hi)
                     vis_tri[y, i] = t if nearer else vis_tri[y, i]
                     vis_depth[y, i] = d if nearer else vis_depth[y, i]
                 continue
