@@ -26,9 +26,11 @@ second), is the projection of its pixel centre on the edge, clamped to [0, 1];
 its depth is interpolated linearly in window space and tested against
 ``bound``; its barycentrics are ``1 - t`` and ``t`` on the edge's two vertices.
 
-The driver takes the algorithm's function as an argument (numba compiles one
-specialisation per algorithm), so a new algorithm is one function and one
-registration.
+The driver takes the algorithm's function as an argument, a first-class
+function of the signature :data:`PIXELS`: the driver is compiled once for
+every algorithm and cached like any kernel, and it calls the algorithm through
+its address (one call per edge, so not inlining it costs nothing that shows).
+A new algorithm is one function and one registration.
 """
 
 from __future__ import annotations
@@ -47,12 +49,23 @@ EDGE_FLAG = np.array([2, 0, 1], np.int64)
 _PROBE = (np.zeros(16, np.int64), np.zeros(16, np.int64), np.zeros(16, np.float32))
 
 
-# Not cached: numba keys a cached kernel that takes a compiled function (``pixels``) by that function's
-# object, which differs in every process, so each process added an entry to the cache index that no later
-# process could use, and once the index held entries whose functions were gone, saving it failed
-# ("underlying object has vanished") and the line tests with it. Compiling it costs about a second per
-# line algorithm and process; the algorithms themselves stay cached.
-@nb.njit(nogil=True)
+# The line function's signature: ``pixels(ax, ay, bx, by, width, height, px, py, cov) -> n``.
+PIXELS = nb.types.FunctionType(nb.int64(nb.float64, nb.float64, nb.float64, nb.float64, nb.int64, nb.int64,
+                                        nb.int64[::1], nb.int64[::1], nb.float32[::1]))
+_I2, _F2 = nb.int64[:, ::1], nb.float64[:, ::1]
+_OUT = (nb.int64[::1], nb.int32[::1], nb.float32[::1], nb.float32[::1], nb.uint32[::1], nb.float32[::1])
+
+
+# One explicit signature, ``pixels`` typed as the first-class function PIXELS (C-contiguous arrays, as
+# line_stream passes them). Typed instead by the compiled function's own object (numba's default for a
+# jitted function passed as an argument), the kernel was compiled once per algorithm and process, and could
+# not be cached: that object differs in every process, so each process added an index entry that no later
+# one could use, and once the index held entries whose functions were gone, saving it failed ("underlying
+# object has vanished"). Typed as PIXELS, it calls ``pixels`` by its compiled address: one kernel, cached,
+# for every algorithm; and a course handout's student code is no part of it (an edit recompiles the
+# algorithm only).
+@nb.njit(nb.int64(PIXELS, _I2, _I2, _F2, _F2, _F2, nb.boolean[:, ::1], nb.int64, nb.int64, nb.uint32[:, ::1],
+                  nb.boolean, *_OUT), cache=True, nogil=True)
 def _edge_fragments(pixels, X, Y, WX, WY, Z, edges, width, height, bound, write,
                     out_pixel, out_tri, out_b1, out_b2, out_depth, out_cov):
     """Draw every flagged edge with ``pixels``; count (with ``write``, store) the fragments nearer than ``bound``."""
@@ -131,7 +144,9 @@ def line_stream(pixels, tris, edges: np.ndarray, bound: np.ndarray, cap: int,
     """
     height, width = bound.shape
     wx, wy = window_positions(tris)
-    args = (tris.x, tris.y, wx, wy, tris.z, np.ascontiguousarray(edges), width, height, bound)
+    c = np.ascontiguousarray  # the kernel's signature: C-contiguous arrays (no copy when they are)
+    args = (c(tris.x, np.int64), c(tris.y, np.int64), c(wx, np.float64), c(wy, np.float64), c(tris.z, np.float64),
+            c(edges, np.bool_), width, height, c(bound, np.uint32))
     empty = (np.zeros(0, np.int64), np.zeros(0, np.int32), np.zeros(0, np.float32), np.zeros(0, np.float32),
              np.zeros(0, np.uint32), np.zeros(0, np.float32))
     probe = lambda: pixels.py_func(0.5, 0.5, 3.5, 1.5, 8, 8, *(e.copy() for e in _PROBE))

@@ -121,15 +121,18 @@ def compiled(call, *probes):
     A course handout replaces an algorithm's code by ``raise
     NotImplementedError("TODO ...")``; numba then types the stub as returning
     nothing and the kernel that uses its result fails to compile, with a
-    message about types. Each probe runs one such function as plain Python
-    (``function.py_func(...)``) on a small input, so that the stub's own
-    ``NotImplementedError`` is what the student sees.
+    message about types (a ``TypingError``; a ``TypeError``, "mismatch of
+    return type", where the kernel takes the function as a first-class
+    function of a declared signature, as the line driver does). Each probe
+    runs one such function as plain Python (``function.py_func(...)``) on a
+    small input, so that the stub's own ``NotImplementedError`` is what the
+    student sees.
     """
     from numba.core.errors import TypingError
 
     try:
         return call()
-    except TypingError:
+    except (TypingError, TypeError):
         for probe in probes:
             probe()
         raise

@@ -4,7 +4,9 @@ A kernel whose cache entries never match in a later process (numba keys a
 kernel that takes a compiled function as an argument by that function's
 object) grows its index by one entry per process, and once those entries'
 functions are gone, saving the index fails and the kernel with it (this
-happened to ``algorithms.lines._edge_fragments``, now not cached).
+happened to ``algorithms.lines._edge_fragments`` while it took each line
+algorithm's compiled function by its object; it now takes it as a
+first-class function of one declared signature, and is cached).
 """
 
 from __future__ import annotations
@@ -53,7 +55,7 @@ def test_kernels_are_cached_in_a_user_cache_folder(tmp_path):
     assert done.stdout.strip() == str(tmp_path / "softrender" / "numba")
 
 
-@pytest.mark.slow  # a process that compiles the (uncached) line kernel once per line algorithm
+@pytest.mark.slow  # a fresh process that draws with every line algorithm, after the session's other processes
 @pytest.mark.last
 def test_a_second_process_adds_nothing_to_the_kernel_cache(monkeypatch):
     wait_for_kernel_warmer()  # no other process writes the cache while this test counts its entries
