@@ -53,6 +53,15 @@ def cli(*args, env=None):
                           cwd=ROOT, env={**os.environ, **(env or {})}, umask=0o022)
 
 
+def cli_here(capsys, *args) -> tuple[int, str]:
+    """``softrender_tools.cli.main(args)`` in this process (no interpreter start): (exit status, stderr)."""
+    from softrender_tools.cli import main
+
+    capsys.readouterr()
+    rc = main([str(a) for a in args])
+    return rc, capsys.readouterr().err
+
+
 def write_roster(path: Path, ids) -> Path:
     path.write_text("id,name,email\n" + "".join(f"{i},Student {i},{i}@example.edu\n" for i in ids))
     return path
@@ -149,30 +158,33 @@ def test_the_class_gets_balanced_handouts_and_a_manifest(klass):
     (["s1"], '[overrides.s9]\nline = "dda"\n', "overrides for students not in the roster: s9"),
     (["s1"], "task 9", "there is no task 9"),
 ])
-def test_bad_input_is_one_line_exit_2_and_writes_nothing(ids, override, message, tmp_path):
+def test_bad_input_is_one_line_exit_2_and_writes_nothing(ids, override, message, tmp_path, capsys):
+    """In this process (seven interpreter starts saved); test_a_bad_roster_header_is_an_error sees a real
+    process's exit status and stderr."""
     folder = tmp_path / "c"
     (tmp_path / "r.csv").write_text("id,name,email\n" + "".join(f"{i},x,y\n" for i in ids))
     if not override:
-        r = cli("course", "init", str(folder), "--roster", str(tmp_path / "r.csv"))
-        assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr, r.stderr
-        assert len(r.stderr.strip().split("\n")) == 1 and not folder.exists()
+        rc, err = cli_here(capsys, "course", "init", folder, "--roster", tmp_path / "r.csv")
+        assert rc == 2 and message in err and "Traceback" not in err, err
+        assert len(err.strip().split("\n")) == 1 and not folder.exists()
         assert [p.name for p in tmp_path.iterdir()] == ["r.csv"]
         return
-    assert cli("course", "init", str(folder), "--roster", str(tmp_path / "r.csv")).returncode == 0
+    assert cli_here(capsys, "course", "init", folder, "--roster", tmp_path / "r.csv")[0] == 0
     if override != "task 9":
         with (folder / roster.COURSE_FILE).open("a") as f:
             f.write(override)
     before = sorted(p.relative_to(folder) for p in folder.rglob("*"))
-    r = cli("course", "build", str(folder), "--task", "9" if override == "task 9" else "1")
-    assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr, r.stderr
-    assert len(r.stderr.strip().split("\n")) == 1
+    rc, err = cli_here(capsys, "course", "build", folder, "--task", "9" if override == "task 9" else "1")
+    assert rc == 2 and message in err and "Traceback" not in err, err
+    assert len(err.strip().split("\n")) == 1
     assert sorted(p.relative_to(folder) for p in folder.rglob("*")) == before
 
 
 def test_a_bad_roster_header_is_an_error(tmp_path):
     (tmp_path / "r.csv").write_text("student,name\ns1,x\n")
     r = cli("course", "init", str(tmp_path / "c"), "--roster", str(tmp_path / "r.csv"))
-    assert r.returncode == 2 and "the header must be id,name,email" in r.stderr
+    assert r.returncode == 2 and "the header must be id,name,email" in r.stderr and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().split("\n")) == 1 and not (tmp_path / "c").exists()
 
 
 # ---------------------------------------------------------------------------
