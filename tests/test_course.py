@@ -38,8 +38,8 @@ from softrender_tools.course import roster, similarity
 
 ROOT = Path(__file__).resolve().parent.parent
 QUICK_TEST = "tests/softrender/test_variants.py::test_each_line_algorithm_draws_only_flagged_edges"
-# Seconds per submission, and what the loop costs: the quick pass of a correct submission takes about 7 s on a
-# quiet 2-core machine and 15 to 25 s at a load average of 10.
+# Seconds per submission, and the loop's wall-clock time: the quick pass of a correct submission takes about 7 s
+# on a quiet 2-core machine and 15 to 25 s at a load average of 10.
 LIMIT = 30
 # A fixed place (outside the project: handouts cannot go inside it) for grading's run folders and numba
 # cache, so that a second run of this file reuses the compiled kernels; one per checkout.
@@ -325,9 +325,14 @@ def grade_a_class(folder) -> dict:
         f.write("\n# made to pass\n")  # a file the student must not touch
     lp = _student_copy(klass, loop, desk)
     mine = [f for f in (lp / "softrender" / "algorithms").glob("line_*.py") if "TODO task 1" in f.read_text()][0]
-    mine.write_text(re.sub(r'raise NotImplementedError\("TODO task 1: [^"]*"\)',
-                           "n = 0\n    while n >= 0:  # never ends\n        n = (n + 1) % 7\n    return n",
-                           mine.read_text()))
+    # A loop that never ends where the algorithm is drawn with (its stub is never reached). It sleeps: the limit
+    # is one of wall-clock time and the kill is SIGKILL to the group, whatever the child does (a spinning child:
+    # test_a_child_past_its_time_is_killed_with_its_whole_group), and a spinning one took a core for the whole
+    # limit, beside the suite.
+    text = mine.read_text()
+    assert text.count("    return line_stream(") == 1
+    mine.write_text(text.replace("    return line_stream(", "    import time\n\n    while True:  # never ends\n"
+                                 "        time.sleep(0.5)\n    return line_stream("))
     for folder in (g, s, lp):
         z = _submit(folder)
         shutil.move(z, subs / z.name)
