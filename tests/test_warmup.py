@@ -34,6 +34,13 @@ for name in ("cube", "default", "shader_lambert_gouraud", "shader_texture", "tex
     for fused in ("1", "0"):
         os.environ["SOFTRENDER_FUSED"] = fused
         render(scene)
+# one triangle that needs no clipping, in a draw of its own (its clip weights were a read-only broadcast)
+import pathlib, tempfile
+mesh = pathlib.Path(tempfile.mkdtemp()) / "one.obj"
+mesh.write_text("v -0.5 -0.5 0\\nv 0.5 -0.4 0\\nv 0 0.5 0\\nf 1 2 3\\n")
+os.environ["SOFTRENDER_FUSED"] = "1"
+cube = load_scene("scenes/cube.toml").with_size(32, 24)
+render(replace(cube, objects=[replace(o, shape=None, mesh=str(mesh)) for o in cube.objects[:1]]))
 counts = specializations()
 print(" ".join(f"{k}={counts.get(k, 0)}" for k in (
     "softrender.shading.lighting.light_points", "softrender.pipeline.fragment.interpolate",
@@ -43,7 +50,8 @@ print(" ".join(f"{k}={counts.get(k, 0)}" for k in (
 
 
 def test_kernels_fed_arrays_of_one_layout_are_compiled_once():
-    """Read-only or writable mesh arrays, column views or broadcast colours: one specialization each."""
+    """Read-only or writable mesh arrays, column views or broadcast colours, a draw of one unclipped triangle:
+    one specialization each."""
     import subprocess
     import sys
 

@@ -281,7 +281,11 @@ def clip_with(kernel, clip: np.ndarray, indices: np.ndarray) -> ClippedTriangles
     acc_w = np.broadcast_to(np.eye(3), (len(acc), 3, 3))
     acc_edges = np.ones((len(acc), 3), np.bool_)
     if len(todo) == 0:
-        return ClippedTriangles(acc_clip, np.ascontiguousarray(acc_w), acc.astype(np.int64), acc_edges)
+        # A C-ordered writable copy whatever the count: ascontiguousarray returned the read-only broadcast itself
+        # for one triangle (or none: it counts as contiguous then), and read-only is part of a kernel's argument
+        # type, so a draw of one unclipped triangle compiled a second _fused_kernel (half a minute, which
+        # softrender warmup never made)
+        return ClippedTriangles(acc_clip, acc_w.copy(), acc.astype(np.int64), acc_edges)
 
     c_clip, c_w, c_src, c_edges = kernel(np.take(clip, np.take(indices, todo, axis=0), axis=0))
     src = np.concatenate([acc, todo[c_src]])
