@@ -21,10 +21,15 @@ algorithm: edges are walked in submission order by one thread (so an edge
 shared by two triangles always keeps the first one's fragments at equal
 depth, and the image never flickers), each triangle's edges in OpenGL's order
 (v2 -> v0, v0 -> v1, v1 -> v2, as Mesa's polygon-mode stage emits them); a
-fragment's position along its edge, ``t`` (0 at the first end point, 1 at the
-second), is the projection of its pixel centre on the edge, clamped to [0, 1];
-its depth is interpolated linearly in window space and tested against
-``bound``; its barycentrics are ``1 - t`` and ``t`` on the edge's two vertices.
+fragment's depth is the line's depth plane at the pixel, set up as llvmpipe
+sets a line up (``planes.line_setup``: along the major axis, in float32 from
+the window positions llvmpipe computes), so that it equals OpenGL's wherever
+the algorithm lights the pixel OpenGL lights, and is tested against
+``bound``; its barycentrics are ``1 - t`` and ``t`` on the edge's two
+vertices, ``t`` (0 at the first end point, 1 at the second) the projection of
+its pixel centre on the edge, clamped to [0, 1] (the varyings are the line's
+planes at the pixel, ``planes.interpolate_lines``; the barycentrics serve
+triangles that carry no window positions of llvmpipe's).
 
 The driver takes the algorithm's function as an argument, a first-class
 function of the signature :data:`PIXELS`: the driver is compiled once for
@@ -39,7 +44,8 @@ import numba as nb
 import numpy as np
 
 from softrender.algorithms.variants import compiled
-from softrender.pipeline.rasterize import FragmentStream, TooManyFragments, _depth24
+from softrender.pipeline.planes import depth_of, line_coefficients, line_setup, setup_order
+from softrender.pipeline.rasterize import FragmentStream, TooManyFragments
 from softrender.pipeline.viewport import FIXED_ONE
 
 # Each triangle's edges in the order OpenGL draws them: (first vertex, second vertex).
@@ -52,7 +58,7 @@ _PROBE = (np.zeros(16, np.int64), np.zeros(16, np.int64), np.zeros(16, np.float3
 # The line function's signature: ``pixels(ax, ay, bx, by, width, height, px, py, cov) -> n``.
 PIXELS = nb.types.FunctionType(nb.int64(nb.float64, nb.float64, nb.float64, nb.float64, nb.int64, nb.int64,
                                         nb.int64[::1], nb.int64[::1], nb.float32[::1]))
-_I2, _F2 = nb.int64[:, ::1], nb.float64[:, ::1]
+_IN = lambda dtype, ndim: nb.types.Array(dtype, ndim, "C", readonly=True)  # read here: writable arrays fit too
 _OUT = (nb.int64[::1], nb.int32[::1], nb.float32[::1], nb.float32[::1], nb.uint32[::1], nb.float32[::1])
 
 
@@ -64,9 +70,10 @@ _OUT = (nb.int64[::1], nb.int32[::1], nb.float32[::1], nb.float32[::1], nb.uint3
 # object has vanished"). Typed as PIXELS, it calls ``pixels`` by its compiled address: one kernel, cached,
 # for every algorithm; and a course handout's student code is no part of it (an edit recompiles the
 # algorithm only).
-@nb.njit(nb.int64(PIXELS, _I2, _I2, _F2, _F2, _F2, nb.boolean[:, ::1], nb.int64, nb.int64, nb.uint32[:, ::1],
+@nb.njit(nb.int64(PIXELS, _IN(nb.int64, 2), _IN(nb.int64, 2), _IN(nb.float64, 2), _IN(nb.float64, 2),
+                  _IN(nb.float32, 3), _IN(nb.int64, 1), _IN(nb.boolean, 2), nb.int64, nb.int64, _IN(nb.uint32, 2),
                   nb.boolean, *_OUT), cache=True, nogil=True)
-def _edge_fragments(pixels, X, Y, WX, WY, Z, edges, width, height, bound, write,
+def _edge_fragments(pixels, X, Y, WX, WY, W, area2, edges, width, height, bound, write,
                     out_pixel, out_tri, out_b1, out_b2, out_depth, out_cov):
     """Draw every flagged edge with ``pixels``; count (with ``write``, store) the fragments nearer than ``bound``."""
     half = FIXED_ONE / 2.0
@@ -90,6 +97,8 @@ def _edge_fragments(pixels, X, Y, WX, WY, Z, edges, width, height, bound, write,
                 py = np.empty(size, np.int64)
                 cov = np.empty(size, np.float32)
             n = pixels(ax, ay, bx, by, width, height, px, py, cov)
+            g, pi, pj = line_setup(W, area2, t, i, j)
+            z0, dzdx, dzdy = line_coefficients(g, W[t, pi, 3], W[t, pj, 3])
             ex = float(X[t, j] - X[t, i])
             ey = float(Y[t, j] - Y[t, i])
             len2 = ex * ex + ey * ey
@@ -103,7 +112,7 @@ def _edge_fragments(pixels, X, Y, WX, WY, Z, edges, width, height, bound, write,
                 if len2 > 0.0:
                     tt = ((x * FIXED_ONE + half - X[t, i]) * ex + (y * FIXED_ONE + half - Y[t, i]) * ey) / len2
                     tt = min(max(tt, 0.0), 1.0)
-                d = _depth24(Z[t, i] + tt * (Z[t, j] - Z[t, i]))
+                d = depth_of(z0, dzdx, dzdy, x, y)
                 if d < bound[y, x]:
                     if write:
                         bary[:] = 0.0
@@ -120,13 +129,26 @@ def _edge_fragments(pixels, X, Y, WX, WY, Z, edges, width, height, bound, write,
     return k
 
 
+def line_positions(tris) -> np.ndarray:
+    """(k, 3, 4) float32: window ``x, y, 1 / w, z`` of the vertices in llvmpipe's setup order, what lines are set
+    up from: ``ScreenTriangles.winpos``, or for triangles without it the snapped positions."""
+    if tris.winpos is not None:
+        return tris.winpos
+    v = np.stack([tris.x / float(FIXED_ONE), tris.y / float(FIXED_ONE), tris.inv_w, tris.z], axis=2)
+    return np.ascontiguousarray(np.take_along_axis(v, setup_order(tris.area2)[:, :, None], axis=1), np.float32)
+
+
 def window_positions(tris) -> tuple[np.ndarray, np.ndarray]:
     """The end points the line algorithms see: (k, 3) float64 window x and y, in pixels.
 
     OpenGL sets lines up from the unsnapped window positions; where the
-    triangles carry them (``ScreenTriangles.window``) those are used,
-    otherwise the snapped ones.
+    triangles carry llvmpipe's (``ScreenTriangles.winpos``, in its setup
+    order, or ``window``) those are used, otherwise the snapped ones.
     """
+    if tris.winpos is not None:
+        back = setup_order(tris.area2)  # the setup order swaps vertices 0 and 1: its own inverse
+        pick = lambda c: np.take_along_axis(tris.winpos[:, :, c], back, axis=1).astype(np.float64)
+        return pick(0), pick(1)
     window = getattr(tris, "window", None)
     if window is not None:
         return np.ascontiguousarray(window[:, :, 0], np.float64), np.ascontiguousarray(window[:, :, 1], np.float64)
@@ -145,8 +167,9 @@ def line_stream(pixels, tris, edges: np.ndarray, bound: np.ndarray, cap: int,
     height, width = bound.shape
     wx, wy = window_positions(tris)
     c = np.ascontiguousarray  # the kernel's signature: C-contiguous arrays (no copy when they are)
-    args = (c(tris.x, np.int64), c(tris.y, np.int64), c(wx, np.float64), c(wy, np.float64), c(tris.z, np.float64),
-            c(edges, np.bool_), width, height, c(bound, np.uint32))
+    args = (c(tris.x, np.int64), c(tris.y, np.int64), c(wx, np.float64), c(wy, np.float64),
+            c(line_positions(tris), np.float32), c(tris.area2, np.int64), c(edges, np.bool_), width, height,
+            c(bound, np.uint32))
     empty = (np.zeros(0, np.int64), np.zeros(0, np.int32), np.zeros(0, np.float32), np.zeros(0, np.float32),
              np.zeros(0, np.uint32), np.zeros(0, np.float32))
     probe = lambda: pixels.py_func(0.5, 0.5, 3.5, 1.5, 8, 8, *(e.copy() for e in _PROBE))
