@@ -38,8 +38,8 @@ from softrender_tools.course import roster, similarity
 
 ROOT = Path(__file__).resolve().parent.parent
 QUICK_TEST = "tests/softrender/test_variants.py::test_each_line_algorithm_draws_only_flagged_edges"
-# Seconds per submission, and what the loop costs: the quick pass of a correct submission takes about 7 s on a
-# quiet 2-core machine and 15 to 25 s at a load average of 10.
+# Seconds per submission, and the loop's wall-clock time: the quick pass of a correct submission takes about 7 s
+# on a quiet 2-core machine and 15 to 25 s at a load average of 10.
 LIMIT = 30
 # A fixed place (outside the project: handouts cannot go inside it) for grading's run folders and numba
 # cache, so that a second run of this file reuses the compiled kernels; one per checkout.
@@ -51,6 +51,15 @@ def cli(*args, env=None):
     # under umask 022, whatever the caller's: the modes of what is written are tested against it
     return subprocess.run([sys.executable, "-m", "softrender_tools.cli", *args], capture_output=True, text=True,
                           cwd=ROOT, env={**os.environ, **(env or {})}, umask=0o022)
+
+
+def cli_here(capsys, *args) -> tuple[int, str]:
+    """``softrender_tools.cli.main(args)`` in this process (no interpreter start): (exit status, stderr)."""
+    from softrender_tools.cli import main
+
+    capsys.readouterr()
+    rc = main([str(a) for a in args])
+    return rc, capsys.readouterr().err
 
 
 def write_roster(path: Path, ids) -> Path:
@@ -149,30 +158,33 @@ def test_the_class_gets_balanced_handouts_and_a_manifest(klass):
     (["s1"], '[overrides.s9]\nline = "dda"\n', "overrides for students not in the roster: s9"),
     (["s1"], "task 9", "there is no task 9"),
 ])
-def test_bad_input_is_one_line_exit_2_and_writes_nothing(ids, override, message, tmp_path):
+def test_bad_input_is_one_line_exit_2_and_writes_nothing(ids, override, message, tmp_path, capsys):
+    """In this process (seven interpreter starts saved); test_a_bad_roster_header_is_an_error sees a real
+    process's exit status and stderr."""
     folder = tmp_path / "c"
     (tmp_path / "r.csv").write_text("id,name,email\n" + "".join(f"{i},x,y\n" for i in ids))
     if not override:
-        r = cli("course", "init", str(folder), "--roster", str(tmp_path / "r.csv"))
-        assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr, r.stderr
-        assert len(r.stderr.strip().split("\n")) == 1 and not folder.exists()
+        rc, err = cli_here(capsys, "course", "init", folder, "--roster", tmp_path / "r.csv")
+        assert rc == 2 and message in err and "Traceback" not in err, err
+        assert len(err.strip().split("\n")) == 1 and not folder.exists()
         assert [p.name for p in tmp_path.iterdir()] == ["r.csv"]
         return
-    assert cli("course", "init", str(folder), "--roster", str(tmp_path / "r.csv")).returncode == 0
+    assert cli_here(capsys, "course", "init", folder, "--roster", tmp_path / "r.csv")[0] == 0
     if override != "task 9":
         with (folder / roster.COURSE_FILE).open("a") as f:
             f.write(override)
     before = sorted(p.relative_to(folder) for p in folder.rglob("*"))
-    r = cli("course", "build", str(folder), "--task", "9" if override == "task 9" else "1")
-    assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr, r.stderr
-    assert len(r.stderr.strip().split("\n")) == 1
+    rc, err = cli_here(capsys, "course", "build", folder, "--task", "9" if override == "task 9" else "1")
+    assert rc == 2 and message in err and "Traceback" not in err, err
+    assert len(err.strip().split("\n")) == 1
     assert sorted(p.relative_to(folder) for p in folder.rglob("*")) == before
 
 
 def test_a_bad_roster_header_is_an_error(tmp_path):
     (tmp_path / "r.csv").write_text("student,name\ns1,x\n")
     r = cli("course", "init", str(tmp_path / "c"), "--roster", str(tmp_path / "r.csv"))
-    assert r.returncode == 2 and "the header must be id,name,email" in r.stderr
+    assert r.returncode == 2 and "the header must be id,name,email" in r.stderr and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().split("\n")) == 1 and not (tmp_path / "c").exists()
 
 
 # ---------------------------------------------------------------------------
@@ -313,9 +325,14 @@ def grade_a_class(folder) -> dict:
         f.write("\n# made to pass\n")  # a file the student must not touch
     lp = _student_copy(klass, loop, desk)
     mine = [f for f in (lp / "softrender" / "algorithms").glob("line_*.py") if "TODO task 1" in f.read_text()][0]
-    mine.write_text(re.sub(r'raise NotImplementedError\("TODO task 1: [^"]*"\)',
-                           "n = 0\n    while n >= 0:  # never ends\n        n = (n + 1) % 7\n    return n",
-                           mine.read_text()))
+    # A loop that never ends where the algorithm is drawn with (its stub is never reached). It sleeps: the limit
+    # is one of wall-clock time and the kill is SIGKILL to the group, whatever the child does (a spinning child:
+    # test_a_child_past_its_time_is_killed_with_its_whole_group), and a spinning one took a core for the whole
+    # limit, beside the suite.
+    text = mine.read_text()
+    assert text.count("    return line_stream(") == 1
+    mine.write_text(text.replace("    return line_stream(", "    import time\n\n    while True:  # never ends\n"
+                                 "        time.sleep(0.5)\n    return line_stream("))
     for folder in (g, s, lp):
         z = _submit(folder)
         shutil.move(z, subs / z.name)
