@@ -29,7 +29,9 @@ def test_switched_off_by_the_variable(monkeypatch):
 @pytest.mark.slow  # two fresh processes: the setting takes effect at import
 def test_a_frame_reuses_the_previous_frames_memory():
     """After the first frames, rendering the transparent cube again takes (almost) no new pages from the kernel;
-    with the setting off it takes thousands a frame."""
+    with the setting off it takes thousands a frame. On the array path (``SOFTRENDER_FUSED=0``), whose fragment
+    arrays are the frame-sized blocks the setting is for: the fused A-buffer works in band-sized arrays and takes
+    a few hundred pages a frame either way."""
     code = """
 import resource
 from softrender_tools.bench import transparent
@@ -48,6 +50,6 @@ print((resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / 5)
     faults = {}
     for keep in ("1", "0"):
         done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True,
-                              env={**os.environ, "SOFTRENDER_KEEP_MEMORY": keep})
+                              env={**os.environ, "SOFTRENDER_KEEP_MEMORY": keep, "SOFTRENDER_FUSED": "0"})
         faults[keep] = float(done.stdout.split()[-1])
     assert faults["1"] < 50 and faults["0"] > 1000, faults
