@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 from softrender.algorithms import variants
@@ -164,11 +164,14 @@ def pixels(tris, sources):
     that ``mode = "line"`` would draw, as a set.
     """
     screen = to_window(tris.clip, W, H)
-    keep = (screen.area2 != 0) & np.isin(tris.source, list(sources))
-    x, y, edges = screen.x[keep], screen.y[keep], tris.edges[keep]
+    mine = np.isin(tris.source, list(sources))
+    # a piece that snapping leaves without area covers no pixel, but its flagged edges are drawn in line mode
+    # (as OpenGL draws them with culling off): a clipper may put an original edge on such a sliver
+    keep = (screen.area2 != 0) & mine
+    x, y, edges = screen.x[mine], screen.y[mine], tris.edges[mine]
     segments = {(int(x[t, e]), int(y[t, e]), int(x[t, (e + 1) % 3]), int(y[t, (e + 1) % 3]))
                 for t in range(len(x)) for e in range(3) if edges[t, e]}
-    return covered(x, y), segments
+    return covered(screen.x[keep], screen.y[keep]), segments
 
 
 def run(name, tris):
@@ -191,9 +194,15 @@ def test_same_region(name, tris):
         assert abs(a - b) <= max(REL * b, REL * W * H), (s, a, b)
 
 
+# found by hypothesis: the recursive clipper puts an original edge on a piece that snapping leaves without area
+SLIVER_EDGE = [np.array([[-3.0, -1.1875, 2.26315789, 3.0], [2.0, -1.0, 0.05263158, 1.0],
+                         [-0.5, -1.09375, 1.15789474, 2.0]])]
+
+
 @pytest.mark.parametrize("name", OTHERS)
 @SETTINGS
 @given(tris=triangles)
+@example(tris=SLIVER_EDGE)
 def test_same_pixels(name, tris):
     ref, out = run(variants.default("clip"), tris), run(name, tris)
     assume(not near_tie(ref) and not near_tie(out))
