@@ -36,9 +36,10 @@ from dataclasses import dataclass
 import numpy as np
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SoftFrame:
-    """One finished software frame.
+    """One finished software frame (equal only to itself: two renders of one scene are two frames, and
+    comparing their images to tell would be the work of a comparison).
 
     Attributes
     ----------

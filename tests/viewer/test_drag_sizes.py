@@ -74,3 +74,52 @@ def test_drag_frames_are_reduced_on_both_halves_then_refined():
         assert view.shown.soft.scale == 1.0 and not r.needs_refine(False)
     finally:
         worker.close()
+
+
+class _Latest:
+    """The worker's part take_frame uses: the newest frame."""
+
+    latest = None
+
+
+def _frame(scene, seconds, scale, first=False):
+    from viewer.worker import SoftFrame
+
+    w, h = scene.render.size
+    return SoftFrame(0, scene, np.zeros((h, w, 4), np.uint8), None, seconds, None, scale, first)
+
+
+def test_the_drag_size_follows_the_frame_times_measured_at_each_size():
+    # A reduced frame costs more than its share of the pixels (a frame's fixed costs, and the interface's work
+    # on the same cores): its time must not be scaled up into the full size's, which had kept every drag at
+    # the smallest size (37 ms at a quarter of each side read as 16 x 37 = 600 ms for a full frame).
+    import glref.context
+
+    from viewer.controllers.renderers import DRAG_BUDGET
+
+    scene = load_scene(SCENES / "default.toml").with_size(160, 120)
+    worker = _Latest()
+    r = Renderers(glref.context.get_context(), Session(scene), ViewState(), worker, Textures(), interactive=False)
+    assert r.drag_scale() == 1.0  # nothing measured: full size
+    worker.latest = _frame(scene, 0.5, 1.0, first=True)  # compiling: an upper bound only
+    r.take_frame()
+    assert r.full_seconds == 0.5 and r.drag_scale() == MIN_SCALE
+    worker.latest = _frame(scene, 0.08, 1.0)  # a measured full frame replaces it
+    r.take_frame()
+    assert r.full_seconds == 0.08
+    worker.latest = _frame(scene.with_size(40, 30), 0.036, MIN_SCALE)
+    r.take_frame()
+    assert r.full_seconds == 0.08 and r.expected_seconds(MIN_SCALE) == 0.036
+    # between the two: linear in the area; the largest eighth expected within the budget
+    assert r.expected_seconds(0.5) == pytest.approx(0.036 + 0.044 * (0.25 - 0.0625) / 0.9375)
+    assert r.drag_scale() == 0.5 and r.expected_seconds(0.625) > DRAG_BUDGET >= r.expected_seconds(0.5)
+    worker.latest = _frame(scene.with_size(80, 60), 0.06, 0.5)  # slower than expected there: one size down
+    r.take_frame()
+    assert r.expected_seconds(0.5) == 0.06 and r.drag_scale() == 0.375
+
+
+def test_two_frames_of_one_scene_are_two_frames():
+    # the viewer compares what it showed with what there is (App._drawn_state): by identity, never the images
+    scene = load_scene(SCENES / "default.toml").with_size(16, 12)
+    a, b = _frame(scene, 0.01, 1.0), _frame(scene, 0.01, 1.0)
+    assert a != b and (a,) != (b,) and a == a

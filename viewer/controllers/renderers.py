@@ -16,10 +16,22 @@ The worker renders the newest snapshot and drops the ones it had not started;
 the application applies a drag's motion as a camera edit only when the worker
 can take it (:meth:`Renderers.can_take_edit`), so the edit in flight is the
 only one the software half lags. When a full-size software frame takes longer
-than ``DRAG_BUDGET``, drag frames are rendered at a reduced size (area in
-proportion to the time over budget, at least ``MIN_SCALE`` of each side),
-shown stretched over the pane and marked on it; once the drag stops, the same
-scene is rendered at full size (progressive refinement).
+than ``DRAG_BUDGET``, drag frames are rendered at a reduced size (the
+largest eighth of each side, at least ``MIN_SCALE``, whose frames are expected
+to fit the budget), shown stretched over the pane and marked on it; once the
+drag stops, the same scene is rendered at full size (progressive refinement).
+
+The expectation comes from frames measured in the viewer, per size: the last
+full-size frames for the full size (``full_seconds``), the drag frames of each
+reduced size for that size (:meth:`Renderers.expected_seconds`); a size not
+measured yet is interpolated, linear in the area, between the nearest measured
+sizes on either side, or scaled by area from the nearest measured smaller size
+(an overestimate: a frame has costs that do not grow with its pixels) or, with
+none smaller, from the nearest larger one. A reduced frame's time is never scaled up
+into the full size's: on scenes/default.toml a 200 x 150 drag frame took 37 ms
+where full-size frames took 40 to 110 ms in the same run (load 4 to 7 on 2
+cores), and the extrapolation (16 x 37 = 600 ms) had kept every drag at the
+smallest size.
 
 An approximate transparency method (``weighted``): once both paths have shown a generation, the exact
 A-buffer of the same scene is rendered as a worker job (after any frame, so it never delays one), and both
@@ -50,6 +62,8 @@ GL_THROTTLE = 3.0   # interactive: after a GL redraw taking t, the next waits t 
 DRAG_BUDGET = 1.0 / 20.0   # seconds a software frame may take while dragging before drag frames shrink
 MIN_SCALE = 0.25           # the smallest reduced frame, per side
 BUSY_AFTER = 1.0           # seconds after which the pane says that the software frame is still coming
+SCALE_STEP = 1.0 / 8       # reduced sizes: eighths of each side
+TIME_WEIGHT = 0.5          # a new frame's weight in the running per-size frame time
 
 
 def compare_functions():
@@ -90,7 +104,9 @@ class Renderers:
         self.gl_fbo = None
         self.submitted = -1             # the generation last handed to the worker
         self.submitted_scale = 1.0      # and at what fraction of its size
-        self.full_seconds = None        # what a full-size software frame takes, from the last frame's time
+        self.full_seconds = None        # what a full-size software frame takes (the last full-size frames)
+        self.reduced_seconds = {}       # scale -> what a reduced frame of that scale takes (its last frames)
+        self._full_measured = False     # full_seconds comes from a full-size frame without compiling
         self.reported = None            # the last failed SoftFrame whose error was reported
         self._gl_next = 0.0             # earliest time for the next GL redraw (interactive throttle)
         self.compare_images, self.diff_image = compare_functions()
@@ -116,13 +132,40 @@ class Renderers:
         busy = self.worker.in_flight()
         return busy is not None and busy[2]
 
+    def expected_seconds(self, scale: float) -> float | None:
+        """What a software frame at ``scale`` of each side is expected to take (None: nothing measured yet).
+
+        Measured at that scale if it was; between two measured scales, linear in the area between them; else
+        scaled by area from the nearest measured smaller scale (an overestimate), or from the nearest larger
+        one when none is smaller (see the module).
+        """
+        known = dict(self.reduced_seconds)
+        if self.full_seconds is not None:
+            known[1.0] = self.full_seconds
+        if scale in known:
+            return known[scale]
+        if not known:
+            return None
+        smaller, larger = [k for k in known if k < scale], [k for k in known if k > scale]
+        if smaller and larger:  # between two measured sizes: linear in the area
+            a, b = max(smaller), min(larger)
+            f = (scale ** 2 - a ** 2) / (b ** 2 - a ** 2)
+            return known[a] + f * (known[b] - known[a])
+        k = max(smaller) if smaller else min(larger)
+        return known[k] * (scale / k) ** 2
+
     def drag_scale(self) -> float:
-        """The fraction of each side to render drag frames at: 1 while full-size frames fit ``DRAG_BUDGET``."""
-        t = self.full_seconds
-        if t is None or t <= DRAG_BUDGET:
-            return 1.0
-        k = max(MIN_SCALE, (DRAG_BUDGET / t) ** 0.5)  # cost ~ pixels ~ side squared
-        return max(MIN_SCALE, int(k * 8) / 8)  # eighths: a few sizes, not a new one per frame
+        """The fraction of each side to render drag frames at: the largest eighth (at least ``MIN_SCALE``)
+        whose frames are expected to fit ``DRAG_BUDGET``; 1 while full-size frames fit."""
+        steps = int(round(1.0 / SCALE_STEP))
+        for i in range(steps, 0, -1):
+            k = i / steps
+            if k < MIN_SCALE:
+                break
+            t = self.expected_seconds(k)
+            if t is None or t <= DRAG_BUDGET:
+                return k
+        return MIN_SCALE
 
     def needs_refine(self, dragging: bool) -> bool:
         """The drag stopped and the software half shows (or renders) a reduced frame of the current scene,
@@ -237,19 +280,26 @@ class Renderers:
         if frame.first:
             shown.soft_first = frame  # includes compiling: not a frame time
             if self.full_seconds is None:
-                self.full_seconds = frame.seconds  # an overestimate until a frame without compiling
+                self.full_seconds = frame.seconds / frame.scale ** 2  # an overestimate until a measured frame
         else:
             shown.soft_times.append(frame.seconds)
-            # cost ~ pixels: a reduced frame's time over its area fraction estimates a full one
-            # (an overestimate where a frame's fixed cost dominates: smaller frames, never slower)
-            self.full_seconds = frame.seconds / frame.scale ** 2
+            if frame.scale == 1.0:
+                self.full_seconds = frame.seconds if self.full_seconds is None or not self._full_measured else \
+                    TIME_WEIGHT * frame.seconds + (1 - TIME_WEIGHT) * self.full_seconds
+                self._full_measured = True
+            else:  # per size: a reduced frame's time says little about a full one's (see the module)
+                old = self.reduced_seconds.get(frame.scale)
+                self.reduced_seconds[frame.scale] = frame.seconds if old is None else \
+                    TIME_WEIGHT * frame.seconds + (1 - TIME_WEIGHT) * old
         return True
 
     def submit(self, urgent: bool = False, dragging: bool = False) -> None:
         """Hand the scene to the software worker if it changed (or needs refining); see :meth:`update`."""
         s = self.session
         gen = s.generation
-        if self.submitted != gen or self.needs_refine(dragging):
+        # (the software half's own refinement only: a GL half left reduced is redrawn by update, and the
+        # software frame it already has at full size is not rendered again)
+        if self.submitted != gen or (not dragging and self.submitted_scale != 1.0):
             scale = self.drag_scale() if dragging and not urgent else 1.0
             scene = self.view.rendered(s.scene)
             if scale != 1.0:
