@@ -17,12 +17,18 @@ call, imgui's input events included. The phases:
    (frames drawn per second), ``max_edits_behind`` (at every frame drawn, the session's generation
    less the shown software frame's), ``edits`` (camera edits made), ``min_drag_scale`` (the smallest
    reduced frame), ``drag_frame_ms`` (the median drag frame's render time) and ``full_frame_ms`` (the
-   estimated full-size frame time, which decides the reduction);
+   expected full-size frame time at the drag's end, which decides the reduction; see
+   :mod:`viewer.controllers.renderers`);
 4. the refinement to full size once the button is up;
 5. three clicks on a shader parameter's slider in the Objects panel: ``slider_latency_ms``, the longest
    from the button press to the frame drawn with a full-size software frame of the changed scene;
 6. (XTEST) the same slider dragged back and forth for ``SLIDER_DRAG_SECONDS``: ``slider_drag_fps``,
-   ``slider_drag_edits``, ``slider_drag_max_edits_behind`` and ``slider_drag_min_scale``, as for the orbit.
+   ``slider_drag_edits``, ``slider_drag_max_edits_behind`` and ``slider_drag_min_scale``, as for the orbit;
+7. the full frame inside against outside the interface's work, in the same run: ``full_frames_ms`` (the
+   median render time of the full-size software frames shown during the bench, compiling frames aside) and
+   ``idle_full_frame_ms`` (the median of ``IDLE_FULL_FRAMES`` renders of the same scene on the same worker
+   thread once the bench is over, the interface waiting for events meanwhile), with ``loadavg`` (the
+   machine's 1-minute load average at the start and the end: the figures depend on what else runs).
 
 The result is one JSON line on stdout.
 """
@@ -43,6 +49,7 @@ EVENT_RATE = 60.0          # pointer events a second while dragging
 FIRST_FRAME_TIMEOUT = 300.0
 STEP_TIMEOUT = 60.0
 SLIDER_DRAG_SECONDS = 2.0
+IDLE_FULL_FRAMES = 5
 
 
 class XTestInput:
@@ -141,6 +148,13 @@ class Sweep(threading.Thread):
             time.sleep(max(t0 + (math.floor(t * EVENT_RATE) + 1) / EVENT_RATE - time.perf_counter(), 0.0))
 
 
+def _loadavg() -> float | None:
+    try:
+        return round(os.getloadavg()[0], 2)
+    except OSError:
+        return None
+
+
 def make_input(app):
     if os.environ.get("SOFTRENDER_BENCH_INPUT") != "callbacks":
         try:
@@ -180,6 +194,8 @@ class BenchDriver:
         self.error: str | None = None
         self._frames = []       # (time, generation, shown soft frame) per frame drawn in the current phase
         self._slider_at = None
+        self._full_shown = {}   # id -> full-size software frame (not the first of its configuration) shown
+        self._load0 = _loadavg()
 
     # -- bookkeeping, called after each frame drawn -------------------------------------------
 
@@ -187,6 +203,8 @@ class BenchDriver:
         now = time.perf_counter()
         soft = app.view.shown.soft
         self._frames.append((now, app.session.generation, soft))
+        if soft is not None and soft.scale == 1.0 and not soft.first and soft.image is not None:
+            self._full_shown[id(soft)] = soft
         if self.phase == "first_frame" and soft is not None and "first_frame_s" not in self.result:
             self.result["first_frame_s"] = round(now - self.t_launch, 3)
 
@@ -207,7 +225,8 @@ class BenchDriver:
         if self.input is None:
             self.input = make_input(app)
             self.t_phase = now
-        limit = {"first_frame": FIRST_FRAME_TIMEOUT, "idle": IDLE_SECONDS, "drag": self.seconds}.get(self.phase, 0.0)
+        limit = {"first_frame": FIRST_FRAME_TIMEOUT, "idle": IDLE_SECONDS, "drag": self.seconds,
+                 "idle_full": STEP_TIMEOUT}.get(self.phase, 0.0)
         if now - self.t_phase > limit + STEP_TIMEOUT:
             why = "; ".join(f"{k} {v}" for k, v in app_state(app).items())
             return self._finish(app, f"the {self.phase} phase did not end within {limit + STEP_TIMEOUT:.0f} s ({why})")
@@ -374,6 +393,43 @@ class BenchDriver:
         self._done(app)
 
     def _done(self, app):
+        self._to("idle_full_wait", time.perf_counter())
+
+    def _idle_full_wait(self, app, now):
+        # the same full-size scene on the worker's thread, the interface idle (waiting for events) meanwhile:
+        # once the last edits are shown and compared
+        comparer = getattr(app, "comparer", None)
+        if app.wants_frame(now) or not app.renderers.current() or app.worker.busy or \
+                (comparer is not None and comparer.busy):
+            if now - self.t_phase > STEP_TIMEOUT:
+                return self._finish(app, "the viewer did not come to rest after the slider")
+            self.next_time = now + 0.05
+            return
+        scene = app.view.rendered(app.session.scene)
+        draw = app.worker._draw
+
+        def renders():
+            times = []
+            for _ in range(IDLE_FULL_FRAMES):
+                t0 = time.perf_counter()
+                draw(scene)
+                times.append(time.perf_counter() - t0)
+            return times
+
+        app.worker.submit_job("bench-idle-full", None, renders)
+        self._to("idle_full", now)
+
+    def _idle_full(self, app, now):
+        r = app.worker.result("bench-idle-full")
+        if r is None:
+            if now - self.t_phase > STEP_TIMEOUT:
+                return self._finish(app, "the idle full-size renders did not finish")
+            self.next_time = now + 0.1
+            return
+        times = sorted(self._full_shown[k].seconds for k in self._full_shown)
+        self.result["full_frames_ms"] = round(1000 * times[len(times) // 2], 1) if times else None
+        self.result["idle_full_frame_ms"] = None if r.error else round(1000 * sorted(r.value)[len(r.value) // 2], 1)
+        self.result["loadavg"] = [self._load0, _loadavg()]
         self.result["input"] = self.input.name
         self.result["size"] = list(app.session.scene.render.size)
         self._finish(app)

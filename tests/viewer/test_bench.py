@@ -61,6 +61,9 @@ def test_bench_prints_the_figures(bench):
     assert 0 <= bench["max_edits_behind"] <= 2   # one edit in flight (two only past the pacing limit)
     assert bench["slider_latency_ms"] is not None and bench["slider_latency_ms"] > 0
     assert bench["size"] == [160, 120]
+    # the full frame inside the viewer and with the interface idle, measured in the same run
+    assert bench["full_frames_ms"] > 0 and bench["idle_full_frame_ms"] > 0, bench
+    assert len(bench["loadavg"]) == 2
 
 
 def test_idle_viewer_draws_nothing(bench):

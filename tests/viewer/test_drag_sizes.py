@@ -94,7 +94,6 @@ def test_the_drag_size_follows_the_frame_times_measured_at_each_size():
     # on the same cores): its time must not be scaled up into the full size's, which had kept every drag at
     # the smallest size (37 ms at a quarter of each side read as 16 x 37 = 600 ms for a full frame).
     import glref.context
-
     from viewer.controllers.renderers import DRAG_BUDGET
 
     scene = load_scene(SCENES / "default.toml").with_size(160, 120)
