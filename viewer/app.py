@@ -632,8 +632,8 @@ class App:
         if self._drawn_state() != self._drawn or self.session.generation != r.submitted \
                 or r.needs_refine(self.dragging) or r.comparison_due():
             return True
-        if v.shown.gl_generation != self.session.generation and now >= r._gl_next:
-            return True  # the GL redraw that the drag throttle held back
+        if v.shown.gl_generation != self.session.generation and now >= r.gl_due_at(self.dragging):
+            return True  # the GL redraw that the drag throttle (or the software frame) held back
         rest = self.inspector.rest_deadline()
         if rest is not None and time.monotonic() >= rest:
             return True
@@ -646,7 +646,7 @@ class App:
         """How long the loop may wait for events before it must look again."""
         deadlines = [FILE_POLL]
         if self.view.shown.gl_generation != self.session.generation:
-            deadlines.append(self.renderers._gl_next - now)
+            deadlines.append(self.renderers.gl_due_at(self.dragging) - now)
         rest = self.inspector.rest_deadline()
         if rest is not None:
             deadlines.append(rest - time.monotonic())

@@ -122,3 +122,29 @@ def test_two_frames_of_one_scene_are_two_frames():
     scene = load_scene(SCENES / "default.toml").with_size(16, 12)
     a, b = _frame(scene, 0.01, 1.0), _frame(scene, 0.01, 1.0)
     assert a != b and (a,) != (b,) and a == a
+
+
+def test_the_drag_pace_caps_the_drag_size():
+    # a drag frame's turnaround (submitted to taken in) is the drag's frame period: slower than DRAG_RATE, one
+    # eighth smaller than the size rendered; well faster, one eighth larger (never past what the frame times
+    # allow)
+    import glref.context
+    from viewer.controllers.renderers import DRAG_RATE, PACE_FRAMES, SCALE_STEP
+
+    scene = load_scene(SCENES / "default.toml").with_size(160, 120)
+    r = Renderers(glref.context.get_context(), Session(scene), ViewState(), _Latest(), Textures(), interactive=False)
+    r.full_seconds = 0.01  # full-size frames well within the budget
+    assert r.drag_scale() == 1.0
+    r.submitted_scale = 0.5
+    r.turnarounds = [1.5 / DRAG_RATE] * PACE_FRAMES
+    assert r.drag_scale() == 0.5 - SCALE_STEP and r.turnarounds == []
+    r.submitted_scale = 0.375
+    r.turnarounds = [1.0 / DRAG_RATE] * (PACE_FRAMES - 1)  # too few to judge: the cap holds
+    assert r.drag_scale() == 0.375
+    r.turnarounds.append(0.5 / DRAG_RATE)  # the median still on the pace's edge: it holds
+    assert r.drag_scale() == 0.375
+    r.turnarounds = [0.5 / DRAG_RATE] * PACE_FRAMES
+    assert r.drag_scale() == 0.5
+    r.full_seconds = 10.0  # ... but not past what the frame times allow
+    r.turnarounds = [0.5 / DRAG_RATE] * PACE_FRAMES
+    assert r.drag_scale() == MIN_SCALE

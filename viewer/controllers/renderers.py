@@ -11,6 +11,14 @@ cores as the software worker, and a full-size GL frame per edit took the
 cores the worker needed (measured on 2 cores: llvmpipe's threads used half a
 core during a drag). Both are redrawn at full size when the drag stops.
 
+After an edit outside a drag (a slider click, a key) the GL half waits for the
+software frame of the new scene, up to ``GL_WAIT`` (:meth:`Renderers.gl_due_at`),
+instead of drawing at the same time: measured on 2 cores, the worker's thread
+spent most of a full frame inside the viewer runnable but waiting for a core
+(the kernel scheduler's run-queue time, /proc/<pid>/task/<tid>/schedstat), not
+waiting for the GIL, while llvmpipe's two threads drew the GL half's 800 x 600
+frame (17 ms of their CPU) beside it.
+
 Keeping up with a drag: the software half is never more than one edit behind.
 The worker renders the newest snapshot and drops the ones it had not started;
 the application applies a drag's motion as a camera edit only when the worker
@@ -59,10 +67,13 @@ import numpy as np
 from softrender.pipeline.framebuffer import to_unorm8
 
 GL_THROTTLE = 3.0   # interactive: after a GL redraw taking t, the next waits t * GL_THROTTLE
+GL_WAIT = 0.1       # interactive, no drag: the longest the GL redraw waits for the software frame of the scene
 DRAG_BUDGET = 1.0 / 20.0   # seconds a software frame may take while dragging before drag frames shrink
 MIN_SCALE = 0.25           # the smallest reduced frame, per side
 BUSY_AFTER = 1.0           # seconds after which the pane says that the software frame is still coming
 SCALE_STEP = 1.0 / 8       # reduced sizes: eighths of each side
+DRAG_RATE = 20.0           # software frames a second a drag aims for
+PACE_FRAMES = 4            # drag frames whose turnaround (submitted to taken in) judges the pace
 TIME_WEIGHT = 0.5          # a new frame's weight in the running per-size frame time
 
 
@@ -107,6 +118,9 @@ class Renderers:
         self.full_seconds = None        # what a full-size software frame takes (the last full-size frames)
         self.reduced_seconds = {}       # scale -> what a reduced frame of that scale takes (its last frames)
         self._full_measured = False     # full_seconds comes from a full-size frame without compiling
+        self.drag_cap = 1.0             # the largest drag scale the pace allows (see drag_scale)
+        self._submitted_at = None       # (generation, perf_counter time) of a drag frame's submission
+        self.turnarounds = []           # seconds from submission to taking in, of the last drag frames
         self.reported = None            # the last failed SoftFrame whose error was reported
         self._gl_next = 0.0             # earliest time for the next GL redraw (interactive throttle)
         self.compare_images, self.diff_image = compare_functions()
@@ -156,14 +170,32 @@ class Renderers:
 
     def drag_scale(self) -> float:
         """The fraction of each side to render drag frames at: the largest eighth (at least ``MIN_SCALE``)
-        whose frames are expected to fit ``DRAG_BUDGET``; 1 while full-size frames fit."""
+        whose frames are expected to fit ``DRAG_BUDGET``, and no larger than the pace allows
+        (:attr:`drag_cap`); 1 while full-size frames fit and the pace holds.
+
+        The pace: a drag frame's turnaround, from its submission to the frame that takes it in, is the
+        drag's frame period (the next edit is submitted as the frame is taken in). Over ``PACE_FRAMES``
+        frames, a median turnaround slower than ``DRAG_RATE`` lowers the cap to one eighth below the size
+        rendered; faster than 1.25 x ``DRAG_RATE`` raises it one eighth above. The frame's own time cannot
+        judge this: a bigger software frame also slows the interface's frames, which share the cores (on
+        scenes/default.toml under Xvfb on 2 cores: 300 x 225 drag frames, 11 to 15 frames a second; 200 x 150,
+        16 to 28).
+        """
+        if len(self.turnarounds) >= PACE_FRAMES:
+            m = float(np.median(self.turnarounds[-PACE_FRAMES:]))
+            if m > 1.0 / DRAG_RATE:
+                self.drag_cap = max(MIN_SCALE, self.submitted_scale - SCALE_STEP)
+                self.turnarounds.clear()
+            elif m < 0.8 / DRAG_RATE:
+                self.drag_cap = min(1.0, self.submitted_scale + SCALE_STEP)
+                self.turnarounds.clear()
         steps = int(round(1.0 / SCALE_STEP))
         for i in range(steps, 0, -1):
             k = i / steps
             if k < MIN_SCALE:
                 break
             t = self.expected_seconds(k)
-            if t is None or t <= DRAG_BUDGET:
+            if k <= self.drag_cap + 1e-9 and (t is None or t <= DRAG_BUDGET):
                 return k
         return MIN_SCALE
 
@@ -172,6 +204,22 @@ class Renderers:
         or the GL half shows one."""
         return not dragging and ((self.submitted == self.session.generation and self.submitted_scale != 1.0)
                                  or self.view.shown.gl_scale != 1.0)
+
+    def gl_due_at(self, dragging: bool = False) -> float:
+        """When (``time.perf_counter()``) the GL half may be redrawn for a changed scene.
+
+        Interactive: not within the drag throttle (``GL_THROTTLE``); and after an edit outside a drag (a
+        slider click, a key), not while the worker renders that scene's frame, for up to ``GL_WAIT``: llvmpipe's
+        threads and the kernels' on the same cores each ran at half speed, and the software frame came
+        later by the GL frame's time (see the module).
+        """
+        if not self.interactive:
+            return 0.0
+        due = self._gl_next
+        busy = None if dragging else self.worker.in_flight()
+        if busy is not None and busy[0] == self.session.generation and not busy[2]:
+            due = max(due, time.perf_counter() - busy[1] + GL_WAIT)
+        return due
 
     def gl_full_fbo(self):
         """The GL framebuffer when it holds a full-size frame (what the pixel inspector may read), else None."""
@@ -231,7 +279,7 @@ class Renderers:
         # the GL half at the software half's size: reduced while a drag renders reduced software frames
         gl_scale = self.submitted_scale if dragging and not urgent and self.submitted == gen else 1.0
         if (shown.gl_generation != gen or (shown.gl_scale != gl_scale and not dragging)) \
-                and (not self.interactive or now >= self._gl_next or urgent):
+                and (now >= self.gl_due_at(dragging) or urgent):
             self.drain_gl_errors()
             scene = self.view.rendered(s.scene)
             if gl_scale != 1.0:
@@ -277,6 +325,9 @@ class Renderers:
             return True
         self.compositor.upload("soft", frame.image)
         shown.soft = frame
+        if self._submitted_at is not None and self._submitted_at[0] == frame.generation and not frame.first:
+            self.turnarounds = self.turnarounds[-PACE_FRAMES:] + [time.perf_counter() - self._submitted_at[1]]
+            self._submitted_at = None
         if frame.first:
             shown.soft_first = frame  # includes compiling: not a frame time
             if self.full_seconds is None:
@@ -307,6 +358,10 @@ class Renderers:
                 scene = scene.with_size(max(int(w * scale), 1), max(int(h * scale), 1))
             self.worker.submit(gen, scene, scale=scale)
             self.submitted, self.submitted_scale = gen, scale
+            # a drag frame's turnaround judges the pace (not a compiling one's: see drag_scale)
+            busy = self.worker.in_flight()
+            self._submitted_at = (gen, time.perf_counter()) if dragging and not urgent and \
+                not (busy is not None and busy[2]) else None
 
     def gl_image(self) -> np.ndarray | None:
         """The GL framebuffer as ``(H, W, 4) uint8``, row 0 at the top."""
