@@ -148,3 +148,41 @@ def test_the_drag_pace_caps_the_drag_size():
     r.full_seconds = 10.0  # ... but not past what the frame times allow
     r.turnarounds = [0.5 / DRAG_RATE] * PACE_FRAMES
     assert r.drag_scale() == MIN_SCALE
+
+
+def test_after_an_edit_the_gl_half_waits_for_the_software_frame_then_follows_it():
+    # interactive, outside a drag: the GL half does not draw beside the worker's frame of the new scene (they
+    # would share the cores), nor in the frame that takes that software frame in (its swap would wait for
+    # llvmpipe's frame too); it follows in the next frame
+    import threading
+
+    import glref.context
+
+    gate = threading.Event()
+
+    def held(scene):
+        gate.wait(30)
+        return _blank(scene)
+
+    scene = load_scene(SCENES / "default.toml").with_size(160, 120)
+    session, view = Session(scene), ViewState()
+    worker = SoftWorker(draw=held)
+    try:
+        r = Renderers(glref.context.get_context(), session, view, worker, Textures(), interactive=True)
+        gate.set()
+        _until(r, r.current)
+        gate.clear()
+        session.view_changed()
+        gen = session.generation
+        time.sleep(max(r._gl_next - time.perf_counter(), 0.0))  # past the drag throttle
+        r.update()  # the edit goes to the worker, which is held: the GL half waits
+        assert r.submitted == gen and worker.frame_pending and view.shown.gl_generation != gen
+        gate.set()
+        assert worker.wait_for(gen, 30)
+        r.update()  # the software frame goes on screen, alone
+        assert view.shown.soft.generation == gen and view.shown.gl_generation != gen
+        r.update()  # and the GL half follows
+        assert view.shown.gl_generation == gen and r.current()
+    finally:
+        gate.set()
+        worker.close()

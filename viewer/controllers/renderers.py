@@ -13,7 +13,8 @@ core during a drag). Both are redrawn at full size when the drag stops.
 
 After an edit outside a drag (a slider click, a key) the GL half waits for the
 software frame of the new scene, up to ``GL_WAIT`` (:meth:`Renderers.gl_due_at`),
-instead of drawing at the same time: measured on 2 cores, the worker's thread
+instead of drawing at the same time, and is redrawn in the frame after the one
+that shows that software frame (whose buffer swap then waits for no GL frame): measured on 2 cores, the worker's thread
 spent most of a full frame inside the viewer runnable but waiting for a core
 (the kernel scheduler's run-queue time, /proc/<pid>/task/<tid>/schedstat), not
 waiting for the GIL, while llvmpipe's two threads drew the GL half's 800 x 600
@@ -119,6 +120,7 @@ class Renderers:
         self.reduced_seconds = {}       # scale -> what a reduced frame of that scale takes (its last frames)
         self._full_measured = False     # full_seconds comes from a full-size frame without compiling
         self.drag_cap = 1.0             # the largest drag scale the pace allows (see drag_scale)
+        self._submit_time = 0.0         # perf_counter time of the last submission to the worker
         self._submitted_at = None       # (generation, perf_counter time) of a drag frame's submission
         self.turnarounds = []           # seconds from submission to taking in, of the last drag frames
         self.reported = None            # the last failed SoftFrame whose error was reported
@@ -216,9 +218,10 @@ class Renderers:
         if not self.interactive:
             return 0.0
         due = self._gl_next
-        busy = None if dragging else self.worker.in_flight()
-        if busy is not None and busy[0] == self.session.generation and not busy[2]:
-            due = max(due, time.perf_counter() - busy[1] + GL_WAIT)
+        if not dragging and self.submitted == self.session.generation and self.worker.frame_pending:
+            busy = self.worker.in_flight()  # (waiting or rendering; not while it compiles: that takes seconds)
+            if busy is None or not busy[2]:
+                due = max(due, self._submit_time + GL_WAIT)
         return due
 
     def gl_full_fbo(self):
@@ -275,11 +278,17 @@ class Renderers:
         s, shown = self.session, self.view.shown
         gen = s.generation
         self.submit(urgent, dragging)
+        # a finished software frame first: interactive, outside a drag, the frame that shows the software
+        # half's new scene does not wait for the GL half's redraw too (llvmpipe's frame before the swap); the
+        # GL half follows in the next frame
+        took = self.take_frame()
+        fresh = took and self.interactive and not dragging and not urgent and shown.soft is not None \
+            and shown.soft.generation == gen and shown.gl_generation != gen
         now = time.perf_counter()
         # the GL half at the software half's size: reduced while a drag renders reduced software frames
         gl_scale = self.submitted_scale if dragging and not urgent and self.submitted == gen else 1.0
         if (shown.gl_generation != gen or (shown.gl_scale != gl_scale and not dragging)) \
-                and (now >= self.gl_due_at(dragging) or urgent):
+                and (now >= self.gl_due_at(dragging) or urgent) and not fresh:
             self.drain_gl_errors()
             scene = self.view.rendered(s.scene)
             if gl_scale != 1.0:
@@ -300,7 +309,7 @@ class Renderers:
                 s.report("error", shown.gl_error)
                 self.drain_gl_errors()
             shown.gl_generation, shown.gl_scale = gen, gl_scale
-        took = self.take_frame()
+        took = self.take_frame() or took
         shown.soft_busy = self.busy_status()
         if not took:  # a new software frame goes on screen first; its comparison (tens of ms) next frame
             self._update_comparison()
@@ -358,6 +367,7 @@ class Renderers:
                 scene = scene.with_size(max(int(w * scale), 1), max(int(h * scale), 1))
             self.worker.submit(gen, scene, scale=scale)
             self.submitted, self.submitted_scale = gen, scale
+            self._submit_time = time.perf_counter()
             # a drag frame's turnaround judges the pace (not a compiling one's: see drag_scale)
             busy = self.worker.in_flight()
             self._submitted_at = (gen, time.perf_counter()) if dragging and not urgent and \
