@@ -11,15 +11,36 @@ cores as the software worker, and a full-size GL frame per edit took the
 cores the worker needed (measured on 2 cores: llvmpipe's threads used half a
 core during a drag). Both are redrawn at full size when the drag stops.
 
+After an edit outside a drag (a slider click, a key) the GL half waits for the
+software frame of the new scene, up to ``GL_WAIT`` (:meth:`Renderers.gl_due_at`),
+instead of drawing at the same time, and is redrawn in the frame after the one
+that shows that software frame (whose buffer swap then waits for no GL frame): measured on 2 cores, the worker's thread
+spent most of a full frame inside the viewer runnable but waiting for a core
+(the kernel scheduler's run-queue time, /proc/<pid>/task/<tid>/schedstat), not
+waiting for the GIL, while llvmpipe's two threads drew the GL half's 800 x 600
+frame (17 ms of their CPU) beside it.
+
 Keeping up with a drag: the software half is never more than one edit behind.
 The worker renders the newest snapshot and drops the ones it had not started;
 the application applies a drag's motion as a camera edit only when the worker
 can take it (:meth:`Renderers.can_take_edit`), so the edit in flight is the
 only one the software half lags. When a full-size software frame takes longer
-than ``DRAG_BUDGET``, drag frames are rendered at a reduced size (area in
-proportion to the time over budget, at least ``MIN_SCALE`` of each side),
-shown stretched over the pane and marked on it; once the drag stops, the same
-scene is rendered at full size (progressive refinement).
+than ``DRAG_BUDGET``, drag frames are rendered at a reduced size (the
+largest eighth of each side, at least ``MIN_SCALE``, whose frames are expected
+to fit the budget), shown stretched over the pane and marked on it; once the
+drag stops, the same scene is rendered at full size (progressive refinement).
+
+The expectation comes from frames measured in the viewer, per size: the last
+full-size frames for the full size (``full_seconds``), the drag frames of each
+reduced size for that size (:meth:`Renderers.expected_seconds`); a size not
+measured yet is interpolated, linear in the area, between the nearest measured
+sizes on either side, or scaled by area from the nearest measured smaller size
+(an overestimate: a frame has costs that do not grow with its pixels) or, with
+none smaller, from the nearest larger one. A reduced frame's time is never scaled up
+into the full size's: on scenes/default.toml a 200 x 150 drag frame took 37 ms
+where full-size frames took 40 to 110 ms in the same run (load 4 to 7 on 2
+cores), and the extrapolation (16 x 37 = 600 ms) had kept every drag at the
+smallest size.
 
 An approximate transparency method (``weighted``): once both paths have shown a generation, the exact
 A-buffer of the same scene is rendered as a worker job (after any frame, so it never delays one), and both
@@ -47,9 +68,14 @@ import numpy as np
 from softrender.pipeline.framebuffer import to_unorm8
 
 GL_THROTTLE = 3.0   # interactive: after a GL redraw taking t, the next waits t * GL_THROTTLE
+GL_WAIT = 0.1       # interactive, no drag: the longest the GL redraw waits for the software frame of the scene
 DRAG_BUDGET = 1.0 / 20.0   # seconds a software frame may take while dragging before drag frames shrink
 MIN_SCALE = 0.25           # the smallest reduced frame, per side
 BUSY_AFTER = 1.0           # seconds after which the pane says that the software frame is still coming
+SCALE_STEP = 1.0 / 8       # reduced sizes: eighths of each side
+DRAG_RATE = 20.0           # software frames a second a drag aims for
+PACE_FRAMES = 4            # drag frames whose turnaround (submitted to taken in) judges the pace
+TIME_WEIGHT = 0.5          # a new frame's weight in the running per-size frame time
 
 
 def compare_functions():
@@ -90,7 +116,13 @@ class Renderers:
         self.gl_fbo = None
         self.submitted = -1             # the generation last handed to the worker
         self.submitted_scale = 1.0      # and at what fraction of its size
-        self.full_seconds = None        # what a full-size software frame takes, from the last frame's time
+        self.full_seconds = None        # what a full-size software frame takes (the last full-size frames)
+        self.reduced_seconds = {}       # scale -> what a reduced frame of that scale takes (its last frames)
+        self._full_measured = False     # full_seconds comes from a full-size frame without compiling
+        self.drag_cap = 1.0             # the largest drag scale the pace allows (see drag_scale)
+        self._submit_time = 0.0         # perf_counter time of the last submission to the worker
+        self._submitted_at = None       # (generation, perf_counter time) of a drag frame's submission
+        self.turnarounds = []           # seconds from submission to taking in, of the last drag frames
         self.reported = None            # the last failed SoftFrame whose error was reported
         self._gl_next = 0.0             # earliest time for the next GL redraw (interactive throttle)
         self.compare_images, self.diff_image = compare_functions()
@@ -116,19 +148,81 @@ class Renderers:
         busy = self.worker.in_flight()
         return busy is not None and busy[2]
 
+    def expected_seconds(self, scale: float) -> float | None:
+        """What a software frame at ``scale`` of each side is expected to take (None: nothing measured yet).
+
+        Measured at that scale if it was; between two measured scales, linear in the area between them; else
+        scaled by area from the nearest measured smaller scale (an overestimate), or from the nearest larger
+        one when none is smaller (see the module).
+        """
+        known = dict(self.reduced_seconds)
+        if self.full_seconds is not None:
+            known[1.0] = self.full_seconds
+        if scale in known:
+            return known[scale]
+        if not known:
+            return None
+        smaller, larger = [k for k in known if k < scale], [k for k in known if k > scale]
+        if smaller and larger:  # between two measured sizes: linear in the area
+            a, b = max(smaller), min(larger)
+            f = (scale ** 2 - a ** 2) / (b ** 2 - a ** 2)
+            return known[a] + f * (known[b] - known[a])
+        k = max(smaller) if smaller else min(larger)
+        return known[k] * (scale / k) ** 2
+
     def drag_scale(self) -> float:
-        """The fraction of each side to render drag frames at: 1 while full-size frames fit ``DRAG_BUDGET``."""
-        t = self.full_seconds
-        if t is None or t <= DRAG_BUDGET:
-            return 1.0
-        k = max(MIN_SCALE, (DRAG_BUDGET / t) ** 0.5)  # cost ~ pixels ~ side squared
-        return max(MIN_SCALE, int(k * 8) / 8)  # eighths: a few sizes, not a new one per frame
+        """The fraction of each side to render drag frames at: the largest eighth (at least ``MIN_SCALE``)
+        whose frames are expected to fit ``DRAG_BUDGET``, and no larger than the pace allows
+        (:attr:`drag_cap`); 1 while full-size frames fit and the pace holds.
+
+        The pace: a drag frame's turnaround, from its submission to the frame that takes it in, is the
+        drag's frame period (the next edit is submitted as the frame is taken in). Over ``PACE_FRAMES``
+        frames, a median turnaround slower than ``DRAG_RATE`` lowers the cap to one eighth below the size
+        rendered; faster than 1.25 x ``DRAG_RATE`` raises it one eighth above. The frame's own time cannot
+        judge this: a bigger software frame also slows the interface's frames, which share the cores (on
+        scenes/default.toml under Xvfb on 2 cores: 300 x 225 drag frames, 11 to 15 frames a second; 200 x 150,
+        16 to 28).
+        """
+        if len(self.turnarounds) >= PACE_FRAMES:
+            m = float(np.median(self.turnarounds[-PACE_FRAMES:]))
+            if m > 1.0 / DRAG_RATE:
+                self.drag_cap = max(MIN_SCALE, self.submitted_scale - SCALE_STEP)
+                self.turnarounds.clear()
+            elif m < 0.8 / DRAG_RATE:
+                self.drag_cap = min(1.0, self.submitted_scale + SCALE_STEP)
+                self.turnarounds.clear()
+        steps = int(round(1.0 / SCALE_STEP))
+        for i in range(steps, 0, -1):
+            k = i / steps
+            if k < MIN_SCALE:
+                break
+            t = self.expected_seconds(k)
+            if k <= self.drag_cap + 1e-9 and (t is None or t <= DRAG_BUDGET):
+                return k
+        return MIN_SCALE
 
     def needs_refine(self, dragging: bool) -> bool:
         """The drag stopped and the software half shows (or renders) a reduced frame of the current scene,
         or the GL half shows one."""
         return not dragging and ((self.submitted == self.session.generation and self.submitted_scale != 1.0)
                                  or self.view.shown.gl_scale != 1.0)
+
+    def gl_due_at(self, dragging: bool = False) -> float:
+        """When (``time.perf_counter()``) the GL half may be redrawn for a changed scene.
+
+        Interactive: not within the drag throttle (``GL_THROTTLE``); and after an edit outside a drag (a
+        slider click, a key), not while the worker renders that scene's frame, for up to ``GL_WAIT``: llvmpipe's
+        threads and the kernels' on the same cores each ran at half speed, and the software frame came
+        later by the GL frame's time (see the module).
+        """
+        if not self.interactive:
+            return 0.0
+        due = self._gl_next
+        if not dragging and self.submitted == self.session.generation and self.worker.frame_pending:
+            busy = self.worker.in_flight()  # (waiting or rendering; not while it compiles: that takes seconds)
+            if busy is None or not busy[2]:
+                due = max(due, self._submit_time + GL_WAIT)
+        return due
 
     def gl_full_fbo(self):
         """The GL framebuffer when it holds a full-size frame (what the pixel inspector may read), else None."""
@@ -184,11 +278,17 @@ class Renderers:
         s, shown = self.session, self.view.shown
         gen = s.generation
         self.submit(urgent, dragging)
+        # a finished software frame first: interactive, outside a drag, the frame that shows the software
+        # half's new scene does not wait for the GL half's redraw too (llvmpipe's frame before the swap); the
+        # GL half follows in the next frame
+        took = self.take_frame()
+        fresh = took and self.interactive and not dragging and not urgent and shown.soft is not None \
+            and shown.soft.generation == gen and shown.gl_generation != gen
         now = time.perf_counter()
         # the GL half at the software half's size: reduced while a drag renders reduced software frames
         gl_scale = self.submitted_scale if dragging and not urgent and self.submitted == gen else 1.0
         if (shown.gl_generation != gen or (shown.gl_scale != gl_scale and not dragging)) \
-                and (not self.interactive or now >= self._gl_next or urgent):
+                and (now >= self.gl_due_at(dragging) or urgent) and not fresh:
             self.drain_gl_errors()
             scene = self.view.rendered(s.scene)
             if gl_scale != 1.0:
@@ -209,7 +309,7 @@ class Renderers:
                 s.report("error", shown.gl_error)
                 self.drain_gl_errors()
             shown.gl_generation, shown.gl_scale = gen, gl_scale
-        took = self.take_frame()
+        took = self.take_frame() or took
         shown.soft_busy = self.busy_status()
         if not took:  # a new software frame goes on screen first; its comparison (tens of ms) next frame
             self._update_comparison()
@@ -234,22 +334,32 @@ class Renderers:
             return True
         self.compositor.upload("soft", frame.image)
         shown.soft = frame
+        if self._submitted_at is not None and self._submitted_at[0] == frame.generation and not frame.first:
+            self.turnarounds = self.turnarounds[-PACE_FRAMES:] + [time.perf_counter() - self._submitted_at[1]]
+            self._submitted_at = None
         if frame.first:
             shown.soft_first = frame  # includes compiling: not a frame time
             if self.full_seconds is None:
-                self.full_seconds = frame.seconds  # an overestimate until a frame without compiling
+                self.full_seconds = frame.seconds / frame.scale ** 2  # an overestimate until a measured frame
         else:
             shown.soft_times.append(frame.seconds)
-            # cost ~ pixels: a reduced frame's time over its area fraction estimates a full one
-            # (an overestimate where a frame's fixed cost dominates: smaller frames, never slower)
-            self.full_seconds = frame.seconds / frame.scale ** 2
+            if frame.scale == 1.0:
+                self.full_seconds = frame.seconds if self.full_seconds is None or not self._full_measured else \
+                    TIME_WEIGHT * frame.seconds + (1 - TIME_WEIGHT) * self.full_seconds
+                self._full_measured = True
+            else:  # per size: a reduced frame's time says little about a full one's (see the module)
+                old = self.reduced_seconds.get(frame.scale)
+                self.reduced_seconds[frame.scale] = frame.seconds if old is None else \
+                    TIME_WEIGHT * frame.seconds + (1 - TIME_WEIGHT) * old
         return True
 
     def submit(self, urgent: bool = False, dragging: bool = False) -> None:
         """Hand the scene to the software worker if it changed (or needs refining); see :meth:`update`."""
         s = self.session
         gen = s.generation
-        if self.submitted != gen or self.needs_refine(dragging):
+        # (the software half's own refinement only: a GL half left reduced is redrawn by update, and the
+        # software frame it already has at full size is not rendered again)
+        if self.submitted != gen or (not dragging and self.submitted_scale != 1.0):
             scale = self.drag_scale() if dragging and not urgent else 1.0
             scene = self.view.rendered(s.scene)
             if scale != 1.0:
@@ -257,6 +367,11 @@ class Renderers:
                 scene = scene.with_size(max(int(w * scale), 1), max(int(h * scale), 1))
             self.worker.submit(gen, scene, scale=scale)
             self.submitted, self.submitted_scale = gen, scale
+            self._submit_time = time.perf_counter()
+            # a drag frame's turnaround judges the pace (not a compiling one's: see drag_scale)
+            busy = self.worker.in_flight()
+            self._submitted_at = (gen, time.perf_counter()) if dragging and not urgent and \
+                not (busy is not None and busy[2]) else None
 
     def gl_image(self) -> np.ndarray | None:
         """The GL framebuffer as ``(H, W, 4) uint8``, row 0 at the top."""
