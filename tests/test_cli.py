@@ -341,8 +341,21 @@ def test_bench_prints_a_table_with_the_ratio(capsys, gl_context):
     assert "64x48" in lines[0]
 
 
+def measure_here(monkeypatch):
+    """Each measurement in this process (what the worker process prints, through JSON), not a fresh Python per
+    back end, scene and size: the JSON and scaling tests are about the rows. The table test and the benchmark of
+    every transparency method keep the worker processes."""
+    from softrender_tools import bench
+
+    def here(backend, path, size, seconds, see_through=False, method=None):
+        return json.loads(json.dumps(bench.measure(backend, str(path), size, seconds, see_through, method)))
+
+    monkeypatch.setattr(bench, "_in_subprocess", here)
+
+
 @pytest.mark.gl
-def test_bench_json_has_a_row_per_scene_and_size(capsys, gl_context):
+def test_bench_json_has_a_row_per_scene_and_size(capsys, gl_context, monkeypatch):
+    measure_here(monkeypatch)
     rc, stdout, stderr = main(capsys, "bench", "--scenes", "cube", "--size", "64x48,32x24", "--seconds", "0",
                               "--json")
     assert rc == 0, stderr
@@ -359,6 +372,7 @@ def test_bench_scaling_times_frames_against_pixels_and_triangles(capsys, gl_cont
     monkeypatch.setattr(bench, "SCALING_SIZES", ((32, 24), (64, 48)))
     monkeypatch.setattr(bench, "SCALING_SPHERES", ((6, 2), (16, 8)))
     monkeypatch.setattr(bench, "SCALING_SIZE", (64, 48))
+    measure_here(monkeypatch)
     rc, stdout, stderr = main(capsys, "bench", "--scaling", "--seconds", "0", "--json")
     assert rc == 0, stderr
     rows = json.loads(stdout)["rows"]
