@@ -1,6 +1,8 @@
 """glref on both headless contexts, EGL and OSMesa: a handful of conformance scenes pass the same comparison
 against the software path on each, and the two contexts' images agree. Each context runs in its own process
-(two GL libraries in one process may clash, and a process holds one context)."""
+(two GL libraries in one process may clash, and a process holds one context): OSMesa in a fresh one, EGL in the
+suite's own when that is how the session's context was made (one interpreter start, imports and GL set-up saved),
+else in a fresh one too."""
 
 from __future__ import annotations
 
@@ -18,23 +20,32 @@ from support import ROOT
 SCENES = [("default", None), ("cube", None), ("lines", None), ("transparency_layers", "depth_peeling"),
           ("shader_texture", None)]
 
-SCRIPT = r"""
-import dataclasses, json, sys
-import numpy as np
+# each scene drawn both ways on this process's context: (report, {scene: the GL image})
+DRAW = r"""
+import dataclasses
 import glref, softrender
 from glref.context import context_kind
 from softrender.compare import compare_images
+
+def draw(scenes, folder="scenes"):
+    report, images = {"kind": context_kind(), "scenes": {}}, {}
+    for name, method in scenes:
+        scene = softrender.load_scene(f"{folder}/{name}.toml")
+        if method:
+            scene = dataclasses.replace(scene, render=dataclasses.replace(scene.render, transparency=method))
+        soft, gl = softrender.render(scene), glref.render(scene)
+        result = compare_images(soft, gl, scene)
+        report["scenes"][name] = {"passed": bool(result.passed), "summary": result.summary(),
+                                  "covered": int(result.covered)}
+        images[name] = gl
+    return report, images
+"""
+
+SCRIPT = DRAW + r"""
+import json, sys
+import numpy as np
 out, scenes = sys.argv[1], json.loads(sys.argv[2])
-report, images = {"kind": context_kind(), "scenes": {}}, {}
-for name, method in scenes:
-    scene = softrender.load_scene(f"scenes/{name}.toml")
-    if method:
-        scene = dataclasses.replace(scene, render=dataclasses.replace(scene.render, transparency=method))
-    soft, gl = softrender.render(scene), glref.render(scene)
-    result = compare_images(soft, gl, scene)
-    report["scenes"][name] = {"passed": bool(result.passed), "summary": result.summary(),
-                              "covered": int(result.covered)}
-    images[name] = gl
+report, images = draw([tuple(s) for s in scenes])
 np.savez(out + ".npz", **images)
 print(json.dumps(report))
 """
@@ -58,13 +69,26 @@ def _run(kind: str, tmp_path):
     return json.loads(proc.stdout.strip().splitlines()[-1]), np.load(tmp_path / f"{kind}.npz")
 
 
+def _run_here():
+    """The EGL run in the suite's own process, on the session's context (made as SOFTRENDER_GL_CONTEXT says: EGL
+    unless asked otherwise or unavailable); None where that context is not EGL."""
+    from glref.context import context_kind
+
+    if context_kind() != "egl":
+        return None
+    scope = {}
+    exec(DRAW, scope)
+    report, images = scope["draw"](SCENES, str(ROOT / "scenes"))
+    return json.loads(json.dumps(report)), images
+
+
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
+def runs(tmp_path_factory, gl_context):
     missing = _osmesa_missing()
     if missing:
         pytest.skip(missing)
     tmp = tmp_path_factory.mktemp("contexts")
-    return {kind: _run(kind, tmp) for kind in ("egl", "osmesa")}
+    return {"egl": _run_here() or _run("egl", tmp), "osmesa": _run("osmesa", tmp)}
 
 
 @pytest.mark.gl
