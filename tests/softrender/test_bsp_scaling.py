@@ -11,24 +11,42 @@ from softrender.transparency import bsp
 
 
 def _depth_and_check(tree) -> int:
-    """The tree's depth; asserts every triangle lies on its side of every ancestor's plane (within the epsilon)."""
+    """The tree's depth; asserts every triangle lies on its side of every ancestor's plane (within the epsilon).
+
+    The nodes in depth-first order, so that the nodes below a child are one span of that order: each node's plane
+    is checked against the corners of all the triangles in its front span and in its back span at once (the same
+    (triangle, ancestor plane, side) checks as walking each node's ancestors, in numpy instead of one Python step
+    per node and ancestor)."""
     pos = tree.mesh.positions
     tris = tree.mesh.indices
     eps = 1e-5 * float(np.ptp(pos, axis=0).max())
+    order, depth_of, span_end = [], {}, {}
     deepest = 0
-    stack = [(tree.root, [], 0)]
+    stack = [(tree.root, 0, False)]
     while stack:
-        node, ancestors, depth = stack.pop()
+        node, depth, done = stack.pop()
         if node < 0:
             continue
+        if done:
+            span_end[node] = len(order)
+            continue
+        depth_of[node] = len(order)
+        order.append(node)
         deepest = max(deepest, depth)
-        own = tree.node_tris[tree.tri_start[node]:tree.tri_start[node] + tree.tri_count[node]]
-        corners = pos[tris[own]].reshape(-1, 3)
-        for plane, sign in ancestors:
-            d = corners @ plane[:3] + plane[3]
+        stack.append((node, depth, True))
+        stack.append((tree.back[node], depth + 1, False))
+        stack.append((tree.front[node], depth + 1, False))
+    own = [tree.node_tris[tree.tri_start[n]:tree.tri_start[n] + tree.tri_count[n]] for n in order]
+    first = np.concatenate([[0], np.cumsum([len(o) for o in own])])  # the rows of each node's triangles, in order
+    corners = pos[tris[np.concatenate(own)]]  # (rows, 3 corners, xyz)
+    for node in order:
+        plane = tree.plane[node]
+        for child, sign in ((tree.front[node], 1.0), (tree.back[node], -1.0)):
+            if child < 0:
+                continue
+            rows = corners[first[depth_of[child]]:first[span_end[child]]]
+            d = rows @ plane[:3] + plane[3]
             assert (sign * d >= -eps).all()
-        stack.append((tree.front[node], ancestors + [(tree.plane[node], 1.0)], depth + 1))
-        stack.append((tree.back[node], ancestors + [(tree.plane[node], -1.0)], depth + 1))
     return deepest
 
 
