@@ -337,13 +337,19 @@ def test_editing_in_the_window(tmp_path, viewer_runner, small_scene_text, gl):
     assert np.abs(ref - gl_img).max() <= 1
 
 
-def test_view_script_option_checks_its_file(tmp_path, small_scene):
+def test_view_script_option_checks_its_file(tmp_path, small_scene, capsys):
+    """The bad scripts through the command line in this process (they are refused before any window opens: three
+    interpreter starts saved); the good one opens the window in a real process."""
+    from softrender_tools.cli import main
+
     bad = tmp_path / "bad.json"
     for text, what in (("[[\"add_shape\", \"cube\"], [\"teleport\"]]", "action 1: unknown action 'teleport'"),
                        ("{\"a\": 1}", "must be a JSON list of actions"), ("[[", "is not JSON")):
         bad.write_text(text)
-        proc = run_cli("view", small_scene, "--frames", "2", "--script", bad)
-        assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and what in proc.stderr, proc.stderr
+        capsys.readouterr()
+        rc = main(["view", str(small_scene), "--frames", "2", "--script", str(bad)])
+        err = capsys.readouterr().err
+        assert rc == 2 and err.count("\n") == 1 and what in err and "Traceback" not in err, err
     good = tmp_path / "good.json"
     good.write_text(json.dumps([["add_shape", "cylinder", {"segments": 12}], ["dump", str(tmp_path / "d.json")]]))
     proc = run_cli("view", small_scene, "--frames", "2", "--script", good)
