@@ -17,7 +17,7 @@ from importlib import metadata
 from pathlib import Path
 
 import pytest
-from support import ROOT
+from support import ROOT, early, result
 
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
 CODE = ("softrender", "glref", "viewer", "softrender_tools")   # the packages of code
@@ -102,17 +102,20 @@ def test_a_scene_argument_that_is_no_file_names_a_built_in_scene(tmp_path, monke
 # the wheel
 
 
-@pytest.fixture(scope="module")
-def wheel(tmp_path_factory) -> Path:
-    """The wheel of this working tree, built offline from a copy of it (the tree stays as it is)."""
+def _ran(r: subprocess.CompletedProcess) -> dict:
+    return {"returncode": r.returncode, "stdout": r.stdout, "stderr": r.stderr}
+
+
+def _build_wheel(tmp: Path) -> Path | str:
+    """The wheel of this working tree, built offline from a copy of it (the tree stays as it is) in ``tmp``; or
+    why it cannot be built here (the tests are skipped with it)."""
     try:
         version = tuple(int(v) for v in metadata.version("setuptools").split(".")[:2])
     except metadata.PackageNotFoundError:
         version = (0, 0)
     if version < (70, 1) and importlib.util.find_spec("wheel") is None:
-        pytest.skip(f"setuptools {'.'.join(map(str, version))} cannot build a wheel without the 'wheel' "
-                    "package: install the test extra (pip install -e '.[test]')")
-    tmp = tmp_path_factory.mktemp("wheel")
+        return (f"setuptools {'.'.join(map(str, version))} cannot build a wheel without the 'wheel' "
+                "package: install the test extra (pip install -e '.[test]')")
     src = tmp / "src"
     src.mkdir()
     for name in ("pyproject.toml", "README.md"):
@@ -127,8 +130,58 @@ def wheel(tmp_path_factory) -> Path:
     return found
 
 
+@early("wheel_runs")
+def build_and_run_the_wheel(folder) -> dict:
+    """The wheel built (:func:`_build_wheel`), installed alone (no checkout on the path) and run from a folder
+    without scenes: the README's commands. A pip wheel, a pip install and four fresh Pythons that depend on
+    nothing else the suite does, so they run beside it from its start (``early`` in tests/support.py); the tests
+    assert on what they printed.
+
+    The kernels run uncompiled (``NUMBA_DISABLE_JIT``) on small images: compiling them again for the
+    installed copy takes a minute, and what this is about is what the wheel holds and where the
+    installed code reads it from.
+    """
+    tmp = Path(folder)
+    wheel = _build_wheel(tmp)
+    if isinstance(wheel, str):
+        return {"skip": wheel}
+    target, elsewhere = tmp / "site", tmp / "elsewhere"
+    elsewhere.mkdir()
+    done = subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "--no-index", "-q", "--target",
+                           str(target), str(wheel)], capture_output=True, text=True)
+    runs = {"wheel": str(wheel), "target": str(target), "install": _ran(done)}
+    if done.returncode != 0:
+        return runs
+    env = {**os.environ, "PYTHONPATH": str(target), "NUMBA_DISABLE_JIT": "1", "PYTHONNOUSERSITE": "1"}
+
+    def run(*args):
+        return _ran(subprocess.run([sys.executable, *args], cwd=elsewhere, env=env, capture_output=True, text=True))
+
+    runs["where"] = run("-c", "import softrender, glref.programs as g, softrender_tools.cli as c, viewer.state as v; "
+                              "print(softrender.__file__, g.GLSL_DIR, c.SCENES_DIR, v.SCENES_DIR, sep='\\n')")
+    runs["compare"] = run("-m", "softrender_tools.cli", "compare", "scenes/default.toml", "--out", "out",
+                          "--size", "64x48")
+    runs["compare_wrote"] = sorted(p.name for p in (elsewhere / "out").iterdir()) if (elsewhere / "out").is_dir() \
+        else []
+    # by name; its texture path is relative to the installed scene file
+    runs["render"] = run("-m", "softrender_tools.cli", "render", "texture_nearest", "--size", "48x36", "-o", "t.png")
+    runs["render_wrote"] = (elsewhere / "t.png").is_file()
+    # a scene that is neither a file nor built in keeps its one-line error
+    runs["missing"] = run("-m", "softrender_tools.cli", "render", "scenes/no_such_scene.toml")
+    return runs
+
+
+@pytest.fixture(scope="module")
+def wheel_runs():
+    data = result("wheel_runs")
+    if "skip" in data:
+        pytest.skip(data["skip"])
+    return data
+
+
 @pytest.mark.slow
-def test_wheel_holds_the_code_the_glsl_twins_and_the_scenes(wheel):
+def test_wheel_holds_the_code_the_glsl_twins_and_the_scenes(wheel_runs):
+    wheel = Path(wheel_runs["wheel"])
     names = set(zipfile.ZipFile(wheel).namelist())
     for package in CODE:
         code = {f for f in _repo_files(package) if f.endswith(".py")}
@@ -143,38 +196,28 @@ def test_wheel_holds_the_code_the_glsl_twins_and_the_scenes(wheel):
 
 
 @pytest.mark.slow
-def test_installed_wheel_renders_and_compares_from_another_folder(wheel, gl_context, tmp_path):
-    """Installed alone (no checkout on the path), from a folder without scenes: the README's commands work.
+def test_installed_wheel_renders_and_compares_from_another_folder(wheel_runs, gl_context):
+    """Installed alone (no checkout on the path), from a folder without scenes: the README's commands work
+    (run beside the suite: :func:`build_and_run_the_wheel`)."""
+    done = wheel_runs["install"]
+    assert done["returncode"] == 0, done["stderr"][-2000:]
+    target = Path(wheel_runs["target"])
 
-    The kernels run uncompiled (``NUMBA_DISABLE_JIT``) on small images: compiling them again for the
-    installed copy takes a minute, and what this test is about is what the wheel holds and where the
-    installed code reads it from.
-    """
-    target, elsewhere = tmp_path / "site", tmp_path / "elsewhere"
-    elsewhere.mkdir()
-    done = subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "--no-index", "-q", "--target",
-                           str(target), str(wheel)], capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr[-2000:]
-    env = {**os.environ, "PYTHONPATH": str(target), "NUMBA_DISABLE_JIT": "1", "PYTHONNOUSERSITE": "1"}
-
-    def run(*args):
-        return subprocess.run([sys.executable, *args], cwd=elsewhere, env=env, capture_output=True, text=True)
-
-    where = run("-c", "import softrender, glref.programs as g, softrender_tools.cli as c, viewer.state as v; "
-                      "print(softrender.__file__, g.GLSL_DIR, c.SCENES_DIR, v.SCENES_DIR, sep='\\n')")
-    assert where.returncode == 0, where.stderr[-2000:]
-    for line in where.stdout.split():
+    where = wheel_runs["where"]
+    assert where["returncode"] == 0, where["stderr"][-2000:]
+    for line in where["stdout"].split():
         assert Path(line).resolve().is_relative_to(target.resolve()), f"not the installed copy: {line}"
 
-    compare = run("-m", "softrender_tools.cli", "compare", "scenes/default.toml", "--out", "out", "--size", "64x48")
-    assert compare.returncode == 0, compare.stdout + compare.stderr[-2000:]
-    assert compare.stdout.startswith("default.toml: PASS"), compare.stdout
-    assert sorted(p.name for p in (elsewhere / "out").iterdir()) == ["diff.png", "gl.png", "soft.png"]
+    compare = wheel_runs["compare"]
+    assert compare["returncode"] == 0, compare["stdout"] + compare["stderr"][-2000:]
+    assert compare["stdout"].startswith("default.toml: PASS"), compare["stdout"]
+    assert wheel_runs["compare_wrote"] == ["diff.png", "gl.png", "soft.png"]
 
     # by name; its texture path is relative to the installed scene file
-    render = run("-m", "softrender_tools.cli", "render", "texture_nearest", "--size", "48x36", "-o", "t.png")
-    assert render.returncode == 0, render.stderr[-2000:]
-    assert (elsewhere / "t.png").is_file()
+    render = wheel_runs["render"]
+    assert render["returncode"] == 0, render["stderr"][-2000:]
+    assert wheel_runs["render_wrote"]
     # a scene that is neither a file nor built in keeps its one-line error
-    missing = run("-m", "softrender_tools.cli", "render", "scenes/no_such_scene.toml")
-    assert missing.returncode == 2 and "no_such_scene.toml" in missing.stderr and "Traceback" not in missing.stderr
+    missing = wheel_runs["missing"]
+    assert missing["returncode"] == 2 and "no_such_scene.toml" in missing["stderr"]
+    assert "Traceback" not in missing["stderr"]
