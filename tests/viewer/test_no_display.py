@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import importlib.util
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
+from support import early, result
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -23,19 +27,40 @@ def test_no_display_message(monkeypatch, capsys, small_scene):
     assert "xvfb-run" in lines[0] and "--frames N --screenshot OUT.png" in lines[0]
 
 
-def test_no_display_in_a_fresh_process(small_scene):
+@early("fresh_processes")
+def run_the_viewer_in_fresh_processes(folder) -> dict:
+    """The viewer in a new interpreter, with no window system libraries touched before the check: without a
+    display, and with a display that does not answer. Two interpreter starts that depend on nothing else the suite
+    does, so they run beside it from its start (``early`` in tests/support.py)."""
+    spec = importlib.util.spec_from_file_location("viewer_test_helpers", Path(__file__).parent / "conftest.py")
+    helpers = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(helpers)
+    small_scene = Path(folder) / "small.toml"  # the small_scene fixture's scene
+    small_scene.write_text(helpers.SMALL_SCENE)
+    code = f"import sys; from viewer.app import run; sys.exit(run({str(small_scene)!r}, frames=1))"
+    runs = {}
+    for name, env in (("no_display", {"PATH": "/usr/bin:/bin", "HOME": "/tmp"}),
+                      # DISPLAY is set but no X server is there: glfw.init() fails
+                      ("not_answering", {"PATH": "/usr/bin:/bin", "HOME": "/tmp", "DISPLAY": ":987"})):
+        p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=60)
+        runs[name] = {"returncode": p.returncode, "stderr": p.stderr}
+    return runs
+
+
+@pytest.fixture(scope="module")
+def fresh_processes():
+    return result("fresh_processes")
+
+
+def test_no_display_in_a_fresh_process(fresh_processes):
     # The same through a new interpreter, with no window system libraries touched before the check.
-    env = {"PATH": "/usr/bin:/bin", "HOME": "/tmp"}
-    code = f"import sys; from viewer.app import run; sys.exit(run({str(small_scene)!r}, frames=1))"
-    p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=60)
-    assert p.returncode == 2
-    assert p.stderr.count("\n") == 1 and "no display" in p.stderr
+    p = fresh_processes["no_display"]
+    assert p["returncode"] == 2
+    assert p["stderr"].count("\n") == 1 and "no display" in p["stderr"]
 
 
-def test_display_that_does_not_answer(small_scene):
+def test_display_that_does_not_answer(fresh_processes):
     # DISPLAY is set but no X server is there: glfw.init() fails, and the viewer says so the same way.
-    env = {"PATH": "/usr/bin:/bin", "HOME": "/tmp", "DISPLAY": ":987"}
-    code = f"import sys; from viewer.app import run; sys.exit(run({str(small_scene)!r}, frames=1))"
-    p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=60)
-    assert p.returncode == 2
-    assert p.stderr.count("\n") == 1 and "no display" in p.stderr and "softrender compare SCENE" in p.stderr
+    p = fresh_processes["not_answering"]
+    assert p["returncode"] == 2
+    assert p["stderr"].count("\n") == 1 and "no display" in p["stderr"] and "softrender compare SCENE" in p["stderr"]
