@@ -48,13 +48,15 @@ def pytest_sessionfinish(session):
 
 
 def pytest_collection_modifyitems(config, items):
-    """The viewer under Xvfb is a fresh Python (imports, kernels, a window) per test: labelled slow (they still run).
+    """The viewer under Xvfb is a fresh Python (imports, kernels, a window) per test or module fixture (some of these
+    run as early jobs): labelled slow (they still run).
     Test modules that use early jobs (support.py) come after the others, so that the suite runs its own tests
     while the jobs run; tests marked ``last`` (they watch the kernel cache, which the warming process and the jobs'
     command lines write) move to the very end, where those processes are done and waiting for them holds nothing
     up."""
     for item in items:
-        if "viewer_runner" in getattr(item, "fixturenames", ()):
+        if "viewer_runner" in getattr(item, "fixturenames", ()) or (
+                uses_early_jobs(item) and Path(str(item.path)).parent.name == "viewer"):  # the same, run early
             item.add_marker(pytest.mark.slow)
     later = {item.path for item in items if uses_early_jobs(item)}  # whole modules: their module fixtures stay one
     # stable: the rest keep their order

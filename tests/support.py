@@ -271,6 +271,21 @@ def stop_early_jobs() -> None:
         shutil.rmtree(_folders.pop(), ignore_errors=True)
 
 
+def viewer_helpers():
+    """``tests/viewer/conftest.py`` as a module of its own name (``run_viewer``, ``SMALL_SCENE``): for the viewer
+    tests' early jobs, which run in a process without pytest's fixtures (a test module cannot import a conftest by
+    name: the name would be whichever conftest was loaded last)."""
+    import importlib.util
+    import sys
+
+    if "viewer_test_helpers" not in sys.modules:
+        spec = importlib.util.spec_from_file_location("viewer_test_helpers", ROOT / "tests" / "viewer" / "conftest.py")
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        sys.modules["viewer_test_helpers"] = module
+    return sys.modules["viewer_test_helpers"]
+
+
 def wait_for_early_jobs() -> None:
     """Let the early jobs finish: for tests that watch the kernel cache (the jobs' command lines read it)."""
     if _jobs is not None:

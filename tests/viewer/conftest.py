@@ -57,9 +57,11 @@ def small_scene_text() -> str:
 
 
 def run_viewer(scene, *, script=None, frames=2, screenshot=None, window_size=(1100, 700), timeout=120,
-               env=None, screen=(1600, 900)) -> subprocess.CompletedProcess:
+               env=None, screen=(1600, 900), server=None) -> subprocess.CompletedProcess:
     """``viewer.app.run(...)`` in a fresh Python under ``xvfb-run`` (a virtual screen of ``screen`` pixels);
-    returns the finished process."""
+    returns the finished process. ``server``: the first X server number tried (``xvfb-run -a`` tries 99 and up),
+    for a viewer run beside the suite's own (an early job, tests/support.py), so that two ``xvfb-run`` started at
+    once never pick the same free number."""
     xvfb = shutil.which("xvfb-run")
     if xvfb is None:
         pytest.skip("xvfb-run is not installed (apt-get install xvfb xauth): the viewer needs a display")
@@ -70,6 +72,8 @@ def run_viewer(scene, *, script=None, frames=2, screenshot=None, window_size=(11
     args = json.dumps({"scene": None if scene is None else str(scene), "frames": frames,
                        "screenshot": None if screenshot is None else str(screenshot),
                        "window_size": list(window_size), "script": script or []})
-    return subprocess.run([xvfb, "-a", "-s", f"-screen 0 {screen[0]}x{screen[1]}x24", sys.executable, "-c", code, args],
+    number = [] if server is None else ["-n", str(server)]
+    return subprocess.run([xvfb, "-a", *number, "-s", f"-screen 0 {screen[0]}x{screen[1]}x24", sys.executable, "-c",
+                           code, args],
                           cwd=ROOT, capture_output=True, text=True, timeout=timeout,
                           env={**os.environ, **(env or {})})

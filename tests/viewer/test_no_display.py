@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import importlib.util
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-from support import early, result
+from support import early, result, viewer_helpers
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -32,11 +31,8 @@ def run_the_viewer_in_fresh_processes(folder) -> dict:
     """The viewer in a new interpreter, with no window system libraries touched before the check: without a
     display, and with a display that does not answer. Two interpreter starts that depend on nothing else the suite
     does, so they run beside it from its start (``early`` in tests/support.py)."""
-    spec = importlib.util.spec_from_file_location("viewer_test_helpers", Path(__file__).parent / "conftest.py")
-    helpers = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(helpers)
     small_scene = Path(folder) / "small.toml"  # the small_scene fixture's scene
-    small_scene.write_text(helpers.SMALL_SCENE)
+    small_scene.write_text(viewer_helpers().SMALL_SCENE)
     code = f"import sys; from viewer.app import run; sys.exit(run({str(small_scene)!r}, frames=1))"
     runs = {}
     for name, env in (("no_display", {"PATH": "/usr/bin:/bin", "HOME": "/tmp"}),

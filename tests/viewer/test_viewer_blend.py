@@ -22,9 +22,12 @@ show. This process then checks
 from __future__ import annotations
 
 import json
+from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from support import early, result, viewer_helpers
 
 import softrender
 from softrender.image_io import load_png
@@ -86,11 +89,18 @@ def _grid_point(src, dst, cell):
     return LABEL + j * (w + 2 * BORDER) + BORDER + w / 2, HEADER + i * (h + 2 * BORDER) + BORDER + h / 2
 
 
-@pytest.fixture(scope="module")
-def blend_run(tmp_path_factory, viewer_runner):
+@early("blend_run")
+def run_the_viewer_on_the_layers(folder) -> dict:
+    """The viewer's one process through the whole script (the module's docstring); a fresh Python under Xvfb that
+    depends on nothing else the suite does, so it runs beside it from its start (``early`` in tests/support.py),
+    on an X server number of its own."""
+    import shutil
+
     import viewer.state
 
-    d = tmp_path_factory.mktemp("viewer_blend")
+    if shutil.which("xvfb-run") is None:
+        return {"skip": "xvfb-run is not installed (apt-get install xvfb xauth): the viewer needs a display"}
+    d = Path(folder)
     planes = d / "planes.toml"
     planes.write_text(PLANES)
     layers = viewer.state.SCENES_DIR / "transparency_layers.toml"
@@ -110,7 +120,16 @@ def blend_run(tmp_path_factory, viewer_runner):
         ["open", str(planes)], ["confirm", "discard"], ["grid", "add", *GRID_CELL], ["wait_grid"],
         ["grid_click", *_grid_point(*CLICK, GRID_CELL)], *at("grid"),
     ]
-    proc = viewer_runner(layers, script=script, frames=2, window_size=WINDOW, timeout=420)
+    proc = viewer_helpers().run_viewer(layers, script=script, frames=2, window_size=WINDOW, timeout=420, server=300)
+    return {"folder": str(d), "returncode": proc.returncode, "stdout": proc.stdout, "stderr": proc.stderr}
+
+
+@pytest.fixture(scope="module")
+def blend_run():
+    data = result("blend_run")
+    if "skip" in data:
+        pytest.skip(data["skip"])
+    d, proc = Path(data["folder"]), SimpleNamespace(**{k: data[k] for k in ("returncode", "stdout", "stderr")})
     assert proc.returncode == 0, f"viewer failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
     assert "internal error" not in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
     assert "gave up" not in proc.stderr, proc.stderr

@@ -13,9 +13,12 @@ view (never from the viewer's own screenshot alone).
 from __future__ import annotations
 
 import json
+from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from support import early, result, viewer_helpers
 
 import softrender
 from softrender.image_io import load_png
@@ -63,9 +66,16 @@ def _view_area(sidebar=SIDEBAR_W, window=WINDOW, status=STATUS_H):
     return Rect(sidebar, 0, window[0] - sidebar, window[1] - status)
 
 
-@pytest.fixture(scope="module")
-def look_run(tmp_path_factory, viewer_runner):
-    d = tmp_path_factory.mktemp("viewer_look")
+@early("look_run")
+def run_the_viewer_through_the_look_script(folder) -> dict:
+    """The viewer's one process through the script below: a fresh Python under Xvfb that depends on nothing else
+    the suite does, so it runs beside it from its start (``early`` in tests/support.py), on an X server number of
+    its own."""
+    import shutil
+
+    if shutil.which("xvfb-run") is None:
+        return {"skip": "xvfb-run is not installed (apt-get install xvfb xauth): the viewer needs a display"}
+    d = Path(folder)
     scene = d / "look.toml"
     scene.write_text(LOOK_SCENE)
     fit_pane = panes("side_by_side", _view_area())[0]
@@ -98,11 +108,20 @@ def look_run(tmp_path_factory, viewer_runner):
         ["open", str(d / ("a-folder-with-a-rather-long-name-" * 4) / "missing-scene.toml")], ["wait", 2],
         *at("texts"),
     ]
-    proc = viewer_runner(scene, script=script, frames=2, window_size=WINDOW, timeout=240)
+    proc = viewer_helpers().run_viewer(scene, script=script, frames=2, window_size=WINDOW, timeout=240, server=200)
+    return {"folder": str(d), "returncode": proc.returncode, "stdout": proc.stdout, "stderr": proc.stderr}
+
+
+@pytest.fixture(scope="module")
+def look_run():
+    data = result("look_run")
+    if "skip" in data:
+        pytest.skip(data["skip"])
+    proc = SimpleNamespace(**{k: data[k] for k in ("returncode", "stdout", "stderr")})
     assert proc.returncode == 0, f"viewer failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
     assert "internal error" not in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
     assert "gave up" not in proc.stderr, proc.stderr
-    return d
+    return Path(data["folder"])
 
 
 def _dump(d, name):
