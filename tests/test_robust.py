@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from support import ROOT
+from support import ROOT, early, result
 
 from softrender_tools.cli import main
 
@@ -265,13 +265,15 @@ for f in ["fifo.toml", "/dev/zero", "mesh.toml", "tex.toml", "gltf.toml"]:
 
 # --- signals at any moment (issue item 5) --------------------------------------------------------------------
 
-@pytest.mark.slow
-def test_signals_at_several_moments_end_the_run_cleanly(tmp_path):
-    """SIGINT or SIGTERM during the imports, the scene's loading or the render: exit 130 or 143, one line, no
-    file and no temporary file; a run the signal reaches too late has written its whole image and exits 0, and one
-    it reaches while Python itself is starting is killed by it, silently."""
+@early("signalled_runs")
+def signal_runs_at_several_moments(folder) -> list:
+    """Five runs of ``softrender render``, each sent SIGINT or SIGTERM after a delay: what each exited with and
+    left behind. Fresh processes that depend on nothing else the suite does, so they run beside it from its start
+    (``early`` in tests/support.py); a run's outcome depends on where the signal lands, and the test accepts
+    each moment's outcome, so the load beside it changes which, not whether it passes."""
+    tmp_path = Path(folder)
     s = scene(tmp_path, BASE + CUBE)
-    results = []
+    runs = []
     for signum, delay in [(signal.SIGINT, 0.05), (signal.SIGTERM, 0.3), (signal.SIGINT, 1.0), (signal.SIGINT, 2.5),
                           (signal.SIGTERM, 4.0)]:
         out = tmp_path / "o.png"
@@ -281,21 +283,41 @@ def test_signals_at_several_moments_end_the_run_cleanly(tmp_path):
         time.sleep(delay)
         p.send_signal(signum)
         _, err = p.communicate(timeout=120)
-        results.append((signum, delay, p.returncode))
-        if p.returncode == 0:  # too late: finished before the signal
-            assert out.exists()
+        wrote = out.exists()
+        if p.returncode == 0 and wrote:  # too late: finished before the signal (the test checks the image was there)
             out.unlink()
-        elif p.returncode == -signum:  # too early: Python was still starting, before any of the project's code
+        runs.append({"signum": int(signum), "delay": delay, "returncode": p.returncode, "stderr": err,
+                     "wrote": wrote, "left": sorted(x.name for x in tmp_path.iterdir())})
+    return runs
+
+
+@pytest.fixture(scope="module")
+def signalled_runs():
+    return result("signalled_runs")
+
+
+@pytest.mark.slow
+def test_signals_at_several_moments_end_the_run_cleanly(signalled_runs):
+    """SIGINT or SIGTERM during the imports, the scene's loading or the render: exit 130 or 143, one line, no
+    file and no temporary file; a run the signal reaches too late has written its whole image and exits 0, and one
+    it reaches while Python itself is starting is killed by it, silently (the runs: :func:`signal_runs_at_several_moments`)."""
+    results = []
+    for run in signalled_runs:
+        signum, delay, rc, err = run["signum"], run["delay"], run["returncode"], run["stderr"]
+        results.append((signum, delay, rc))
+        if rc == 0:  # too late: finished before the signal
+            assert run["wrote"]
+        elif rc == -signum:  # too early: Python was still starting, before any of the project's code
             assert err == ""  # (killed by the signal: a shell reports 128 + signal too)
-        elif p.returncode == 1 and "KeyboardInterrupt" in err and "/softrender" not in err:
+        elif rc == 1 and "KeyboardInterrupt" in err and "/softrender" not in err:
             # SIGINT while the interpreter starts (site import, runpy finding the module): Python's own report,
             # raised before the first line of the project's code runs, so nothing of the project is in it
-            assert "softrender_tools" not in err and not out.exists()
+            assert "softrender_tools" not in err and not run["wrote"]
         else:
-            assert p.returncode == 128 + signum, (signum, delay, p.returncode, err)
+            assert rc == 128 + signum, (signum, delay, rc, err)
             assert len(err.splitlines()) == 1 and "Traceback" not in err, err
-        assert sorted(x.name for x in tmp_path.iterdir()) == ["s.toml"], results
-    assert any(rc != 0 for _, _, rc in results), results
+        assert run["left"] == ["s.toml"], results
+    assert len(results) == 5 and any(rc != 0 for _, _, rc in results), results
 
 
 # --- the memory budget (issue items 1, 2) --------------------------------------------------------------------
