@@ -18,6 +18,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from support import early, result
 
 pytestmark = pytest.mark.display
 
@@ -36,19 +37,30 @@ shader = "blinn_phong"
 """
 
 
-@pytest.fixture(scope="module")
-def bench(tmp_path_factory):
+@early("bench")
+def bench_the_viewer(folder) -> dict:
+    """``softrender view --bench 2`` under Xvfb: a fresh Python that depends on nothing else the suite does, so it
+    runs beside it from its start (``early`` in tests/support.py), on an X server number of its own (``-n``: never
+    the one the suite's own ``xvfb-run -a`` picks at the same moment)."""
     xvfb = shutil.which("xvfb-run")
     if xvfb is None:
-        pytest.skip("xvfb-run is not installed (apt-get install xvfb xauth): the viewer needs a display")
-    scene = tmp_path_factory.mktemp("bench") / "small.toml"
+        return {"skip": "xvfb-run is not installed (apt-get install xvfb xauth): the viewer needs a display"}
+    scene = Path(folder) / "small.toml"
     scene.write_text(SCENE)
-    proc = subprocess.run([xvfb, "-a", "-s", "-screen 0 1280x800x24", sys.executable, "-m", "softrender_tools.cli",
-                           "view", str(scene), "--bench", "2"], cwd=ROOT, capture_output=True, text=True,
-                          timeout=400, env={**os.environ, "PYTHONPATH": str(ROOT)})
-    assert proc.returncode == 0, f"{proc.stdout}\n{proc.stderr}"
-    lines = proc.stdout.strip().splitlines()
-    assert len(lines) == 1, proc.stdout
+    proc = subprocess.run([xvfb, "-a", "-n", "500", "-s", "-screen 0 1280x800x24", sys.executable, "-m",
+                           "softrender_tools.cli", "view", str(scene), "--bench", "2"], cwd=ROOT, capture_output=True,
+                          text=True, timeout=400, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    return {"returncode": proc.returncode, "stdout": proc.stdout, "stderr": proc.stderr}
+
+
+@pytest.fixture(scope="module")
+def bench():
+    proc = result("bench")
+    if "skip" in proc:
+        pytest.skip(proc["skip"])
+    assert proc["returncode"] == 0, f"{proc['stdout']}\n{proc['stderr']}"
+    lines = proc["stdout"].strip().splitlines()
+    assert len(lines) == 1, proc["stdout"]
     return json.loads(lines[0])
 
 

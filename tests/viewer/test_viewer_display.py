@@ -15,9 +15,12 @@ renders that scene state itself and checks
 from __future__ import annotations
 
 import math
+from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from support import early, result, viewer_helpers
 
 import softrender
 from softrender.image_io import load_png
@@ -33,12 +36,18 @@ WINDOW = (1100, 700)
 VIEW = Rect(SIDEBAR_W, 0, WINDOW[0] - SIDEBAR_W, WINDOW[1] - STATUS_H)
 
 
-@pytest.fixture(scope="module")
-def session_run(tmp_path_factory, viewer_runner, small_scene_text):
-    """Run the viewer once through the whole script; the checkpoints' files and the process."""
-    d = tmp_path_factory.mktemp("viewer")
+@early("session_run")
+def run_the_viewer_through_the_session_script(folder) -> dict:
+    """Run the viewer once through the whole script: a fresh Python under Xvfb that depends on nothing else the
+    suite does, so it runs beside it from its start (``early`` in tests/support.py), on an X server number of its
+    own."""
+    import shutil
+
+    if shutil.which("xvfb-run") is None:
+        return {"skip": "xvfb-run is not installed (apt-get install xvfb xauth): the viewer needs a display"}
+    d = Path(folder)
     scene = d / "small.toml"
-    scene.write_text(small_scene_text)
+    scene.write_text(viewer_helpers().SMALL_SCENE)
     broken = d / "broken.toml"
     broken.write_text("[render]\nsize = [160, 120]\n[camera]\nfov_y = 0.0\n")
     shot = lambda name: ["screenshot", str(d / f"{name}.png")]
@@ -55,9 +64,20 @@ def session_run(tmp_path_factory, viewer_runner, small_scene_text):
         ["layout", "difference"], shot("diff"),
         ["open", str(broken)], ["confirm", "discard"], ["layout", "side_by_side"], shot("broken"),
     ]
-    proc = viewer_runner(scene, script=script, frames=2, screenshot=d / "final.png", window_size=WINDOW)
+    proc = viewer_helpers().run_viewer(scene, script=script, frames=2, screenshot=d / "final.png", window_size=WINDOW,
+                                       server=400)
+    return {"folder": str(d), "returncode": proc.returncode, "stdout": proc.stdout, "stderr": proc.stderr}
+
+
+@pytest.fixture(scope="module")
+def session_run():
+    """The checkpoints' files and the process of :func:`run_the_viewer_through_the_session_script`."""
+    data = result("session_run")
+    if "skip" in data:
+        pytest.skip(data["skip"])
+    proc = SimpleNamespace(**{k: data[k] for k in ("returncode", "stdout", "stderr")})
     assert proc.returncode == 0, f"viewer failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
-    return d, proc
+    return Path(data["folder"]), proc
 
 
 def _load(d, name):
