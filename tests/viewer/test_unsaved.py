@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import json
 import types
+from pathlib import Path
 
 import pytest
+from support import early, result, viewer_helpers
 
 import softrender
 from viewer.compositor import Rect, place
@@ -176,17 +178,29 @@ def test_ctrl_z_and_shift_undo_and_redo(tmp_path, small_scene_text):
 # -- the real window -------------------------------------------------------------------------------
 
 
-@pytest.mark.display
-def test_in_the_window(tmp_path, viewer_runner, small_scene_text):
+# 60 characters in one burst, shortcut letters among them (target camera / light, layout 2, move forward /
+# back, screenshot, if they fired)
+TYPED = ("scenes/cl2wsp-" * 5)[:60]
+FOVS = [30.0 + 0.125 * k for k in range(110)]
+
+
+@early("window_run")
+def run_the_viewer_through_the_unsaved_script(folder) -> dict:
+    """The viewer through the script of :func:`test_in_the_window`: a fresh Python under Xvfb that depends on
+    nothing else the suite does, so it runs beside it from its start (``early`` in tests/support.py), on an X
+    server number of its own."""
+    import shutil
+
+    if shutil.which("xvfb-run") is None:
+        return {"skip": "xvfb-run is not installed (apt-get install xvfb xauth): the viewer needs a display"}
+    tmp_path = Path(folder)
+    small_scene_text = viewer_helpers().SMALL_SCENE
     scene = tmp_path / "small.toml"
     scene.write_text(small_scene_text)
     other = tmp_path / "other.toml"
     other.write_text(small_scene_text.replace("[0.95, 0.95, 0.95, 1.0]", "[0.2, 0.3, 0.4, 1.0]"))
     d = lambda name: ["dump", str(tmp_path / f"{name}.json")]
-    # 60 characters in one burst, shortcut letters among them (target camera / light, layout 2, move forward /
-    # back, screenshot, if they fired)
-    typed = ("scenes/cl2wsp-" * 5)[:60]
-    fovs = [30.0 + 0.125 * k for k in range(110)]
+    typed, fovs = TYPED, FOVS
     script = [
         d("clean"),
         ["focus", "open"], ["wait", 2], ["type", typed], ["wait", 2], d("typed"),
@@ -204,7 +218,24 @@ def test_in_the_window(tmp_path, viewer_runner, small_scene_text):
         ["close_window"], ["wait", 2], d("close"), ["confirm", "discard"],
         ["wait", 2], d("after_quit"),  # never run: the viewer quit
     ]
-    proc = viewer_runner(scene, script=script, frames=2, timeout=300)
+    proc = viewer_helpers().run_viewer(scene, script=script, frames=2, timeout=300, server=600)
+    return {"folder": str(tmp_path), "scene": str(scene), "other": str(other), "returncode": proc.returncode,
+            "stdout": proc.stdout, "stderr": proc.stderr}
+
+
+@pytest.fixture(scope="module")
+def window_run():
+    data = result("window_run")
+    if "skip" in data:
+        pytest.skip(data["skip"])
+    return data
+
+
+@pytest.mark.display
+def test_in_the_window(window_run):
+    proc = types.SimpleNamespace(**{k: window_run[k] for k in ("returncode", "stdout", "stderr")})
+    tmp_path, scene, other = Path(window_run["folder"]), window_run["scene"], window_run["other"]
+    typed, fovs = TYPED, FOVS
     assert proc.returncode == 0, f"viewer failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
     assert "internal error" not in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
 
