@@ -151,8 +151,9 @@ def stop_kernel_warmer() -> None:
 # one core busy; these can run on the other from the start. A test module registers such a fixture's work with
 # ``@early("FIXTURE")``: a function of a new empty folder that returns what the tests assert on (JSON data), and
 # the module fixture FIXTURE returns ``result("FIXTURE")``. Once the session has collected its tests, one more Python
-# runs the functions whose fixture a selected test uses, in the order the tests come; ``result`` waits for the
-# function's data, or calls it here when it was not started (a run of a single test, ``SOFTRENDER_TEST_EARLY=0``).
+# runs the functions whose fixture a selected test uses, in the order the tests come (each of the WORKERS processes
+# takes the next one not yet taken); ``result`` waits for the function's data, or calls it here when it was not
+# started (a run of a single test, ``SOFTRENDER_TEST_EARLY=0``).
 # An exception in the function fails the fixture with its traceback.
 
 JOBS = {}  # fixture name -> (test module's file, function name, function)
@@ -165,7 +166,10 @@ modules = {}
 for job in jobs:
     name, path, function = job.split("|")
     out = os.path.join(folder, name)
-    os.makedirs(out)
+    try:  # each worker takes the next job that no other worker has taken
+        os.makedirs(out)
+    except FileExistsError:
+        continue
     wall, cpu = time.monotonic(), [sum(resource.getrusage(w)[:2]) for w in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)]
     try:
         if path not in modules:
@@ -204,8 +208,9 @@ def uses_early_jobs(item) -> bool:
 
 
 def start_early_jobs(items) -> None:
-    """Start the registered functions whose fixture one of ``items`` uses: in the order the tests come, dealt in
-    turn to the worker processes."""
+    """Start the registered functions whose fixture one of ``items`` uses: in the order the tests come, each worker
+    process taking the next one that no other has taken (a folder made with ``os.makedirs`` is the claim), so
+    that a worker that drew short jobs goes on with the next."""
     import os
     import subprocess
     import sys
@@ -220,14 +225,11 @@ def start_early_jobs(items) -> None:
             wanted += [n for n in item.fixturenames if n in JOBS and n not in wanted]
     if wanted:
         folder = tempfile.mkdtemp(prefix="softrender-test-jobs-")
-        runs = {}
-        for w in range(min(WORKERS, len(wanted))):
-            mine = wanted[w::WORKERS]
-            process = subprocess.Popen([sys.executable, "-c", RUN_JOBS, folder,
-                                        *(f"{n}|{JOBS[n][0]}|{JOBS[n][1]}" for n in mine)], cwd=ROOT,
-                                       start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-            runs.update(dict.fromkeys(mine, process))
-        _jobs = (folder, runs)
+        workers = tuple(subprocess.Popen([sys.executable, "-c", RUN_JOBS, folder,
+                                          *(f"{n}|{JOBS[n][0]}|{JOBS[n][1]}" for n in wanted)], cwd=ROOT,
+                                         start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                        for _ in range(min(WORKERS, len(wanted))))
+        _jobs = (folder, dict.fromkeys(wanted, workers))
 
 
 def result(name: str):
@@ -242,8 +244,9 @@ def result(name: str):
     folder, runs = _jobs
     done = Path(folder) / f"{name}.json"
     while not done.exists():
-        if runs[name].poll() is not None and not done.exists():
-            pytest.fail(f"the early jobs' process ended (status {runs[name].returncode}) before {name} did")
+        if all(p.poll() is not None for p in runs[name]) and not done.exists():
+            status = ", ".join(str(p.returncode) for p in runs[name])
+            pytest.fail(f"the early jobs' processes ended (status {status}) before {name} did")
         time.sleep(0.2)
     data = json.loads(done.read_text())
     COSTS[name] = (data["wall_s"], *data["cpu_s"])
@@ -261,7 +264,7 @@ def stop_early_jobs() -> None:
     global _jobs
     if _jobs is not None:
         folder, runs = _jobs
-        for process in set(runs.values()):
+        for process in {p for workers in runs.values() for p in workers}:
             if process.poll() is None:
                 os.killpg(process.pid, signal.SIGKILL)
             process.wait()
@@ -289,5 +292,5 @@ def viewer_helpers():
 def wait_for_early_jobs() -> None:
     """Let the early jobs finish: for tests that watch the kernel cache (the jobs' command lines read it)."""
     if _jobs is not None:
-        for process in set(_jobs[1].values()):
+        for process in {p for workers in _jobs[1].values() for p in workers}:
             process.wait()
