@@ -512,12 +512,25 @@ def _memory_budget(text: str) -> str:
     return text
 
 
-def main(argv=None) -> int:
+def main(argv=None, *, exiting: bool = False) -> int:
+    """Run the command line; ``exiting``: the process ends when it returns (``python -m softrender_tools.cli``,
+    the ``softrender`` script), so its signal handlers are not restored but replaced by ``SIG_IGN``: once the
+    command's files are whole, a signal during the interpreter's shutdown (which can take a second: numba's and
+    llvmpipe's teardown) would otherwise be Python's ``KeyboardInterrupt`` traceback and exit status -2 beside
+    a finished image."""
     saved = _install_signal_handlers()
     try:
         return _main(argv)
     finally:
-        _restore_signal_handlers(saved)
+        if exiting and saved:
+            _restore_signal_handlers({s: _signal.SIG_IGN for s in saved})
+        else:
+            _restore_signal_handlers(saved)
+
+
+def run() -> None:
+    """The ``softrender`` program: :func:`main` on ``sys.argv``, its result the exit status."""
+    sys.exit(main(exiting=True))
 
 
 def _main(argv=None) -> int:
@@ -563,4 +576,4 @@ def _main(argv=None) -> int:
 _restore_signal_handlers(_SAVED_HANDLERS)  # importing the module is done: main installs them again
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

@@ -307,12 +307,14 @@ def test_signals_at_several_moments_end_the_run_cleanly(signalled_runs):
         results.append((signum, delay, rc))
         if rc == 0:  # too late: finished before the signal
             assert run["wrote"]
-        elif rc == -signum:  # too early: Python was still starting, before any of the project's code
-            assert err == ""  # (killed by the signal: a shell reports 128 + signal too)
-        elif rc == 1 and "KeyboardInterrupt" in err and "/softrender" not in err:
+        elif rc in (1, -signal.SIGINT) and signum == signal.SIGINT and "KeyboardInterrupt" in err:
             # SIGINT while the interpreter starts (site import, runpy finding the module): Python's own report,
             # raised before the first line of the project's code runs, so nothing of the project is in it
-            assert "softrender_tools" not in err and not run["wrote"]
+            # (site's import of the editable install's finder, __editable___softrender_*_finder.py, is Python's
+            # too; Python ends such a run with status 1 during site's imports and as killed by SIGINT, -2, later)
+            assert "/softrender" not in err and "softrender_tools" not in err and not run["wrote"], err
+        elif rc == -signum:  # too early: Python was still starting, before any of the project's code
+            assert err == ""  # (killed by the signal: a shell reports 128 + signal too)
         else:
             assert rc == 128 + signum, (signum, delay, rc, err)
             assert len(err.splitlines()) == 1 and "Traceback" not in err, err
