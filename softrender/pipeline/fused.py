@@ -59,15 +59,17 @@ import numba as nb
 import numpy as np
 
 from softrender.pipeline.fragment import frozen, source_weights
-from softrender.pipeline.planes import setup_varying_range, value_at, varying_at, w_at
+from softrender.pipeline.planes import depth_of, setup_varying_range, value_at, varying_at, w_at
 from softrender.pipeline.rasterize import (
     BAND_ROWS,
     DEPTH_MAX,
     TIE_HORIZONTAL_B_POSITIVE,
     TIE_LEFT_A_POSITIVE,
-    _fill_band,
+    _setup,
+    _span,
     lanes,
 )
+from softrender.pipeline.viewport import FIXED_ONE, SUBPIXEL_BITS
 from softrender.shading.lighting import (
     BLINN,
     FRAGMENT_LIT,
@@ -223,6 +225,108 @@ def _at(plane, x, y, w):
     return value_at(plane[0], plane[1], plane[2], x, y) * w
 
 
+# The binned triangles, in each band's order (``_bin_records``): one row per (band, triangle) pair, so that a
+# band reads its triangles' setup as one stream instead of gathering it from a dozen per-triangle arrays (on the
+# bunny, 69k triangles, those scattered reads were a quarter of the frame). ``REC`` (int32) columns:
+REC_T, REC_X0, REC_X1, REC_Y0, REC_Y1 = 0, 1, 2, 3, 4  # the triangle; its pixel bounds, the rows within the band
+REC_AB = 5      # A_0, B_0, A_1, B_1, A_2, B_2: the edge functions' coefficients (``rasterize._setup``)
+REC_DRAW = 11   # its draw
+REC_V = 12      # its source vertices v0, v1, v2 (rows of ``DrawTable.varyings``)
+REC_WIDTH = 15
+# ``REC_K`` (int64) columns 0..2: each edge's ``A_i * 128 + C_i + bias_i``, its value at row 0's pixel centres
+# at x = 0 less ``B_i * py`` (``rasterize._row``'s ``r_i = A_i * 128 + B_i * py + C_i + bias_i``); ``REC_Z``
+# (float32) columns 0..2: the depth plane (``ScreenTriangles.zplane``).
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _bin_records(X, Y, P, area2, width, height, tri_draw, source, tri_base, indices, tie_left_pos, tie_horiz_pos):
+    """``rasterize.pixel_bounds``, ``rasterize.bin_by_band`` and the triangle setup of every triangle at once,
+    written in band order: ``(start, rec, reck, recz)``, band ``i``'s triangles being rows
+    ``start[i]:start[i + 1]``, in submission order (the columns: ``REC_*``).
+
+    Each triangle is set up once (``rasterize._setup``), however many bands it meets, and read in one
+    sequential pass; integer arithmetic throughout, the very values ``rasterize._fill_band`` computes.
+    """
+    m = X.shape[0]
+    n_bands = (height + BAND_ROWS - 1) // BAND_ROWS
+    half = FIXED_ONE // 2
+    bounds = np.empty((m, 4), np.int64)
+    start = np.zeros(n_bands + 1, np.int64)
+    for t in range(m):
+        # rasterize._pixel_bounds: pixel x is sampled at x * 256 + 128
+        xmin, xmax = min(X[t, 0], X[t, 1], X[t, 2]), max(X[t, 0], X[t, 1], X[t, 2])
+        ymin, ymax = min(Y[t, 0], Y[t, 1], Y[t, 2]), max(Y[t, 0], Y[t, 1], Y[t, 2])
+        x0 = max(-((-(xmin - half)) >> SUBPIXEL_BITS), 0)
+        x1 = min((xmax - half) >> SUBPIXEL_BITS, width - 1)
+        y0 = max(-((-(ymin - half)) >> SUBPIXEL_BITS), 0)
+        y1 = min((ymax - half) >> SUBPIXEL_BITS, height - 1)
+        if x0 > x1 or y0 > y1:
+            y0, y1 = 0, -BAND_ROWS  # empty: in no band
+        bounds[t, 0], bounds[t, 1], bounds[t, 2], bounds[t, 3] = x0, x1, y0, y1
+        for band in range(y0 // BAND_ROWS, y1 // BAND_ROWS + 1):
+            start[band + 1] += 1
+    for band in range(n_bands):
+        start[band + 1] += start[band]
+    fill = start[:-1].copy()
+    n = start[-1]
+    rec = np.empty((n, REC_WIDTH), np.int32)
+    reck = np.empty((n, 3), np.int64)
+    recz = np.empty((n, 3), np.float32)
+    for t in range(m):
+        x0, x1, y0, y1 = bounds[t, 0], bounds[t, 1], bounds[t, 2], bounds[t, 3]
+        if y1 < y0:
+            continue
+        e = _setup(X, Y, P, area2, t, tie_left_pos, tie_horiz_pos)
+        src = tri_base[tri_draw[t]] + source[t]
+        for band in range(y0 // BAND_ROWS, y1 // BAND_ROWS + 1):
+            p = fill[band]
+            fill[band] += 1
+            rec[p, REC_T], rec[p, REC_X0], rec[p, REC_X1] = t, x0, x1
+            rec[p, REC_Y0], rec[p, REC_Y1] = max(y0, band * BAND_ROWS), min(y1, band * BAND_ROWS + BAND_ROWS - 1)
+            rec[p, REC_AB], rec[p, REC_AB + 1], reck[p, 0] = e[0], e[1], e[0] * half + e[2] + e[3]
+            rec[p, REC_AB + 2], rec[p, REC_AB + 3], reck[p, 1] = e[4], e[5], e[4] * half + e[6] + e[7]
+            rec[p, REC_AB + 4], rec[p, REC_AB + 5], reck[p, 2] = e[8], e[9], e[8] * half + e[10] + e[11]
+            rec[p, REC_DRAW] = tri_draw[t]
+            rec[p, REC_V], rec[p, REC_V + 1], rec[p, REC_V + 2] = indices[src, 0], indices[src, 1], indices[src, 2]
+            recz[p, 0], recz[p, 1], recz[p, 2] = e[13], e[14], e[15]
+    return start, rec, reck, recz
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _raster_records(rec, reck, recz, lo, hi, vis_tri, vis_depth, xmin, xmax, row_lo):
+    """``rasterize._fill_band`` (the depth test alone, without the barycentrics) of records ``lo..hi-1`` of one
+    band: ``vis_tri`` gets the record's row (not the triangle), and ``xmin, xmax`` (per row of the band, from
+    ``row_lo``) the extent of the spans drawn, the pixels the shading has to walk."""
+    width = vis_depth.shape[1]
+    for p in range(lo, hi):
+        x0, x1 = np.int64(rec[p, REC_X0]), np.int64(rec[p, REC_X1])
+        A0, B0 = np.int64(rec[p, REC_AB]), np.int64(rec[p, REC_AB + 1])
+        A1, B1 = np.int64(rec[p, REC_AB + 2]), np.int64(rec[p, REC_AB + 3])
+        A2, B2 = np.int64(rec[p, REC_AB + 4]), np.int64(rec[p, REC_AB + 5])
+        K0, K1, K2 = reck[p, 0], reck[p, 1], reck[p, 2]
+        z0, dzdx, dzdy = recz[p, 0], recz[p, 1], recz[p, 2]
+        tag = np.int32(p)
+        for y in range(np.int64(rec[p, REC_Y0]), np.int64(rec[p, REC_Y1]) + 1):
+            py = y * FIXED_ONE + FIXED_ONE // 2
+            xa, xb = _span(A0, B0 * py + K0, x0, x1)
+            xa, xb = _span(A1, B1 * py + K1, xa, xb)
+            xa, xb = _span(A2, B2 * py + K2, xa, xb)
+            if xa > xb:
+                continue
+            r = y - row_lo
+            xmin[r], xmax[r] = min(xmin[r], xa), max(xmax[r], xb)
+            # as in rasterize._fill_band: over whole vectors, branch-free, with an unsigned index
+            xs, xe = lanes(xa, xb + 1, width)
+            lo32, hi32, fy = np.int32(xa), np.int32(xb), np.float32(y)
+            for x in range(xs, xe):
+                xi = np.int32(x)
+                d = depth_of(z0, dzdx, dzdy, np.float32(xi), fy)
+                i = np.uint64(x)
+                nearer = (d < vis_depth[y, i]) & (xi >= lo32) & (xi <= hi32)
+                vis_tri[y, i] = tag if nearer else vis_tri[y, i]
+                vis_depth[y, i] = d if nearer else vis_depth[y, i]
+
+
 # How the kernel shades a fused draw's runs of pixels (chosen per draw by ``draw_table``):
 SHADE_UNLIT = 0    # FRAGMENT_UNLIT: the interpolated colour
 SHADE_LIT = 1      # FRAGMENT_LIT, any lights: lighting.light_one per pixel
@@ -300,34 +404,46 @@ def _run_barycentric(color, y, xa, xb, t, v0, v1, v2, n, vis_b1, vis_b2, inv_w, 
 
 # compiled on its own (not inlined into the parallel kernel, whose array analysis trips over its tuples)
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source, winpos, area2, at_pixels, tri_draw,
-                kind, shade, tri_base, indices, varyings, params, ambient, eye, lights, light_start, light, color):
+def _shade_rows(row_lo, row_hi, xmin, xmax, rec, vis_tri, vis_b1, vis_b2, inv_w, weights, source, winpos, area2,
+                at_pixels, tri_draw, kind, shade, tri_base, indices, varyings, params, ambient, eye, lights, light_start,
+                light, color):
     """Shade the covered pixels of rows ``row_lo..row_hi`` whose draw is fused, writing ``color`` (H, W) uint32.
 
     Each row is walked as runs of pixels of one triangle (``x`` from ``xa`` to ``xb - 1``), and each run is
     shaded by a loop without branches over its pixels (``_run_*``, by the draw's ``shade``).
     ``at_pixels``: the varyings from their planes at the pixel (``planes.interpolate``, filled triangles);
     otherwise from the visibility buffer's barycentrics (``fragment.interpolate``, lines).
+    Row ``y`` is walked from ``xmin[y - row_lo]`` to ``xmax[y - row_lo]`` (beyond them nothing is drawn). With
+    ``rec`` (``_bin_records``, non-empty) ``vis_tri`` holds rows of ``rec``, otherwise triangles.
     """
-    width = vis_tri.shape[1]
+    by_record = rec.shape[0] > 0
     # The planes of the band's triangles (the 1/w plane, then each varying's), set up once per band and
-    # triangle (not once per run: a small triangle has runs on several rows): slot t % PLANE_SLOTS holds
-    # triangle tag[slot]'s.
+    # triangle (not once per run: a small triangle has runs on several rows): slot q % PLANE_SLOTS holds
+    # those of tag[slot] (a row of ``rec``, or a triangle).
     planes = np.empty((PLANE_SLOTS, VARYINGS + 1, 3), np.float32)
     tag = np.full(PLANE_SLOTS, -1, np.int64)
     a = np.empty(3, np.float32)
     val = np.empty(VARYINGS, np.float32)
     for y in range(row_lo, row_hi + 1):
-        xa = 0
-        while xa < width:
-            t = vis_tri[y, xa]
+        xa = xmin[y - row_lo]
+        x_end = xmax[y - row_lo] + 1
+        while xa < x_end:
+            q = vis_tri[y, xa]
             xb = xa + 1
-            while xb < width and vis_tri[y, xb] == t:
+            while xb < x_end and vis_tri[y, xb] == q:
                 xb += 1
-            if t >= 0 and kind[tri_draw[t]] != NOT_FUSED:
+            if q < 0:
+                xa = xb
+                continue
+            if by_record:
+                t, d = np.int64(rec[q, REC_T]), np.int64(rec[q, REC_DRAW])
+                v0, v1, v2 = rec[q, REC_V], rec[q, REC_V + 1], rec[q, REC_V + 2]
+            else:
+                t = np.int64(q)
                 d = tri_draw[t]
                 src = tri_base[d] + source[t]
                 v0, v1, v2 = indices[src, 0], indices[src, 1], indices[src, 2]
+            if kind[d] != NOT_FUSED:
                 a8 = _unorm8(np.float32(params[d, 0])) << np.uint32(24)
                 how = shade[d]
                 amb, e = (ambient[d, 0], ambient[d, 1], ambient[d, 2]), (eye[d, 0], eye[d, 1], eye[d, 2])
@@ -337,9 +453,9 @@ def _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source,
                                      vis_b1, vis_b2, inv_w, weights, varyings, val, how != SHADE_UNLIT, model, amb,
                                      lights, first, end, e, params[d, 1], params[d, 2], a8)
                 else:
-                    s = t % PLANE_SLOTS
-                    if tag[s] != t:  # set up the planes of the varyings the draw reads
-                        tag[s] = t
+                    s = q % PLANE_SLOTS
+                    if tag[s] != q:  # set up the planes of the varyings the draw reads
+                        tag[s] = q
                         setup_varying_range(planes[s], a, winpos, area2, weights, t, v0, v1, v2, varyings,
                                             3 if how == SHADE_LAMBERT else 0, 3 if how == SHADE_UNLIT else VARYINGS)
                     if how == SHADE_UNLIT:
@@ -354,31 +470,39 @@ def _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source,
 
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
-def _fused_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
-                  rasterize, vis_tri, vis_depth, vis_b1, vis_b2, inv_w, weights, source, winpos, at_pixels, tri_draw,
-                  kind, shade, tri_base, indices, varyings, params, ambient, eye, lights, light_start, light, color,
-                  clear, clear_rgba, band_stride):
-    height = vis_tri.shape[0]
-    n_bands = (height + band_rows - 1) // band_rows
+def _fused_kernel(band_start, rec, reck, recz, rasterize, keep_tri, vis_tri, vis_depth, vis_b1, vis_b2, inv_w,
+                  weights, source, winpos, at_pixels, tri_draw, area2, kind, shade, tri_base, indices, varyings, params,
+                  ambient, eye, lights, light_start, light, color, clear, clear_rgba, band_stride):
+    height, width = vis_tri.shape
+    n_bands = (height + BAND_ROWS - 1) // BAND_ROWS
     for i in nb.prange(n_bands):
         # Each thread gets a contiguous range of iterations; visited in this order (a permutation: the stride
         # is prime to the count), each range holds bands from all over the picture, so the threads share the
         # work evenly when the covered pixels are in one part of it (the image does not depend on the order).
         band = (i * band_stride) % n_bands
-        row_lo = band * band_rows
-        row_hi = min(height, row_lo + band_rows) - 1
+        row_lo = band * BAND_ROWS
+        row_hi = min(height, row_lo + BAND_ROWS) - 1
+        xmin = np.zeros(BAND_ROWS, np.int64)  # the extent of each row's drawn pixels
+        xmax = np.full(BAND_ROWS, width - 1, np.int64)
         if rasterize:
             for y in range(row_lo, row_hi + 1):  # the band's clear, in its cache before it is drawn
                 vis_tri[y, :] = -1
                 if clear:
                     vis_depth[y, :] = DEPTH_MAX
                     color[y, :] = clear_rgba
+            xmin[:], xmax[:] = width, -1
             # with the varyings from their planes at the pixel, the barycentrics are not needed
-            _fill_band(X, Y, P, area2, x0, x1, y0, y1, row_lo, row_hi, band_tris[band_start[band]:band_start[band + 1]],
-                       tie_left_pos, tie_horiz_pos, vis_tri, vis_depth, vis_b1, vis_b2, not at_pixels)
-        _shade_rows(row_lo, row_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source, winpos, area2, at_pixels,
-                    tri_draw, kind, shade, tri_base, indices, varyings, params, ambient, eye, lights, light_start,
-                    light, color)
+            _raster_records(rec, reck, recz, band_start[band], band_start[band + 1], vis_tri, vis_depth, xmin, xmax,
+                            row_lo)
+        _shade_rows(row_lo, row_hi, xmin, xmax, rec if rasterize else rec[:0], vis_tri, vis_b1, vis_b2, inv_w,
+                    weights, source, winpos, area2, at_pixels, tri_draw, kind, shade, tri_base, indices, varyings,
+                    params, ambient, eye, lights, light_start, light, color)
+        if rasterize and keep_tri:  # the visibility buffer's triangles, for the array path after it
+            for y in range(row_lo, row_hi + 1):
+                for x in range(xmin[y - row_lo], xmax[y - row_lo] + 1):
+                    q = vis_tri[y, x]
+                    if q >= 0:
+                        vis_tri[y, x] = rec[q, REC_T]
 
 
 def band_stride(n: int) -> int:
@@ -390,8 +514,9 @@ def band_stride(n: int) -> int:
     return s
 
 
-_EMPTY = np.zeros(0, np.int64)
-_EMPTY_XY = np.zeros((0, 3), np.int64)
+_EMPTY_REC = np.zeros((0, REC_WIDTH), np.int32)
+_EMPTY_REC_K = np.zeros((0, 3), np.int64)
+_EMPTY_REC_Z = np.zeros((0, 3), np.float32)
 _EMPTY_WINPOS = np.zeros((0, 3, 3), np.float32)
 
 
@@ -417,36 +542,27 @@ def run(b, vis, table: DrawTable, color: np.ndarray, rasterize: bool, clear=None
     """
     from numba.core.errors import TypingError
 
-    from softrender.pipeline.rasterize import bin_by_band, pixel_bounds
-
     if _unavailable:
         return False
 
     s = b.screen
     height, width = vis.tri.shape
-    if rasterize:
-        x0, x1, y0, y1 = pixel_bounds(s, width, height)
-        start, band_tris = bin_by_band(y0, y1, (x0 > x1) | (y0 > y1), BAND_ROWS, height)
-    else:
-        x0 = x1 = y0 = y1 = band_tris = _EMPTY
-        start = np.zeros((height + BAND_ROWS - 1) // BAND_ROWS + 1, np.int64)
+    n_bands = (height + BAND_ROWS - 1) // BAND_ROWS
     try:
-        _fused_kernel(*_arguments(b, vis, table, color, rasterize, x0, x1, y0, y1, start, band_tris, at_pixels),
-                      clear is not None, np.uint32(0 if clear is None else clear),
-                      band_stride((height + BAND_ROWS - 1) // BAND_ROWS))
+        if rasterize:
+            start, rec, reck, recz = _bin_records(s.x, s.y, s.zplane, s.area2, width, height, b.draw, b.source,
+                                                  table.tri_base, table.indices, TIE_LEFT_A_POSITIVE,
+                                                  TIE_HORIZONTAL_B_POSITIVE)
+        else:
+            start, rec, reck, recz = np.zeros(n_bands + 1, np.int64), _EMPTY_REC, _EMPTY_REC_K, _EMPTY_REC_Z
+        winpos = _EMPTY_WINPOS if s.winpos is None or not at_pixels else s.winpos
+        _fused_kernel(start, rec, reck, recz, rasterize, not table.complete, vis.tri, vis.depth, vis.b1, vis.b2,
+                      s.inv_w, b.weights, b.source, winpos, s.winpos is not None and at_pixels, b.draw, s.area2,
+                      table.kind, table.shade, table.tri_base, table.indices, table.varyings, table.params,
+                      table.ambient, table.eye, table.lights, table.light_start, table.light,
+                      color.view(np.uint32).reshape(height, width), clear is not None,
+                      np.uint32(0 if clear is None else clear), band_stride(n_bands))
     except TypingError as e:
         _unavailable.append(str(e).splitlines()[0])
         return False
     return True
-
-
-def _arguments(b, vis, table, color, rasterize, x0, x1, y0, y1, start, band_tris, at_pixels):
-    s = b.screen
-    height, width = vis.tri.shape
-    return (s.x if rasterize else _EMPTY_XY, s.y if rasterize else _EMPTY_XY, s.zplane, s.area2, x0, x1, y0, y1,
-            BAND_ROWS, start, band_tris, TIE_LEFT_A_POSITIVE, TIE_HORIZONTAL_B_POSITIVE, rasterize,
-            vis.tri, vis.depth, vis.b1, vis.b2, s.inv_w, b.weights, b.source,
-            _EMPTY_WINPOS if s.winpos is None or not at_pixels else s.winpos, s.winpos is not None and at_pixels,
-            b.draw, table.kind, table.shade,
-            table.tri_base, table.indices, table.varyings, table.params, table.ambient, table.eye,
-            table.lights, table.light_start, table.light, color.view(np.uint32).reshape(height, width))
