@@ -48,7 +48,7 @@ print(" ".join(f"{k}={counts.get(k, 0)}" for k in (
     "softrender.pipeline.fused._fused_kernel", "softrender.transparency.abuffer._abuffer_kernel",
     "softrender.pipeline.clip._cases", "softrender.pipeline.clip._assemble",
     "softrender.pipeline.viewport._window_setup", "softrender.shading.shaders._transform_points",
-    "softrender.pipeline.rasterize._bin_by_band")))
+    "softrender.pipeline.rasterize._bin_by_band", "softrender.pipeline.fused._bin_records")))
 """
 
 
@@ -62,5 +62,5 @@ def test_kernels_fed_arrays_of_one_layout_are_compiled_once():
     counts = {k: int(v) for k, v in (item.split("=") for item in done.stdout.split())}
     assert all(n <= 1 for n in counts.values()), counts  # the array path's interpolation serves lines only
     for k in ("light_points", "planes.interpolate", "_fused_kernel", "_abuffer_kernel", "_cases", "_assemble",
-              "_window_setup", "_transform_points", "_bin_by_band"):
+              "_window_setup", "_transform_points", "_bin_by_band", "_bin_records"):
         assert next(n for name, n in counts.items() if name.endswith(k)) == 1, counts
