@@ -404,7 +404,7 @@ def _run_barycentric(color, y, xa, xb, t, v0, v1, v2, n, vis_b1, vis_b2, inv_w, 
 
 # compiled on its own (not inlined into the parallel kernel, whose array analysis trips over its tuples)
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _shade_rows(row_lo, row_hi, xmin, xmax, rec, vis_tri, vis_b1, vis_b2, inv_w, weights, source, winpos, area2,
+def _shade_rows(row_lo, row_hi, xmin, xmax, rec, rec_lo, rec_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source, winpos, area2,
                 at_pixels, tri_draw, kind, shade, tri_base, indices, varyings, params, ambient, eye, lights, light_start,
                 light, color):
     """Shade the covered pixels of rows ``row_lo..row_hi`` whose draw is fused, writing ``color`` (H, W) uint32.
@@ -414,16 +414,39 @@ def _shade_rows(row_lo, row_hi, xmin, xmax, rec, vis_tri, vis_b1, vis_b2, inv_w,
     ``at_pixels``: the varyings from their planes at the pixel (``planes.interpolate``, filled triangles);
     otherwise from the visibility buffer's barycentrics (``fragment.interpolate``, lines).
     Row ``y`` is walked from ``xmin[y - row_lo]`` to ``xmax[y - row_lo]`` (beyond them nothing is drawn). With
-    ``rec`` (``_bin_records``, non-empty) ``vis_tri`` holds rows of ``rec``, otherwise triangles.
+    ``rec`` (``_bin_records``, non-empty) ``vis_tri`` holds rows ``rec_lo..rec_hi-1`` of ``rec`` (the band's),
+    otherwise triangles.
     """
     by_record = rec.shape[0] > 0
-    # The planes of the band's triangles (the 1/w plane, then each varying's), set up once per band and
-    # triangle (not once per run: a small triangle has runs on several rows): slot q % PLANE_SLOTS holds
-    # those of tag[slot] (a row of ``rec``, or a triangle).
-    planes = np.empty((PLANE_SLOTS, VARYINGS + 1, 3), np.float32)
-    tag = np.full(PLANE_SLOTS, -1, np.int64)
     a = np.empty(3, np.float32)
     val = np.empty(VARYINGS, np.float32)
+    # The planes of the band's triangles (the 1/w plane, then each varying's), set up once per band and
+    # triangle (not once per run: a small triangle has runs on several rows).
+    tag = np.full(PLANE_SLOTS, -1, np.int64)
+    if by_record:
+        # Slot q - rec_lo holds record q's. They are set up before any run is shaded, for the records that
+        # some pixel shows, in the order of the records: one setup does not wait for the previous one's
+        # scattered reads (the triangles' window positions, clip weights and vertices), as it would between
+        # the runs of pixels.
+        n_rec = rec_hi - rec_lo
+        planes = np.empty((max(n_rec, 1), VARYINGS + 1, 3), np.float32)
+        seen = np.zeros(n_rec, np.bool_)
+        for y in range(row_lo, row_hi + 1):
+            for x in range(xmin[y - row_lo], xmax[y - row_lo] + 1):
+                q = vis_tri[y, x]
+                if q >= 0:
+                    seen[q - rec_lo] = True
+        for j in range(n_rec):
+            q = rec_lo + j
+            d = rec[q, REC_DRAW]
+            if seen[j] and at_pixels and kind[d] != NOT_FUSED:
+                how = shade[d]
+                setup_varying_range(planes[j], a, winpos, area2, weights, np.int64(rec[q, REC_T]), rec[q, REC_V],
+                                    rec[q, REC_V + 1], rec[q, REC_V + 2], varyings, 3 if how == SHADE_LAMBERT else 0,
+                                    3 if how == SHADE_UNLIT else VARYINGS)
+    else:
+        # slot q % PLANE_SLOTS holds those of triangle tag[slot]
+        planes = np.empty((PLANE_SLOTS, VARYINGS + 1, 3), np.float32)
     for y in range(row_lo, row_hi + 1):
         xa = xmin[y - row_lo]
         x_end = xmax[y - row_lo] + 1
@@ -453,8 +476,8 @@ def _shade_rows(row_lo, row_hi, xmin, xmax, rec, vis_tri, vis_b1, vis_b2, inv_w,
                                      vis_b1, vis_b2, inv_w, weights, varyings, val, how != SHADE_UNLIT, model, amb,
                                      lights, first, end, e, params[d, 1], params[d, 2], a8)
                 else:
-                    s = q % PLANE_SLOTS
-                    if tag[s] != q:  # set up the planes of the varyings the draw reads
+                    s = q - rec_lo if by_record else q % PLANE_SLOTS
+                    if not by_record and tag[s] != q:  # set up the planes of the varyings the draw reads
                         tag[s] = q
                         setup_varying_range(planes[s], a, winpos, area2, weights, t, v0, v1, v2, varyings,
                                             3 if how == SHADE_LAMBERT else 0, 3 if how == SHADE_UNLIT else VARYINGS)
@@ -494,9 +517,9 @@ def _fused_kernel(band_start, rec, reck, recz, rasterize, keep_tri, vis_tri, vis
             # with the varyings from their planes at the pixel, the barycentrics are not needed
             _raster_records(rec, reck, recz, band_start[band], band_start[band + 1], vis_tri, vis_depth, xmin, xmax,
                             row_lo)
-        _shade_rows(row_lo, row_hi, xmin, xmax, rec if rasterize else rec[:0], vis_tri, vis_b1, vis_b2, inv_w,
-                    weights, source, winpos, area2, at_pixels, tri_draw, kind, shade, tri_base, indices, varyings,
-                    params, ambient, eye, lights, light_start, light, color)
+        _shade_rows(row_lo, row_hi, xmin, xmax, rec if rasterize else rec[:0], band_start[band], band_start[band + 1],
+                    vis_tri, vis_b1, vis_b2, inv_w, weights, source, winpos, area2, at_pixels, tri_draw, kind, shade,
+                    tri_base, indices, varyings, params, ambient, eye, lights, light_start, light, color)
         if rasterize and keep_tri:  # the visibility buffer's triangles, for the array path after it
             for y in range(row_lo, row_hi + 1):
                 for x in range(xmin[y - row_lo], xmax[y - row_lo] + 1):
@@ -535,7 +558,8 @@ def run(b, vis, table: DrawTable, color: np.ndarray, rasterize: bool, clear=None
     the pixel, as for filled triangles (``planes.interpolate``); False (line
     mode): from the visibility buffer's barycentrics.
 
-    Returns False, having done nothing, when the kernel cannot be compiled: in
+    Returns False, having done nothing, with ``rasterize`` when the varyings do not come from their planes
+    (the kernel's rasterizer writes no barycentrics), and when the kernel cannot be compiled: in
     a course handout the helpers it shares with the array path are a TODO,
     and the array path is where the student's code runs and its
     ``NotImplementedError`` shows.
@@ -548,6 +572,8 @@ def run(b, vis, table: DrawTable, color: np.ndarray, rasterize: bool, clear=None
     s = b.screen
     height, width = vis.tri.shape
     n_bands = (height + BAND_ROWS - 1) // BAND_ROWS
+    if rasterize and (s.winpos is None or not at_pixels):
+        return False  # the kernel's rasterizer leaves the barycentrics out: the array path fills them
     try:
         if rasterize:
             start, rec, reck, recz = _bin_records(s.x, s.y, s.zplane, s.area2, width, height, b.draw, b.source,
