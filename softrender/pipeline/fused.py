@@ -16,7 +16,7 @@ compiled fragment function, and the RGBA8 store.
 
 Each row is walked as runs of pixels of one triangle, and each run is shaded
 by a loop without branches that the compiler vectorizes (eight pixels at a
-time, over whole vectors: ``rasterize.lanes``), as llvmpipe shades a block of
+time, over whole vectors: ``_lanes``), as llvmpipe shades a block of
 pixels of one triangle at a time. Lambert under one directional light (the
 common case) has a loop of its own, ``lighting.lambert_directional``, which
 reads the light from registers; other lights run ``lighting.light_one`` per
@@ -67,7 +67,6 @@ from softrender.pipeline.rasterize import (
     TIE_LEFT_A_POSITIVE,
     _setup,
     _span,
-    lanes,
 )
 from softrender.pipeline.viewport import FIXED_ONE, SUBPIXEL_BITS
 from softrender.shading.lighting import (
@@ -82,6 +81,7 @@ from softrender.shading.lighting import (
 
 NOT_FUSED = -1  # a draw the kernel leaves to the array path
 VARYINGS = 9    # the widest built-in layout: world (3), normal (3), colour (3)
+LANES = 16  # pixels per vector in the kernel's loops: what the compiler makes their main loop of (AVX-512)
 PLANE_SLOTS = 128  # triangles whose planes each band keeps (15 KB, in the first-level cache with the band)
 
 
@@ -293,6 +293,16 @@ def _bin_records(X, Y, P, area2, width, height, tri_draw, source, tri_base, indi
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
+def _lanes(xa, xb, width):
+    """``rasterize.lanes`` with vectors of this module's ``LANES``: the compiler makes the main loop of the
+    kernel's loops over pixels sixteen float32 wide (AVX-512) and vectorizes the rest four wide, so a run of
+    up to sixteen pixels takes one pass of the main loop rather than two or four of the rest."""
+    n = min((max(xb - xa, 0) + LANES - 1) // LANES * LANES, width)
+    xs = max(min(xa, width - n), 0)
+    return xs, xs + n
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
 def _raster_records(rec, reck, recz, lo, hi, vis_tri, vis_depth, xmin, xmax, row_lo):
     """``rasterize._fill_band`` (the depth test alone, without the barycentrics) of records ``lo..hi-1`` of one
     band: ``vis_tri`` gets the record's row (not the triangle), and ``xmin, xmax`` (per row of the band, from
@@ -316,7 +326,7 @@ def _raster_records(rec, reck, recz, lo, hi, vis_tri, vis_depth, xmin, xmax, row
             r = y - row_lo
             xmin[r], xmax[r] = min(xmin[r], xa), max(xmax[r], xb)
             # as in rasterize._fill_band: over whole vectors, branch-free, with an unsigned index
-            xs, xe = lanes(xa, xb + 1, width)
+            xs, xe = _lanes(xa, xb + 1, width)
             lo32, hi32, fy = np.int32(xa), np.int32(xb), np.float32(y)
             for x in range(xs, xe):
                 xi = np.int32(x)
@@ -337,11 +347,11 @@ SHADE_LAMBERT = 2  # FRAGMENT_LIT, Lambert under one directional light: lighting
 def _run_unlit(color, y, xa, xb, planes, s, a8):
     """Pixels ``xa..xb-1`` of row ``y``, of one triangle (its planes: slot ``s``): the interpolated colour.
 
-    Vectorized over whole vectors of pixels (``rasterize.lanes``); the lanes outside the run keep their pixel
+    Vectorized over whole vectors of pixels (:func:`_lanes`); the lanes outside the run keep their pixel
     (an unsigned index: the wrap-around of negative ones keeps a loop that reads and writes from vectorizing).
     """
     pw, pr, pg, pb = _plane(planes, s, 0), _plane(planes, s, 1), _plane(planes, s, 2), _plane(planes, s, 3)
-    xs, xe = lanes(xa, xb, color.shape[1])
+    xs, xe = _lanes(xa, xb, color.shape[1])
     lo, hi, fy = np.int32(xa), np.int32(xb), np.float32(y)
     for x in range(xs, xe):
         xi = np.int32(x)  # 32-bit lanes: the conversion to float32 (exact) and the comparisons stay vectors
@@ -359,7 +369,7 @@ def _run_lambert(color, y, xa, xb, planes, s, ambient, light, a8):
     pw = _plane(planes, s, 0)
     n0, n1, n2 = _plane(planes, s, 4), _plane(planes, s, 5), _plane(planes, s, 6)
     c0, c1, c2 = _plane(planes, s, 7), _plane(planes, s, 8), _plane(planes, s, 9)
-    xs, xe = lanes(xa, xb, color.shape[1])
+    xs, xe = _lanes(xa, xb, color.shape[1])
     lo, hi, fy = np.int32(xa), np.int32(xb), np.float32(y)
     for x in range(xs, xe):
         xi = np.int32(x)
