@@ -61,7 +61,6 @@ import numpy as np
 from softrender.pipeline.fragment import frozen, source_weights
 from softrender.pipeline.planes import depth_of, setup_varying_range, value_at, varying_at, w_at
 from softrender.pipeline.rasterize import (
-    BAND_ROWS,
     DEPTH_MAX,
     TIE_HORIZONTAL_B_POSITIVE,
     TIE_LEFT_A_POSITIVE,
@@ -81,6 +80,7 @@ from softrender.shading.lighting import (
 
 NOT_FUSED = -1  # a draw the kernel leaves to the array path
 VARYINGS = 9    # the widest built-in layout: world (3), normal (3), colour (3)
+ROWS = 32  # rows per band: fewer triangles met by two bands than with ``rasterize.BAND_ROWS`` (8), still in cache
 LANES = 16  # pixels per vector in the kernel's loops: what the compiler makes their main loop of (AVX-512)
 PLANE_SLOTS = 128  # triangles whose planes each band keeps (15 KB, in the first-level cache with the band)
 
@@ -248,7 +248,7 @@ def _bin_records(X, Y, P, area2, width, height, tri_draw, source, tri_base, indi
     sequential pass; integer arithmetic throughout, the very values ``rasterize._fill_band`` computes.
     """
     m = X.shape[0]
-    n_bands = (height + BAND_ROWS - 1) // BAND_ROWS
+    n_bands = (height + ROWS - 1) // ROWS
     half = FIXED_ONE // 2
     bounds = np.empty((m, 4), np.int64)
     start = np.zeros(n_bands + 1, np.int64)
@@ -261,9 +261,9 @@ def _bin_records(X, Y, P, area2, width, height, tri_draw, source, tri_base, indi
         y0 = max(-((-(ymin - half)) >> SUBPIXEL_BITS), 0)
         y1 = min((ymax - half) >> SUBPIXEL_BITS, height - 1)
         if x0 > x1 or y0 > y1:
-            y0, y1 = 0, -BAND_ROWS  # empty: in no band
+            y0, y1 = 0, -ROWS  # empty: in no band
         bounds[t, 0], bounds[t, 1], bounds[t, 2], bounds[t, 3] = x0, x1, y0, y1
-        for band in range(y0 // BAND_ROWS, y1 // BAND_ROWS + 1):
+        for band in range(y0 // ROWS, y1 // ROWS + 1):
             start[band + 1] += 1
     for band in range(n_bands):
         start[band + 1] += start[band]
@@ -278,11 +278,11 @@ def _bin_records(X, Y, P, area2, width, height, tri_draw, source, tri_base, indi
             continue
         e = _setup(X, Y, P, area2, t, tie_left_pos, tie_horiz_pos)
         src = tri_base[tri_draw[t]] + source[t]
-        for band in range(y0 // BAND_ROWS, y1 // BAND_ROWS + 1):
+        for band in range(y0 // ROWS, y1 // ROWS + 1):
             p = fill[band]
             fill[band] += 1
             rec[p, REC_T], rec[p, REC_X0], rec[p, REC_X1] = t, x0, x1
-            rec[p, REC_Y0], rec[p, REC_Y1] = max(y0, band * BAND_ROWS), min(y1, band * BAND_ROWS + BAND_ROWS - 1)
+            rec[p, REC_Y0], rec[p, REC_Y1] = max(y0, band * ROWS), min(y1, band * ROWS + ROWS - 1)
             rec[p, REC_AB], rec[p, REC_AB + 1], reck[p, 0] = e[0], e[1], e[0] * half + e[2] + e[3]
             rec[p, REC_AB + 2], rec[p, REC_AB + 3], reck[p, 1] = e[4], e[5], e[4] * half + e[6] + e[7]
             rec[p, REC_AB + 4], rec[p, REC_AB + 5], reck[p, 2] = e[8], e[9], e[8] * half + e[10] + e[11]
@@ -507,16 +507,16 @@ def _fused_kernel(band_start, rec, reck, recz, rasterize, keep_tri, vis_tri, vis
                   weights, source, winpos, at_pixels, tri_draw, area2, kind, shade, tri_base, indices, varyings, params,
                   ambient, eye, lights, light_start, light, color, clear, clear_rgba, band_stride):
     height, width = vis_tri.shape
-    n_bands = (height + BAND_ROWS - 1) // BAND_ROWS
+    n_bands = (height + ROWS - 1) // ROWS
     for i in nb.prange(n_bands):
         # Each thread gets a contiguous range of iterations; visited in this order (a permutation: the stride
         # is prime to the count), each range holds bands from all over the picture, so the threads share the
         # work evenly when the covered pixels are in one part of it (the image does not depend on the order).
         band = (i * band_stride) % n_bands
-        row_lo = band * BAND_ROWS
-        row_hi = min(height, row_lo + BAND_ROWS) - 1
-        xmin = np.zeros(BAND_ROWS, np.int64)  # the extent of each row's drawn pixels
-        xmax = np.full(BAND_ROWS, width - 1, np.int64)
+        row_lo = band * ROWS
+        row_hi = min(height, row_lo + ROWS) - 1
+        xmin = np.zeros(ROWS, np.int64)  # the extent of each row's drawn pixels
+        xmax = np.full(ROWS, width - 1, np.int64)
         if rasterize:
             for y in range(row_lo, row_hi + 1):  # the band's clear, in its cache before it is drawn
                 vis_tri[y, :] = -1
@@ -581,7 +581,7 @@ def run(b, vis, table: DrawTable, color: np.ndarray, rasterize: bool, clear=None
 
     s = b.screen
     height, width = vis.tri.shape
-    n_bands = (height + BAND_ROWS - 1) // BAND_ROWS
+    n_bands = (height + ROWS - 1) // ROWS
     if rasterize and (s.winpos is None or not at_pixels):
         return False  # the kernel's rasterizer leaves the barycentrics out: the array path fills them
     try:
