@@ -238,7 +238,10 @@ REC_WIDTH = 15
 # (float32) columns 0..2: the depth plane (``ScreenTriangles.zplane``).
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+BIN_CHUNKS = 32  # the binning's share of work: ranges of triangles, whatever the number of threads
+
+
+@nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
 def _bin_records(X, Y, P, area2, width, height, tri_draw, source, tri_base, indices, tie_left_pos, tie_horiz_pos):
     """``rasterize.pixel_bounds``, ``rasterize.bin_by_band`` and the triangle setup of every triangle at once,
     written in band order: ``(start, rec, reck, recz)``, band ``i``'s triangles being rows
@@ -246,49 +249,59 @@ def _bin_records(X, Y, P, area2, width, height, tri_draw, source, tri_base, indi
 
     Each triangle is set up once (``rasterize._setup``), however many bands it meets, and read in one
     sequential pass; integer arithmetic throughout, the very values ``rasterize._fill_band`` computes.
+    The triangles are cut into ``BIN_CHUNKS`` ranges, counted and then written range by range in
+    parallel; a range's rows of a band follow those of the ranges before it, so the records are in
+    submission order, the same for any number of threads.
     """
     m = X.shape[0]
     n_bands = (height + ROWS - 1) // ROWS
     half = FIXED_ONE // 2
     bounds = np.empty((m, 4), np.int64)
+    size = (m + BIN_CHUNKS - 1) // BIN_CHUNKS
+    counts = np.zeros((BIN_CHUNKS, n_bands), np.int64)
+    for c in nb.prange(BIN_CHUNKS):
+        for t in range(c * size, min(m, (c + 1) * size)):
+            # rasterize._pixel_bounds: pixel x is sampled at x * 256 + 128
+            xmin, xmax = min(X[t, 0], X[t, 1], X[t, 2]), max(X[t, 0], X[t, 1], X[t, 2])
+            ymin, ymax = min(Y[t, 0], Y[t, 1], Y[t, 2]), max(Y[t, 0], Y[t, 1], Y[t, 2])
+            x0 = max(-((-(xmin - half)) >> SUBPIXEL_BITS), 0)
+            x1 = min((xmax - half) >> SUBPIXEL_BITS, width - 1)
+            y0 = max(-((-(ymin - half)) >> SUBPIXEL_BITS), 0)
+            y1 = min((ymax - half) >> SUBPIXEL_BITS, height - 1)
+            if x0 > x1 or y0 > y1:
+                y0, y1 = 0, -ROWS  # empty: in no band
+            bounds[t, 0], bounds[t, 1], bounds[t, 2], bounds[t, 3] = x0, x1, y0, y1
+            for band in range(y0 // ROWS, y1 // ROWS + 1):
+                counts[c, band] += 1
     start = np.zeros(n_bands + 1, np.int64)
-    for t in range(m):
-        # rasterize._pixel_bounds: pixel x is sampled at x * 256 + 128
-        xmin, xmax = min(X[t, 0], X[t, 1], X[t, 2]), max(X[t, 0], X[t, 1], X[t, 2])
-        ymin, ymax = min(Y[t, 0], Y[t, 1], Y[t, 2]), max(Y[t, 0], Y[t, 1], Y[t, 2])
-        x0 = max(-((-(xmin - half)) >> SUBPIXEL_BITS), 0)
-        x1 = min((xmax - half) >> SUBPIXEL_BITS, width - 1)
-        y0 = max(-((-(ymin - half)) >> SUBPIXEL_BITS), 0)
-        y1 = min((ymax - half) >> SUBPIXEL_BITS, height - 1)
-        if x0 > x1 or y0 > y1:
-            y0, y1 = 0, -ROWS  # empty: in no band
-        bounds[t, 0], bounds[t, 1], bounds[t, 2], bounds[t, 3] = x0, x1, y0, y1
-        for band in range(y0 // ROWS, y1 // ROWS + 1):
-            start[band + 1] += 1
+    fill = np.empty((BIN_CHUNKS, n_bands), np.int64)  # where each range writes its next row of each band
     for band in range(n_bands):
-        start[band + 1] += start[band]
-    fill = start[:-1].copy()
+        start[band + 1] = start[band]
+        for c in range(BIN_CHUNKS):
+            fill[c, band] = start[band + 1]
+            start[band + 1] += counts[c, band]
     n = start[-1]
     rec = np.empty((n, REC_WIDTH), np.int32)
     reck = np.empty((n, 3), np.int64)
     recz = np.empty((n, 3), np.float32)
-    for t in range(m):
-        x0, x1, y0, y1 = bounds[t, 0], bounds[t, 1], bounds[t, 2], bounds[t, 3]
-        if y1 < y0:
-            continue
-        e = _setup(X, Y, P, area2, t, tie_left_pos, tie_horiz_pos)
-        src = tri_base[tri_draw[t]] + source[t]
-        for band in range(y0 // ROWS, y1 // ROWS + 1):
-            p = fill[band]
-            fill[band] += 1
-            rec[p, REC_T], rec[p, REC_X0], rec[p, REC_X1] = t, x0, x1
-            rec[p, REC_Y0], rec[p, REC_Y1] = max(y0, band * ROWS), min(y1, band * ROWS + ROWS - 1)
-            rec[p, REC_AB], rec[p, REC_AB + 1], reck[p, 0] = e[0], e[1], e[0] * half + e[2] + e[3]
-            rec[p, REC_AB + 2], rec[p, REC_AB + 3], reck[p, 1] = e[4], e[5], e[4] * half + e[6] + e[7]
-            rec[p, REC_AB + 4], rec[p, REC_AB + 5], reck[p, 2] = e[8], e[9], e[8] * half + e[10] + e[11]
-            rec[p, REC_DRAW] = tri_draw[t]
-            rec[p, REC_V], rec[p, REC_V + 1], rec[p, REC_V + 2] = indices[src, 0], indices[src, 1], indices[src, 2]
-            recz[p, 0], recz[p, 1], recz[p, 2] = e[13], e[14], e[15]
+    for c in nb.prange(BIN_CHUNKS):
+        for t in range(c * size, min(m, (c + 1) * size)):
+            x0, x1, y0, y1 = bounds[t, 0], bounds[t, 1], bounds[t, 2], bounds[t, 3]
+            if y1 < y0:
+                continue
+            e = _setup(X, Y, P, area2, t, tie_left_pos, tie_horiz_pos)
+            src = tri_base[tri_draw[t]] + source[t]
+            for band in range(y0 // ROWS, y1 // ROWS + 1):
+                p = fill[c, band]
+                fill[c, band] += 1
+                rec[p, REC_T], rec[p, REC_X0], rec[p, REC_X1] = t, x0, x1
+                rec[p, REC_Y0], rec[p, REC_Y1] = max(y0, band * ROWS), min(y1, band * ROWS + ROWS - 1)
+                rec[p, REC_AB], rec[p, REC_AB + 1], reck[p, 0] = e[0], e[1], e[0] * half + e[2] + e[3]
+                rec[p, REC_AB + 2], rec[p, REC_AB + 3], reck[p, 1] = e[4], e[5], e[4] * half + e[6] + e[7]
+                rec[p, REC_AB + 4], rec[p, REC_AB + 5], reck[p, 2] = e[8], e[9], e[8] * half + e[10] + e[11]
+                rec[p, REC_DRAW] = tri_draw[t]
+                rec[p, REC_V], rec[p, REC_V + 1], rec[p, REC_V + 2] = indices[src, 0], indices[src, 1], indices[src, 2]
+                recz[p, 0], recz[p, 1], recz[p, 2] = e[13], e[14], e[15]
     return start, rec, reck, recz
 
 

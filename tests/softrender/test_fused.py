@@ -120,3 +120,27 @@ def test_lambert_under_one_directional_light_is_light_one_to_the_bit():
                              0, 1, (0.0, 0.0, 0.0), 1.0, 0.0)
         got = lambert_directional(*n[i], *albedo[i], ambient, tuple(lights[0, 1:7]))
         assert np.array(got).tobytes() == np.array(expected).tobytes(), i  # to the bit (a -0.0 too)
+
+
+def test_the_binned_records_are_the_reference_binning():
+    """``fused._bin_records`` (ranges of triangles counted and written in parallel) lists each band's triangles
+    in submission order, with their bounds clamped to the band: ``rasterize.reference_bin_by_band``."""
+    from softrender.pipeline.draw import batch, vertex_stage
+    from softrender.pipeline.rasterize import pixel_bounds, reference_bin_by_band
+
+    scene = load_scene(ROOT / "scenes" / "torus.toml").with_size(203, 157)
+    draws = vertex_stage(scene)
+    b, table = batch(draws, [0]), fused.draw_table(draws, [0])
+    s = b.screen
+    start, rec, reck, recz = fused._bin_records(s.x, s.y, s.zplane, s.area2, 203, 157, b.draw, b.source,
+                                                table.tri_base, table.indices, True, True)
+    x0, x1, y0, y1 = pixel_bounds(s, 203, 157)
+    want_start, want = reference_bin_by_band(y0, y1, (x0 > x1) | (y0 > y1), fused.ROWS, 157)
+    assert np.array_equal(start, want_start)
+    assert np.array_equal(rec[:, fused.REC_T], want)
+    band = np.repeat(np.arange(len(start) - 1), np.diff(start))
+    assert np.array_equal(rec[:, fused.REC_Y0], np.maximum(y0[want], band * fused.ROWS))
+    assert np.array_equal(rec[:, fused.REC_Y1], np.minimum(y1[want], band * fused.ROWS + fused.ROWS - 1))
+    assert np.array_equal(recz, s.zplane[want])
+    src = table.indices[b.source[want]]
+    assert np.array_equal(rec[:, fused.REC_V:fused.REC_V + 3], src)
