@@ -6,18 +6,30 @@ visibility buffer, the list of covered pixels, the interpolated varyings
 compiles the whole fragment pipeline per shader state and runs it over each
 tile while the tile is in cache (``lp_state_fs.c``, ``lp_rast_tri.c``). This
 module does the same with one compiled kernel per frame: each thread owns a
-band of rows; it rasterizes the band's triangles into the band's part of the
-visibility buffer (``rasterize._fill_band``, the very code of the array
-path, without the barycentrics, which it does not need), then walks the
-band's pixels once more while they are in its cache: the varyings from their
-plane equations at the pixel, as llvmpipe interpolates them
-(``planes.setup_varyings``, once per band and triangle), the shader's
+band of rows (``ROWS``, 32); it rasterizes the band's triangles into the band's
+part of the visibility buffer (the edge functions and depth test of
+``rasterize._fill_band``, without the barycentrics, which it does not need),
+then walks the band's pixels once more while they are in its cache: the
+varyings from their plane equations at the pixel, as llvmpipe interpolates
+them (``planes.setup_varyings``, once per band and triangle), the shader's
 compiled fragment function, and the RGBA8 store.
 
-Each row is walked as runs of pixels of one triangle, and each run is shaded
-by a loop without branches that the compiler vectorizes (eight pixels at a
-time, over whole vectors: ``_lanes``), as llvmpipe shades a block of
-pixels of one triangle at a time. Lambert under one directional light (the
+As llvmpipe bins its triangles into tiles after setting each up once
+(``lp_setup_tri.c``), the frame's triangles are first set up and binned into
+band-ordered records (``_bin_records``: bounds, edge functions, depth plane,
+draw and vertices), so that a band streams its triangles' setup instead of
+gathering it from a dozen per-triangle arrays, which on a mesh of small
+triangles (the bunny: 69k triangles of a few pixels) cost more than the
+pixels. The visibility buffer holds the record's row during the pass. Before
+it shades any run, a band sets up the planes of the records its pixels show,
+in record order, so that their scattered reads of window positions, clip
+weights and vertices overlap.
+
+Each row is walked, between the extents the rasterizer drew, as runs of
+pixels of one triangle, and each run is shaded by a loop without branches
+that the compiler vectorizes (over whole vectors of ``LANES`` pixels:
+:func:`_lanes`), as llvmpipe shades a block of pixels of one triangle at a
+time. Lambert under one directional light (the
 common case) has a loop of its own, ``lighting.lambert_directional``, which
 reads the light from registers; other lights run ``lighting.light_one`` per
 pixel. Bands are handed to the threads in a scattered order, so that each
