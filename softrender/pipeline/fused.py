@@ -78,6 +78,7 @@ from softrender.pipeline.rasterize import (
     TIE_LEFT_A_POSITIVE,
     _setup,
     _span,
+    floor_div,
 )
 from softrender.pipeline.viewport import FIXED_ONE, SUBPIXEL_BITS
 from softrender.shading.lighting import (
@@ -327,25 +328,75 @@ def _lanes(xa, xb, width):
     return xs, xs + n
 
 
+_UNBOUNDED = 1 << 40  # beyond any pixel: ``_span`` within it is the edge's own bound
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _edge_walk(A, B, K, y):
+    """An edge's bound on row ``y`` and how it moves from row to row, in exact integers.
+
+    The row's pixels inside the edge are those where ``A * 256 * x + r > 0`` with ``r = B * py + K``: for
+    ``A > 0`` the pixels from ``q + 1`` on, for ``A < 0`` those up to ``-q - 1``, where ``q = floor(-r / D)``
+    and ``D = |A| * 256`` (what ``rasterize._span`` computes, which gives ``q`` here); for ``A == 0`` every pixel
+    or none, as ``-r < 0`` or not (``q = -r``, ``D = 1``). From row to row ``-r`` moves by ``-B * 256``, so ``q``
+    moves by ``dq`` and its remainder ``m`` (``-r = q * D + m``, ``0 <= m < D``) by ``dm`` (a carry into ``q``
+    when it reaches ``D``): :func:`_edge_step`, with no division. Returns ``(q, m, D, dq, dm)``."""
+    r = B * (y * FIXED_ONE + FIXED_ONE // 2) + K
+    if A > 0:
+        D = A * FIXED_ONE
+        q = _span(A, r, -_UNBOUNDED, _UNBOUNDED)[0] - 1
+    elif A < 0:
+        D = -A * FIXED_ONE
+        q = -_span(A, r, -_UNBOUNDED, _UNBOUNDED)[1] - 1
+    else:
+        D = np.int64(1)
+        q = -r
+    dq = floor_div(-B * FIXED_ONE, D)
+    return q, -r - q * D, D, dq, -B * FIXED_ONE - dq * D
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _edge_step(q, m, D, dq, dm):
+    """:func:`_edge_walk`'s ``q, m`` on the next row."""
+    m += dm
+    if m >= D:
+        return q + dq + 1, m - D
+    return q + dq, m
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _clip_span(A, q, xa, xb):
+    """Narrow ``[xa, xb]`` to an edge's pixels on a row (its :func:`_edge_walk` ``q``): ``rasterize._span``."""
+    if A > 0:
+        return max(xa, q + 1), xb
+    if A < 0:
+        return xa, min(xb, -q - 1)
+    return (xa, xb) if q < 0 else (xa, xa - 1)
+
+
 @nb.njit(cache=True, nogil=True, inline="always")
 def _raster_records(rec, reck, recz, lo, hi, vis_tri, vis_depth, xmin, xmax, row_lo):
     """``rasterize._fill_band`` (the depth test alone, without the barycentrics) of records ``lo..hi-1`` of one
     band: ``vis_tri`` gets the record's row (not the triangle), and ``xmin, xmax`` (per row of the band, from
-    ``row_lo``) the extent of the spans drawn, the pixels the shading has to walk."""
+    ``row_lo``) the extent of the spans drawn, the pixels the shading has to walk. Each edge's span bound is
+    walked from row to row (:func:`_edge_walk`), the very pixels ``rasterize._span`` gives each row."""
     width = vis_depth.shape[1]
     for p in range(lo, hi):
         x0, x1 = np.int64(rec[p, REC_X0]), np.int64(rec[p, REC_X1])
-        A0, B0 = np.int64(rec[p, REC_AB]), np.int64(rec[p, REC_AB + 1])
-        A1, B1 = np.int64(rec[p, REC_AB + 2]), np.int64(rec[p, REC_AB + 3])
-        A2, B2 = np.int64(rec[p, REC_AB + 4]), np.int64(rec[p, REC_AB + 5])
-        K0, K1, K2 = reck[p, 0], reck[p, 1], reck[p, 2]
+        A0, A1, A2 = np.int64(rec[p, REC_AB]), np.int64(rec[p, REC_AB + 2]), np.int64(rec[p, REC_AB + 4])
+        y_first = np.int64(rec[p, REC_Y0])
+        q0, m0, D0, dq0, dm0 = _edge_walk(A0, np.int64(rec[p, REC_AB + 1]), reck[p, 0], y_first)
+        q1, m1, D1, dq1, dm1 = _edge_walk(A1, np.int64(rec[p, REC_AB + 3]), reck[p, 1], y_first)
+        q2, m2, D2, dq2, dm2 = _edge_walk(A2, np.int64(rec[p, REC_AB + 5]), reck[p, 2], y_first)
         z0, dzdx, dzdy = recz[p, 0], recz[p, 1], recz[p, 2]
         tag = np.int32(p)
-        for y in range(np.int64(rec[p, REC_Y0]), np.int64(rec[p, REC_Y1]) + 1):
-            py = y * FIXED_ONE + FIXED_ONE // 2
-            xa, xb = _span(A0, B0 * py + K0, x0, x1)
-            xa, xb = _span(A1, B1 * py + K1, xa, xb)
-            xa, xb = _span(A2, B2 * py + K2, xa, xb)
+        for y in range(y_first, np.int64(rec[p, REC_Y1]) + 1):
+            xa, xb = _clip_span(A0, q0, x0, x1)
+            xa, xb = _clip_span(A1, q1, xa, xb)
+            xa, xb = _clip_span(A2, q2, xa, xb)
+            q0, m0 = _edge_step(q0, m0, D0, dq0, dm0)
+            q1, m1 = _edge_step(q1, m1, D1, dq1, dm1)
+            q2, m2 = _edge_step(q2, m2, D2, dq2, dm2)
             if xa > xb:
                 continue
             r = y - row_lo

@@ -144,3 +144,25 @@ def test_the_binned_records_are_the_reference_binning():
     assert np.array_equal(recz, s.zplane[want])
     src = table.indices[b.source[want]]
     assert np.array_equal(rec[:, fused.REC_V:fused.REC_V + 3], src)
+
+
+def test_random_triangles_are_the_same_image_both_ways(tmp_path, monkeypatch):
+    """A soup of triangles of every size and slope (slivers, ones wider than the window, ones seen edge on):
+    the fused rasterizer walks each edge's bound from row to row (``fused._edge_walk``), which must give the
+    very pixels ``rasterize._span`` gives each row."""
+    rng = np.random.default_rng(7)
+    n = 400
+    centre = rng.uniform(-1.5, 1.5, size=(n, 1, 3))
+    scale = np.exp(rng.uniform(np.log(0.005), np.log(2.0), size=(n, 1, 1)))
+    v = (centre + scale * rng.normal(size=(n, 3, 3))).reshape(-1, 3)
+    v[: 3 * 40, 2] = v[: 3 * 40: 3, 2].repeat(3)  # some triangles in planes of constant z
+    lines = [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in v] + [f"f {3 * i + 1} {3 * i + 2} {3 * i + 3}" for i in range(n)]
+    mesh = tmp_path / "soup.obj"
+    mesh.write_text("\n".join(lines) + "\n")
+    scene = load_scene(ROOT / "scenes" / "cube.toml").with_size(211, 163)
+    scene = replace(scene, render=replace(scene.render, cull="none"),
+                    objects=[replace(scene.objects[0], shape=None, mesh=str(mesh), shader="lambert_phong")])
+    reference, image, calls = both_ways(scene, monkeypatch)
+    assert calls and not fused._unavailable
+    assert (reference != reference[0, 0]).any(axis=2).sum() > 5000
+    assert np.array_equal(image, reference), f"{(image != reference).any(axis=2).sum()} pixels differ"
