@@ -375,11 +375,11 @@ def _clip_span(A, q, xa, xb):
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
-def _raster_records(rec, reck, recz, lo, hi, vis_tri, vis_depth, xmin, xmax, row_lo):
+def _raster_records(rec, reck, recz, lo, hi, ids, vis_depth, xmin, xmax, row_lo):
     """``rasterize._fill_band`` (the depth test alone, without the barycentrics) of records ``lo..hi-1`` of one
-    band: ``vis_tri`` gets the record's row (not the triangle), and ``xmin, xmax`` (per row of the band, from
-    ``row_lo``) the extent of the spans drawn, the pixels the shading has to walk. Each edge's span bound is
-    walked from row to row (:func:`_edge_walk`), the very pixels ``rasterize._span`` gives each row."""
+    band: ``ids`` (the band's rows, from ``row_lo``) gets the record's row (not the triangle), and ``xmin,
+    xmax`` (per row of the band) the extent of the spans drawn, the pixels the shading has to walk. Each edge's
+    span bound is walked from row to row (:func:`_edge_walk`), the very pixels ``rasterize._span`` gives."""
     width = vis_depth.shape[1]
     for p in range(lo, hi):
         x0, x1 = np.int64(rec[p, REC_X0]), np.int64(rec[p, REC_X1])
@@ -409,7 +409,7 @@ def _raster_records(rec, reck, recz, lo, hi, vis_tri, vis_depth, xmin, xmax, row
                 d = depth_of(z0, dzdx, dzdy, np.float32(xi), fy)
                 i = np.uint64(x)
                 nearer = (d < vis_depth[y, i]) & (xi >= lo32) & (xi <= hi32)
-                vis_tri[y, i] = tag if nearer else vis_tri[y, i]
+                ids[y - row_lo, i] = tag if nearer else ids[y - row_lo, i]
                 vis_depth[y, i] = d if nearer else vis_depth[y, i]
 
 
@@ -490,9 +490,9 @@ def _run_barycentric(color, y, xa, xb, t, v0, v1, v2, n, vis_b1, vis_b2, inv_w, 
 
 # compiled on its own (not inlined into the parallel kernel, whose array analysis trips over its tuples)
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _shade_rows(row_lo, row_hi, xmin, xmax, rec, rec_lo, rec_hi, vis_tri, vis_b1, vis_b2, inv_w, weights, source, winpos, area2,
-                at_pixels, tri_draw, kind, shade, tri_base, indices, varyings, params, ambient, eye, lights, light_start,
-                light, color):
+def _shade_rows(row_lo, row_hi, xmin, xmax, rec, rec_lo, rec_hi, vis_tri, tri_row0, vis_b1, vis_b2, inv_w, weights,
+                source, winpos, area2, at_pixels, tri_draw, kind, shade, tri_base, indices, varyings, params, ambient,
+                eye, lights, light_start, light, color):
     """Shade the covered pixels of rows ``row_lo..row_hi`` whose draw is fused, writing ``color`` (H, W) uint32.
 
     Each row is walked as runs of pixels of one triangle (``x`` from ``xa`` to ``xb - 1``), and each run is
@@ -501,7 +501,7 @@ def _shade_rows(row_lo, row_hi, xmin, xmax, rec, rec_lo, rec_hi, vis_tri, vis_b1
     otherwise from the visibility buffer's barycentrics (``fragment.interpolate``, lines).
     Row ``y`` is walked from ``xmin[y - row_lo]`` to ``xmax[y - row_lo]`` (beyond them nothing is drawn). With
     ``rec`` (``_bin_records``, non-empty) ``vis_tri`` holds rows ``rec_lo..rec_hi-1`` of ``rec`` (the band's),
-    otherwise triangles.
+    otherwise triangles; its row ``y - tri_row0`` is the picture's row ``y``.
     """
     by_record = rec.shape[0] > 0
     a = np.empty(3, np.float32)
@@ -519,7 +519,7 @@ def _shade_rows(row_lo, row_hi, xmin, xmax, rec, rec_lo, rec_hi, vis_tri, vis_b1
         seen = np.zeros(n_rec, np.bool_)
         for y in range(row_lo, row_hi + 1):
             for x in range(xmin[y - row_lo], xmax[y - row_lo] + 1):
-                q = vis_tri[y, x]
+                q = vis_tri[y - tri_row0, x]
                 if q >= 0:
                     seen[q - rec_lo] = True
         for j in range(n_rec):
@@ -537,9 +537,9 @@ def _shade_rows(row_lo, row_hi, xmin, xmax, rec, rec_lo, rec_hi, vis_tri, vis_b1
         xa = xmin[y - row_lo]
         x_end = xmax[y - row_lo] + 1
         while xa < x_end:
-            q = vis_tri[y, xa]
+            q = vis_tri[y - tri_row0, xa]
             xb = xa + 1
-            while xb < x_end and vis_tri[y, xb] == q:
+            while xb < x_end and vis_tri[y - tri_row0, xb] == q:
                 xb += 1
             if q < 0:
                 xa = xb
@@ -594,24 +594,30 @@ def _fused_kernel(band_start, rec, reck, recz, rasterize, keep_tri, vis_tri, vis
         xmin = np.zeros(ROWS, np.int64)  # the extent of each row's drawn pixels
         xmax = np.full(ROWS, width - 1, np.int64)
         if rasterize:
+            # The band's triangle ids in a buffer of its own, cleared and read while in cache: the frame's
+            # are written only where the array path reads them after the kernel (``keep_tri``).
+            ids = np.empty((ROWS, width), np.int32)
             for y in range(row_lo, row_hi + 1):  # the band's clear, in its cache before it is drawn
-                vis_tri[y, :] = -1
+                ids[y - row_lo, :] = -1
                 if clear:
                     vis_depth[y, :] = DEPTH_MAX
                     color[y, :] = clear_rgba
             xmin[:], xmax[:] = width, -1
             # with the varyings from their planes at the pixel, the barycentrics are not needed
-            _raster_records(rec, reck, recz, band_start[band], band_start[band + 1], vis_tri, vis_depth, xmin, xmax,
+            _raster_records(rec, reck, recz, band_start[band], band_start[band + 1], ids, vis_depth, xmin, xmax,
                             row_lo)
-        _shade_rows(row_lo, row_hi, xmin, xmax, rec if rasterize else rec[:0], band_start[band], band_start[band + 1],
-                    vis_tri, vis_b1, vis_b2, inv_w, weights, source, winpos, area2, at_pixels, tri_draw, kind, shade,
-                    tri_base, indices, varyings, params, ambient, eye, lights, light_start, light, color)
-        if rasterize and keep_tri:  # the visibility buffer's triangles, for the array path after it
-            for y in range(row_lo, row_hi + 1):
-                for x in range(xmin[y - row_lo], xmax[y - row_lo] + 1):
-                    q = vis_tri[y, x]
-                    if q >= 0:
-                        vis_tri[y, x] = rec[q, REC_T]
+            _shade_rows(row_lo, row_hi, xmin, xmax, rec, band_start[band], band_start[band + 1], ids, row_lo, vis_b1,
+                        vis_b2, inv_w, weights, source, winpos, area2, at_pixels, tri_draw, kind, shade, tri_base,
+                        indices, varyings, params, ambient, eye, lights, light_start, light, color)
+            if keep_tri:  # the visibility buffer's triangles, for the array path after it
+                for y in range(row_lo, row_hi + 1):
+                    for x in range(width):
+                        q = ids[y - row_lo, x]
+                        vis_tri[y, x] = rec[q, REC_T] if q >= 0 else -1
+        else:
+            _shade_rows(row_lo, row_hi, xmin, xmax, rec[:0], 0, 0, vis_tri, 0, vis_b1, vis_b2, inv_w, weights,
+                        source, winpos, area2, at_pixels, tri_draw, kind, shade, tri_base, indices, varyings, params,
+                        ambient, eye, lights, light_start, light, color)
 
 
 def band_stride(n: int) -> int:
