@@ -95,7 +95,7 @@ NOT_FUSED = -1  # a draw the kernel leaves to the array path
 VARYINGS = 9    # the widest built-in layout: world (3), normal (3), colour (3)
 ROWS = 32  # rows per band: fewer triangles met by two bands than with ``rasterize.BAND_ROWS`` (8), still in cache
 LANES = 16  # pixels per vector in the kernel's loops: what the compiler makes their main loop of (AVX-512)
-PLANE_SLOTS = 128  # triangles whose planes each band keeps (15 KB, in the first-level cache with the band)
+PLANE_SLOTS = 128  # triangles whose planes a band keeps when shading a visibility buffer filled elsewhere (15 KB)
 
 
 def enabled() -> bool:
