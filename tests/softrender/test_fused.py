@@ -120,3 +120,49 @@ def test_lambert_under_one_directional_light_is_light_one_to_the_bit():
                              0, 1, (0.0, 0.0, 0.0), 1.0, 0.0)
         got = lambert_directional(*n[i], *albedo[i], ambient, tuple(lights[0, 1:7]))
         assert np.array(got).tobytes() == np.array(expected).tobytes(), i  # to the bit (a -0.0 too)
+
+
+def test_the_binned_records_are_the_reference_binning():
+    """``fused._bin_records`` (ranges of triangles counted and written in parallel) lists each band's triangles
+    in submission order, with their bounds clamped to the band: ``rasterize.reference_bin_by_band``."""
+    from softrender.pipeline.draw import batch, vertex_stage
+    from softrender.pipeline.rasterize import pixel_bounds, reference_bin_by_band
+
+    scene = load_scene(ROOT / "scenes" / "torus.toml").with_size(203, 157)
+    draws = vertex_stage(scene)
+    b, table = batch(draws, [0]), fused.draw_table(draws, [0])
+    s = b.screen
+    start, rec, reck, recz = fused._bin_records(s.x, s.y, s.zplane, s.area2, 203, 157, b.draw, b.source,
+                                                table.tri_base, table.indices, True, True)
+    x0, x1, y0, y1 = pixel_bounds(s, 203, 157)
+    want_start, want = reference_bin_by_band(y0, y1, (x0 > x1) | (y0 > y1), fused.ROWS, 157)
+    assert np.array_equal(start, want_start)
+    assert np.array_equal(rec[:, fused.REC_T], want)
+    band = np.repeat(np.arange(len(start) - 1), np.diff(start))
+    assert np.array_equal(rec[:, fused.REC_Y0], np.maximum(y0[want], band * fused.ROWS))
+    assert np.array_equal(rec[:, fused.REC_Y1], np.minimum(y1[want], band * fused.ROWS + fused.ROWS - 1))
+    assert np.array_equal(recz, s.zplane[want])
+    src = table.indices[b.source[want]]
+    assert np.array_equal(rec[:, fused.REC_V:fused.REC_V + 3], src)
+
+
+def test_random_triangles_are_the_same_image_both_ways(tmp_path, monkeypatch):
+    """A soup of triangles of every size and slope (slivers, ones wider than the window, ones seen edge on):
+    the fused rasterizer walks each edge's bound from row to row (``fused._edge_walk``), which must give the
+    very pixels ``rasterize._span`` gives each row."""
+    rng = np.random.default_rng(7)
+    n = 400
+    centre = rng.uniform(-1.5, 1.5, size=(n, 1, 3))
+    scale = np.exp(rng.uniform(np.log(0.005), np.log(2.0), size=(n, 1, 1)))
+    v = (centre + scale * rng.normal(size=(n, 3, 3))).reshape(-1, 3)
+    v[: 3 * 40, 2] = v[: 3 * 40: 3, 2].repeat(3)  # some triangles in planes of constant z
+    lines = [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in v] + [f"f {3 * i + 1} {3 * i + 2} {3 * i + 3}" for i in range(n)]
+    mesh = tmp_path / "soup.obj"
+    mesh.write_text("\n".join(lines) + "\n")
+    scene = load_scene(ROOT / "scenes" / "cube.toml").with_size(211, 163)
+    scene = replace(scene, render=replace(scene.render, cull="none"),
+                    objects=[replace(scene.objects[0], shape=None, mesh=str(mesh), shader="lambert_phong")])
+    reference, image, calls = both_ways(scene, monkeypatch)
+    assert calls and not fused._unavailable
+    assert (reference != reference[0, 0]).any(axis=2).sum() > 5000
+    assert np.array_equal(image, reference), f"{(image != reference).any(axis=2).sum()} pixels differ"
