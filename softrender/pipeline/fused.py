@@ -70,6 +70,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
+from softrender import budget
 from softrender.pipeline.fragment import frozen, source_weights
 from softrender.pipeline.planes import depth_of, setup_varying_range, value_at, varying_at, w_at
 from softrender.pipeline.rasterize import (
@@ -249,16 +250,19 @@ REC_WIDTH = 15
 # ``REC_K`` (int64) columns 0..2: each edge's ``A_i * 128 + C_i + bias_i``, its value at row 0's pixel centres
 # at x = 0 less ``B_i * py`` (``rasterize._row``'s ``r_i = A_i * 128 + B_i * py + C_i + bias_i``); ``REC_Z``
 # (float32) columns 0..2: the depth plane (``ScreenTriangles.zplane``).
+REC_BYTES = REC_WIDTH * 4 + 3 * 8 + 3 * 4  # a row of the three, counted against the memory budget
 
 
 BIN_CHUNKS = 32  # the binning's share of work: ranges of triangles, whatever the number of threads
 
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
-def _bin_records(X, Y, P, area2, width, height, tri_draw, source, tri_base, indices, tie_left_pos, tie_horiz_pos):
+def _bin_records(X, Y, P, area2, width, height, tri_draw, source, tri_base, indices, tie_left_pos, tie_horiz_pos,
+                 max_pairs):
     """``rasterize.pixel_bounds``, ``rasterize.bin_by_band`` and the triangle setup of every triangle at once,
     written in band order: ``(start, rec, reck, recz)``, band ``i``'s triangles being rows
-    ``start[i]:start[i + 1]``, in submission order (the columns: ``REC_*``).
+    ``start[i]:start[i + 1]``, in submission order (the columns: ``REC_*``). More than ``max_pairs`` rows
+    (``REC_BYTES`` each): none are written, ``start`` says how many they would be (``rec`` has no rows).
 
     Each triangle is set up once (``rasterize._setup``), however many bands it meets, and read in one
     sequential pass; integer arithmetic throughout, the very values ``rasterize._fill_band`` computes.
@@ -294,6 +298,8 @@ def _bin_records(X, Y, P, area2, width, height, tri_draw, source, tri_base, indi
             fill[c, band] = start[band + 1]
             start[band + 1] += counts[c, band]
     n = start[-1]
+    if n > max_pairs:
+        return start, np.empty((0, REC_WIDTH), np.int32), np.empty((0, 3), np.int64), np.empty((0, 3), np.float32)
     rec = np.empty((n, REC_WIDTH), np.int32)
     reck = np.empty((n, 3), np.int64)
     recz = np.empty((n, 3), np.float32)
@@ -668,9 +674,14 @@ def run(b, vis, table: DrawTable, color: np.ndarray, rasterize: bool, clear=None
         return False  # the kernel's rasterizer leaves the barycentrics out: the array path fills them
     try:
         if rasterize:
+            room = (budget.memory_budget() - budget.frame_bytes(width, height)) // REC_BYTES
             start, rec, reck, recz = _bin_records(s.x, s.y, s.zplane, s.area2, width, height, b.draw, b.source,
                                                   table.tri_base, table.indices, TIE_LEFT_A_POSITIVE,
-                                                  TIE_HORIZONTAL_B_POSITIVE)
+                                                  TIE_HORIZONTAL_B_POSITIVE, max(room, 0))
+            if len(rec) < start[-1]:  # the triangles meet too many bands for the budget: say so, write nothing
+                budget.check(budget.frame_bytes(width, height) + int(start[-1]) * REC_BYTES,
+                             f"a {width} x {height} frame whose {len(s.x)} triangles cover {int(start[-1])} "
+                             f"bands of {ROWS} rows in all")
         else:
             start, rec, reck, recz = np.zeros(n_bands + 1, np.int64), _EMPTY_REC, _EMPTY_REC_K, _EMPTY_REC_Z
         winpos = _EMPTY_WINPOS if s.winpos is None or not at_pixels else s.winpos

@@ -133,7 +133,7 @@ def test_the_binned_records_are_the_reference_binning():
     b, table = batch(draws, [0]), fused.draw_table(draws, [0])
     s = b.screen
     start, rec, reck, recz = fused._bin_records(s.x, s.y, s.zplane, s.area2, 203, 157, b.draw, b.source,
-                                                table.tri_base, table.indices, True, True)
+                                                table.tri_base, table.indices, True, True, 1 << 62)
     x0, x1, y0, y1 = pixel_bounds(s, 203, 157)
     want_start, want = reference_bin_by_band(y0, y1, (x0 > x1) | (y0 > y1), fused.ROWS, 157)
     assert np.array_equal(start, want_start)
@@ -144,6 +144,35 @@ def test_the_binned_records_are_the_reference_binning():
     assert np.array_equal(recz, s.zplane[want])
     src = table.indices[b.source[want]]
     assert np.array_equal(rec[:, fused.REC_V:fused.REC_V + 3], src)
+    # beyond max_pairs: nothing written, the count said
+    start2, rec2, reck2, recz2 = fused._bin_records(s.x, s.y, s.zplane, s.area2, 203, 157, b.draw, b.source,
+                                                    table.tri_base, table.indices, True, True, int(start[-1]) - 1)
+    assert np.array_equal(start2, start) and len(rec2) == len(reck2) == len(recz2) == 0
+
+
+def test_binned_records_beyond_the_memory_budget_are_its_error(tmp_path, monkeypatch):
+    """Triangles taller than a 16 x 8192 frame and as wide meet each of its 256 bands: 2,000 of them, cut in two by
+    clipping at the top and the bottom of the view, would be 1,024,000 records (98 MB) beside the frame (8 MB).
+    Under a 32 MB budget that is the budget's one-line error, naming what; under the default budget the frame
+    renders."""
+    from softrender import SceneError
+
+    lines = []
+    for i in range(2000):  # triangles from bottom to top, across the frame, each its own vertices (none merged)
+        z = i * 1e-5
+        lines += [f"v -1 -1.2 {z:.5f}", f"v 1 -1.2 {z:.5f}", f"v 0 1.2 {z:.5f}"]
+    lines += [f"f {3 * i + 1} {3 * i + 2} {3 * i + 3}" for i in range(2000)]
+    (tmp_path / "tall.obj").write_text("\n".join(lines) + "\n")
+    (tmp_path / "s.toml").write_text("[render]\nsize = [16, 8192]\ncull = 'none'\n"
+                                     "[camera]\neye = [0, 0, 3]\nup = [0, 1, 0]\nfov_y = 60\n"
+                                     "[[objects]]\nmesh = 'tall.obj'\nscale = [0.003, 2, 1]\n")
+    scene = load_scene(tmp_path / "s.toml")
+    monkeypatch.setenv("SOFTRENDER_MEMORY_BUDGET", "32M")
+    with pytest.raises(SceneError, match=r"16 x 8192 frame whose 4000 triangles cover 1024000 bands of 32 rows in all needs about .*"
+                                         "more than the memory budget of 32.0 MB"):
+        render(scene)
+    monkeypatch.delenv("SOFTRENDER_MEMORY_BUDGET")
+    assert render(scene)[..., :3].any()
 
 
 def test_random_triangles_are_the_same_image_both_ways(tmp_path, monkeypatch):
