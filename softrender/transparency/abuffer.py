@@ -20,10 +20,15 @@ Two paths draw it, to the same bit:
   ``pipeline.fused``): one compiled pass per band of rows that rasterizes the
   band's triangles against the opaque depth, interpolates each fragment's
   varyings from their planes at the pixel (``planes.setup_varyings``, once per
-  triangle and band), shades it (the interpolated colour, or
-  ``lighting.light_one``), converts it to unorm8 and stores it in band-sized
-  arrays, which ``merge.resolve_band`` then sorts and blends while they are
-  in cache. Nothing of the frame's size is made beside the framebuffer:
+  triangle and band), shades it (the interpolated colour,
+  ``lighting.lambert_directional`` on vectors of pixels, or
+  ``lighting.light_one``), converts it to unorm8 and inserts it into its
+  pixel's list, kept sorted back to front as it grows, in band-sized slot
+  planes (:data:`SLOTS` fragments a pixel, the rest in a spill list merged in
+  at the resolve); then each pixel's list is blended over its colour as
+  ``merge.resolve_band`` blends it, while the band is in cache (no second
+  pass through a band's fragments to group and sort them). Nothing of the
+  frame's size is made beside the framebuffer:
   Mesa's llvmpipe runs its fragment pipeline the same way, per tile
   (``lp_rast_tri.c``). Each step is the array path's, in the same order and
   precision (``tests/softrender/test_abuffer_fused.py``).
@@ -37,8 +42,17 @@ import numpy as np
 from softrender.algorithms.variants import selected
 from softrender.pipeline import fused
 from softrender.pipeline.draw import batch
-from softrender.pipeline.merge import _unorm8, resolve_abuffer, resolve_band, unorm8_colors
-from softrender.pipeline.planes import setup_varyings, value_at
+from softrender.pipeline.merge import (
+    _NO_STATE,
+    _blend_values,
+    _constant,
+    _load,
+    _state,
+    _store,
+    resolve_abuffer,
+    unorm8_colors,
+)
+from softrender.pipeline.planes import setup_varying_range, value_at
 from softrender.pipeline.rasterize import (
     BAND_ROWS,
     TIE_HORIZONTAL_B_POSITIVE,
@@ -52,12 +66,13 @@ from softrender.pipeline.rasterize import (
     fragment_stream,
     pixel_bounds,
 )
-from softrender.shading.lighting import FRAGMENT_UNLIT, light_one
+from softrender.shading.lighting import lambert_directional, light_one
 from softrender.transparency import common
 from softrender.transparency.common import draw_states, opaque_first, too_many_fragments, transparent_fragments
 from softrender.transparency.registry import Method
 
 VARYINGS = fused.VARYINGS
+SLOTS = 8  # fragments of a pixel kept in its band's slot planes; more go to the band's spill list
 
 
 def draw_abuffer(scene, draws, order, fb) -> None:
@@ -110,10 +125,10 @@ def draw_fused(scene, draws, order, fb) -> bool:
         raise too_many_fragments(scene, e) from None
     codes, constant, _ = draw_states(scene, draws)
     try:
-        _abuffer_kernel(*args, _dealt(len(room)), room, s.winpos, b.weights, b.source, b.draw, table.kind,
-                        table.tri_base, table.indices, table.varyings, table.params, table.ambient, table.eye,
-                        table.lights, table.light_start, codes, constant, width, height, fb.depth.reshape(-1),
-                        fb.color.reshape(-1, 4))
+        _abuffer_kernel(*args, _dealt(len(room)), room, SLOTS, s.winpos, b.weights, b.source, b.draw, table.kind,
+                        table.shade, table.tri_base, table.indices, table.varyings, table.params, table.ambient,
+                        table.eye, table.lights, table.light_start, table.light, codes, constant, width, height,
+                        fb.depth.reshape(-1), fb.color.reshape(-1, 4))
     except TypingError as e:
         _unavailable.append(str(e).splitlines()[0])
         return False
@@ -152,23 +167,55 @@ def _band_room(args, bound, cap):
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
-def _interpolate_span(C, nv, xs, cnt, y, W, V):
-    """Varyings ``0..nv-1`` of the set-up planes ``C`` at pixels ``(xs[i], y)``, ``i < cnt``, into ``V[c, i]``
+def _interpolate_span(C, lo, hi, xs, cnt, y, W, V):
+    """Varyings ``lo..hi-1`` of the set-up planes ``C`` at pixels ``(xs[i], y)``, ``i < cnt``, into ``V[c, i]``
     (``W[i]``: the pixels' ``w``): ``planes.w_at`` and ``planes.varying_at``, a plane at a time, so that each
     loop runs over the pixels alone (the compiler turns it into vector instructions, the same roundings)."""
     fy = np.float32(y)
     for i in range(cnt):
-        W[i] = np.float32(1.0) / value_at(C[0, 0], C[0, 1], C[0, 2], xs[i], fy)
-    for c in range(nv):
+        W[i] = np.float32(1.0) / value_at(C[0, 0], C[0, 1], C[0, 2], np.float32(xs[i]), fy)
+    for c in range(lo, hi):
         a_0, dadx, dady = C[c + 1, 0], C[c + 1, 1], C[c + 1, 2]
         for i in range(cnt):
-            V[c, i] = value_at(a_0, dadx, dady, xs[i], fy) * W[i]
+            V[c, i] = value_at(a_0, dadx, dady, np.float32(xs[i]), fy) * W[i]
 
 
-@nb.njit(parallel=True, cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, inline="always")
+def _span_lambert(C, xs, cnt, y, ambient, light, a8, out):
+    """``SHADE_LAMBERT`` (``pipeline.fused``): pixels ``(xs[i], y)``, ``i < cnt``, lit by one directional light
+    (``lighting.lambert_directional``, bit for bit ``light_one``) into packed RGBA8 ``out[i]``: one loop without
+    branches over the pixels, the planes of ``w``, the normal and the colour (varyings 3..8) in registers, so
+    that the compiler runs it on vectors of pixels (the world position is not read: not set up either)."""
+    fy = np.float32(y)
+    pw = (C[0, 0], C[0, 1], C[0, 2])
+    n0, n1, n2 = (C[4, 0], C[4, 1], C[4, 2]), (C[5, 0], C[5, 1], C[5, 2]), (C[6, 0], C[6, 1], C[6, 2])
+    c0, c1, c2 = (C[7, 0], C[7, 1], C[7, 2]), (C[8, 0], C[8, 1], C[8, 2]), (C[9, 0], C[9, 1], C[9, 2])
+    for i in range(cnt):
+        fx = np.float32(xs[i])
+        w = np.float32(1.0) / value_at(pw[0], pw[1], pw[2], fx, fy)
+        r, g, b = lambert_directional(fused._at(n0, fx, fy, w), fused._at(n1, fx, fy, w), fused._at(n2, fx, fy, w),
+                                      fused._at(c0, fx, fy, w), fused._at(c1, fx, fy, w), fused._at(c2, fx, fy, w),
+                                      ambient, light)
+        out[i] = fused._rgba8(np.float32(r), np.float32(g), np.float32(b), a8)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _blend_packed(v, dr, d0, d1, d2, d3, last, state, k0, k1, k2, k3, codes, constant):
+    """Blend the packed RGBA8 source ``v`` of draw ``dr`` over ``d0..d3`` (``merge._blend_values``), the draw's
+    state reloaded only when the draw changes: returns the new ``d0..d3``, ``last``, ``state``, ``k0..k3``."""
+    if dr != last:
+        last, state = dr, _state(codes, dr)
+        k0, k1, k2, k3 = _constant(constant, dr)
+    s0, s1 = np.int64(v & np.uint32(255)), np.int64((v >> np.uint32(8)) & np.uint32(255))
+    s2, s3 = np.int64((v >> np.uint32(16)) & np.uint32(255)), np.int64(v >> np.uint32(24))
+    d0, d1, d2, d3 = _blend_values(s0, s1, s2, s3, d0, d1, d2, d3, state, k0, k1, k2, k3)
+    return d0, d1, d2, d3, last, state, k0, k1, k2, k3
+
+
+@nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
 def _abuffer_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
-                    bands, room, winpos, weights, source, tri_draw, kind, tri_base, indices, varyings, params, ambient, eye,
-                    lights, light_start, codes, constant, width, height, zbuf, color):
+                    bands, room, slots, winpos, weights, source, tri_draw, kind, shade, tri_base, indices, varyings,
+                    params, ambient, eye, lights, light_start, light, codes, constant, width, height, zbuf, color):
     """Rasterize, shade and resolve each band's transparent fragments (``zbuf`` (P,) and ``color`` (P, 4): the
     framebuffer's depth and colour, flat, P = width * height).
 
@@ -177,39 +224,55 @@ def _abuffer_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_
     those at or behind the opaque depth left out before they are shaded, and
     each is shaded as ``draw.shade`` shades it: the varyings from their planes
     at the pixel (``planes.interpolate``), then the draw's fragment function
-    (the ``fused`` module docstring), in float32 where the array path stores
-    float32, and converted to unorm8 as ``merge.unorm8_colors`` does. A row
-    of a triangle goes stage by stage (depth test, interpolation, lighting,
+    (the ``fused`` module docstring: Lambert under one directional light in a
+    loop of its own), in float32 where the array path stores float32, and
+    converted to unorm8 as ``merge.unorm8_colors`` does. A row of a
+    triangle goes stage by stage (depth test, interpolation, lighting,
     store), each a short loop over the row's fragments, so that the
     processor overlaps the fragments' long chains of operations (a square
     root and divisions per fragment) instead of waiting on each in turn.
+
+    Each fragment goes straight into its pixel's list, kept sorted back to
+    front as it grows (insertion: farther first, equal depths in stream
+    order, what ``merge.resolve_band`` sorts): the band's first ``slots``
+    fragments of each pixel in slot planes (slot ``j`` of the band's pixels
+    side by side, so a frame of two layers touches two planes), any further
+    ones in a spill list in stream order, merged in at the resolve. Once the
+    band's triangles are drawn, each pixel's list is blended over its colour
+    (the blend stage of ``merge.resolve_band``), the band still in cache.
     ``bands`` is the order the bands are taken in (:func:`_dealt`).
     """
     for turn in nb.prange(bands.shape[0]):
         band = bands[turn]
-        n = room[band]
-        if n == 0:
+        if room[band] == 0:
             continue
         row_lo = band * band_rows
         row_hi = min(height, row_lo + band_rows) - 1
-        pixel = np.empty(n, np.int64)  # the band's fragments, as resolve_band takes them
-        depth = np.empty(n, np.uint32)
-        tri = np.empty(n, np.int32)
-        src = np.empty((n, 4), np.uint8)
+        npx = (row_hi - row_lo + 1) * width  # the band's pixels, q = (y - row_lo) * width + x
+        count = np.zeros(npx, np.int32)  # fragments of each pixel so far
+        s_depth = np.empty(slots * npx, np.uint32)  # slot j of pixel q at j * npx + q, farthest first
+        s_rgba = np.empty(slots * npx, np.uint32)
+        s_draw = np.empty(slots * npx, np.int32)
+        n_spill = 0  # a pixel's fragments after its first slots, in stream order (allocated at the first)
+        sp_q, sp_depth = np.empty(0, np.int32), np.empty(0, np.uint32)
+        sp_rgba, sp_draw = np.empty(0, np.uint32), np.empty(0, np.int32)
         C = np.empty((VARYINGS + 1, 3), np.float32)  # the 1/w plane, then each varying's
         a = np.empty(3, np.float32)
-        xs = np.empty(width, np.int64)  # one row of a triangle: its fragments' x,
+        xs = np.empty(width, np.int32)  # one row of a triangle: its fragments' x,
+        zs = np.empty(width, np.uint32)  # depth,
         W = np.empty(width, np.float32)  # w,
         V = np.empty((VARYINGS, width), np.float32)  # varyings (the colour's rows take the lit colour)
-        m = 0
+        rgba = np.empty(width, np.uint32)  # and packed colour
         for j in range(band_start[band], band_start[band + 1]):
             t = band_tris[j]
             e = _setup(X, Y, P, area2, t, tie_left_pos, tie_horiz_pos)
             d = tri_draw[t]
-            lit = kind[d] != FRAGMENT_UNLIT
-            nv = VARYINGS if lit else 3
-            rgb = 6 if lit else 0  # the row of V where the colour is
-            alpha = _unorm8(np.float32(params[d, 0]))
+            how = shade[d]
+            lo = 3 if how == fused.SHADE_LAMBERT else 0  # the varyings the draw reads
+            hi = 3 if how == fused.SHADE_UNLIT else VARYINGS
+            rgb = 0 if how == fused.SHADE_UNLIT else 6  # the row of V where the colour is
+            a8 = fused._unorm8(np.float32(params[d, 0])) << np.uint32(24)
+            amb = (ambient[d, 0], ambient[d, 1], ambient[d, 2])
             ready = False  # the planes are set up at the triangle's first fragment in the band
             for y in range(max(y0[t], row_lo), min(y1[t], row_hi) + 1):
                 r1, r2, xa, xb = _row(e, y, x0[t], x1[t])
@@ -219,33 +282,94 @@ def _abuffer_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_
                     _, _, z = _sample(e, x, y, r1, r2)
                     if z < zbuf[base + x]:  # the rest cannot pass LESS against the opaque depth: never shaded
                         xs[cnt] = x
-                        depth[m + cnt] = z
+                        zs[cnt] = z
                         cnt += 1
                 if cnt == 0:
                     continue
                 if not ready:
                     ready = True
                     sv = tri_base[d] + source[t]
-                    setup_varyings(C, a, winpos, area2, weights, t, indices[sv, 0], indices[sv, 1], indices[sv, 2],
-                                   varyings, nv)
-                _interpolate_span(C, nv, xs, cnt, y, W, V)
-                if lit:  # FRAGMENT_LIT: world, normal, colour, then lit (float64, stored as float32)
-                    model, first, last = np.int64(params[d, 3]), light_start[d], light_start[d + 1]
-                    amb, at = (ambient[d, 0], ambient[d, 1], ambient[d, 2]), (eye[d, 0], eye[d, 1], eye[d, 2])
+                    setup_varying_range(C, a, winpos, area2, weights, t, indices[sv, 0], indices[sv, 1],
+                                        indices[sv, 2], varyings, lo, hi)
+                if how == fused.SHADE_LAMBERT:
+                    _span_lambert(C, xs, cnt, y, amb, (light[d, 0], light[d, 1], light[d, 2], light[d, 3],
+                                                       light[d, 4], light[d, 5]), a8, rgba)
+                else:
+                    _interpolate_span(C, lo, hi, xs, cnt, y, W, V)
+                    if how == fused.SHADE_LIT:  # world, normal, colour, then lit (float64, stored as float32)
+                        model, first, last = np.int64(params[d, 3]), light_start[d], light_start[d + 1]
+                        at = (eye[d, 0], eye[d, 1], eye[d, 2])
+                        for i in range(cnt):
+                            rr, gg, bb = light_one(model, V[0, i], V[1, i], V[2, i], V[3, i], V[4, i], V[5, i],
+                                                   V[6, i], V[7, i], V[8, i], amb, lights, first, last, at,
+                                                   params[d, 1], params[d, 2])
+                            V[6, i], V[7, i], V[8, i] = np.float32(rr), np.float32(gg), np.float32(bb)
                     for i in range(cnt):
-                        rr, gg, bb = light_one(model, V[0, i], V[1, i], V[2, i], V[3, i], V[4, i], V[5, i],
-                                               V[6, i], V[7, i], V[8, i], amb, lights, first, last, at,
-                                               params[d, 1], params[d, 2])
-                        V[6, i], V[7, i], V[8, i] = np.float32(rr), np.float32(gg), np.float32(bb)
-                for i in range(cnt):
-                    pixel[m + i] = base + xs[i]
-                    tri[m + i] = t
-                    src[m + i, 0] = _unorm8(V[rgb, i])
-                    src[m + i, 1] = _unorm8(V[rgb + 1, i])
-                    src[m + i, 2] = _unorm8(V[rgb + 2, i])
-                    src[m + i, 3] = alpha
-                m += cnt
-        resolve_band(0, m, pixel, depth, tri, tri_draw, src, codes, constant, zbuf, color)
+                        rgba[i] = fused._rgba8(V[rgb, i], V[rgb + 1, i], V[rgb + 2, i], a8)
+                qb = (y - row_lo) * width
+                for i in range(cnt):  # into the pixels' lists
+                    q = qb + xs[i]
+                    z = zs[i]
+                    k = count[q]
+                    count[q] = k + 1
+                    if k >= slots:
+                        if n_spill == sp_q.shape[0]:  # room[band] bounds the band's fragments
+                            sp_q, sp_depth = np.empty(room[band], np.int32), np.empty(room[band], np.uint32)
+                            sp_rgba, sp_draw = np.empty(room[band], np.uint32), np.empty(room[band], np.int32)
+                        sp_q[n_spill], sp_depth[n_spill], sp_rgba[n_spill], sp_draw[n_spill] = q, z, rgba[i], d
+                        n_spill += 1
+                        continue
+                    while k > 0 and s_depth[(k - 1) * npx + q] < z:  # nearer ones move up a slot
+                        s_depth[k * npx + q] = s_depth[(k - 1) * npx + q]
+                        s_rgba[k * npx + q] = s_rgba[(k - 1) * npx + q]
+                        s_draw[k * npx + q] = s_draw[(k - 1) * npx + q]
+                        k -= 1
+                    s_depth[k * npx + q], s_rgba[k * npx + q], s_draw[k * npx + q] = z, rgba[i], d
+        # the spilled fragments grouped by pixel (counting sort, stream order kept) and room to merge a list
+        sp_start = np.zeros(npx + 1 if n_spill > 0 else 1, np.int64)
+        sp_order = np.empty(n_spill, np.int64)
+        t_depth, t_rgba = np.empty(slots + n_spill, np.uint32), np.empty(slots + n_spill, np.uint32)
+        t_draw = np.empty(slots + n_spill, np.int32)
+        if n_spill > 0:
+            for f in range(n_spill):
+                sp_start[sp_q[f] + 1] += 1
+            for q in range(npx):
+                sp_start[q + 1] += sp_start[q]
+            fill = sp_start[:-1].copy()
+            for f in range(n_spill):
+                sp_order[fill[sp_q[f]]] = f
+                fill[sp_q[f]] += 1
+        last = -1  # the draw whose state is in state, k0..k3
+        state = _NO_STATE
+        k0 = k1 = k2 = k3 = np.int64(0)
+        for q in range(npx):  # each pixel's list over its colour, the pixel in registers meanwhile
+            c = count[q]
+            if c == 0:
+                continue
+            p = row_lo * width + q
+            d0, d1, d2, d3 = _load(color, p)
+            if c <= slots:
+                for j in range(c):
+                    d0, d1, d2, d3, last, state, k0, k1, k2, k3 = _blend_packed(
+                        s_rgba[j * npx + q], s_draw[j * npx + q], d0, d1, d2, d3, last, state, k0, k1, k2, k3,
+                        codes, constant)
+            else:
+                for j in range(slots):
+                    t_depth[j], t_rgba[j], t_draw[j] = s_depth[j * npx + q], s_rgba[j * npx + q], s_draw[j * npx + q]
+                m = slots
+                for s in range(sp_start[q], sp_start[q + 1]):
+                    f = sp_order[s]
+                    z = sp_depth[f]
+                    k = m
+                    while k > 0 and t_depth[k - 1] < z:
+                        t_depth[k], t_rgba[k], t_draw[k] = t_depth[k - 1], t_rgba[k - 1], t_draw[k - 1]
+                        k -= 1
+                    t_depth[k], t_rgba[k], t_draw[k] = z, sp_rgba[f], sp_draw[f]
+                    m += 1
+                for j in range(m):
+                    d0, d1, d2, d3, last, state, k0, k1, k2, k3 = _blend_packed(
+                        t_rgba[j], t_draw[j], d0, d1, d2, d3, last, state, k0, k1, k2, k3, codes, constant)
+            _store(color, p, d0, d1, d2, d3)
 
 
 ABUFFER = Method(

@@ -66,6 +66,33 @@ def test_the_kernel_draws_the_benchmark_and_layered_scenes(name, monkeypatch):
     assert_same(reference, image, name)
 
 
+def deepest_list(scene) -> int:
+    """The most transparent fragments in front of the opaque surface at one pixel (the array path's stream)."""
+    from softrender.pipeline.draw import opaque_frame
+    from softrender.transparency.common import transparent_fragments
+
+    draws, rest, fb = opaque_frame(scene)
+    _, frags, _ = transparent_fragments(scene, draws, rest, fb)
+    keep = frags.depth < fb.depth.reshape(-1)[frags.pixel]
+    return int(np.bincount(frags.pixel[keep]).max())
+
+
+@pytest.mark.parametrize("slots", [1, 2])
+def test_lists_longer_than_the_slot_planes_spill_and_come_out_the_same(slots, monkeypatch):
+    """A pixel's fragments beyond the band's slot planes (``abuffer.SLOTS``) go to the band's spill list and are
+    merged into the sorted list at the resolve: with 1 and 2 slots, scenes of up to 8 layers spill."""
+    monkeypatch.setattr(abuffer, "SLOTS", slots)
+    for name in ("transparency_layers", "transparency_intersecting", "helix"):
+        scene = load_scene(ROOT / "scenes" / f"{name}.toml").with_size(120, 90)
+        if not name.startswith("transparency"):
+            scene = replace(scene, objects=[replace(o, alpha=0.5) for o in scene.objects])
+        scene = replace(scene, render=replace(scene.render, transparency="abuffer"))
+        assert deepest_list(scene) > slots, name  # the case is there: the check can fail
+        reference, image, calls = both_ways(scene, monkeypatch)
+        assert calls, name
+        assert_same(reference, image, f"{name}, {slots} slots")
+
+
 BLEND_SCENE = """
 [render]
 size = [40, 32]
