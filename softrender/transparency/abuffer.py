@@ -128,7 +128,7 @@ def draw_fused(scene, draws, order, fb) -> bool:
         _abuffer_kernel(*args, _dealt(len(room)), room, SLOTS, s.winpos, b.weights, b.source, b.draw, table.kind,
                         table.shade, table.tri_base, table.indices, table.varyings, table.params, table.ambient,
                         table.eye, table.lights, table.light_start, table.light, codes, constant, width, height,
-                        fb.depth.reshape(-1), fb.color.reshape(-1, 4))
+                        fb.depth.reshape(-1), fb.color.reshape(-1, 4), fb.color.reshape(-1).view(np.uint32))
     except TypingError as e:
         _unavailable.append(str(e).splitlines()[0])
         return False
@@ -212,12 +212,46 @@ def _blend_packed(v, dr, d0, d1, d2, d3, last, state, k0, k1, k2, k3, codes, con
     return d0, d1, d2, d3, last, state, k0, k1, k2, k3
 
 
+@nb.njit(cache=True, nogil=True, inline="always")
+def _mul32(a, b):
+    """``merge._mul`` in unsigned 32-bit lanes (``a b`` is at most 255 * 255: the same integers)."""
+    t = a * b
+    return (t + (t >> np.uint32(8)) + np.uint32(128)) >> np.uint32(8)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _over32(v, dst, alpha_one):
+    """The over operator of ``merge._blend_values`` (colour ``src_alpha, one_minus_src_alpha``, alpha ``one`` or
+    ``src_alpha`` (``alpha_one`` False), ``one_minus_src_alpha``, both added) on packed RGBA8 words: the same
+    integers, in 32-bit lanes and without branches, so that a loop over pixels runs on vectors of them."""
+    m8, c255 = np.uint32(255), np.uint32(255)
+    s3 = v >> np.uint32(24)
+    t = c255 - s3
+    r0 = min(_mul32(v & m8, s3) + _mul32(dst & m8, t), c255)
+    r1 = min(_mul32((v >> np.uint32(8)) & m8, s3) + _mul32((dst >> np.uint32(8)) & m8, t), c255)
+    r2 = min(_mul32((v >> np.uint32(16)) & m8, s3) + _mul32((dst >> np.uint32(16)) & m8, t), c255)
+    r3 = min((s3 if alpha_one else _mul32(s3, s3)) + _mul32(dst >> np.uint32(24), t), c255)
+    return r0 | (r1 << np.uint32(8)) | (r2 << np.uint32(16)) | (r3 << np.uint32(24))
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _over_kind(codes, d):
+    """1 or 2 when draw ``d``'s blend codes are the over operator :func:`_over32` computes (alpha factor ``one``:
+    1, ``src_alpha``: 2), else 0."""
+    if codes[d, 4] == 0 and codes[d, 0] == 6 and codes[d, 1] == 7 and codes[d, 5] == 0 and codes[d, 3] == 7:
+        if codes[d, 2] == 1:
+            return 1
+        if codes[d, 2] == 6:
+            return 2
+    return 0
+
+
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
 def _abuffer_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_tris, tie_left_pos, tie_horiz_pos,
                     bands, room, slots, winpos, weights, source, tri_draw, kind, shade, tri_base, indices, varyings,
-                    params, ambient, eye, lights, light_start, light, codes, constant, width, height, zbuf, color):
+                    params, ambient, eye, lights, light_start, light, codes, constant, width, height, zbuf, color, color32):
     """Rasterize, shade and resolve each band's transparent fragments (``zbuf`` (P,) and ``color`` (P, 4): the
-    framebuffer's depth and colour, flat, P = width * height).
+    framebuffer's depth and colour, flat, P = width * height; ``color32`` (P,): the colour as packed words).
 
     The fragments come in the fragment stream's order (the band's triangles
     in submission order, each row by row, left to right: ``_stream_kernel``),
@@ -240,6 +274,9 @@ def _abuffer_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_
     ones in a spill list in stream order, merged in at the resolve. Once the
     band's triangles are drawn, each pixel's list is blended over its colour
     (the blend stage of ``merge.resolve_band``), the band still in cache.
+    Where the band's fragments are all of one draw blending with the over
+    operator, that is a loop over the pixels per slot plane that the
+    compiler runs on vectors of them (:func:`_over32`, the same integers).
     ``bands`` is the order the bands are taken in (:func:`_dealt`).
     """
     for turn in nb.prange(bands.shape[0]):
@@ -263,10 +300,14 @@ def _abuffer_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_
         W = np.empty(width, np.float32)  # w,
         V = np.empty((VARYINGS, width), np.float32)  # varyings (the colour's rows take the lit colour)
         rgba = np.empty(width, np.uint32)  # and packed colour
+        one_draw = tri_draw[band_tris[band_start[band]]]  # the band's draw, or -1 when it has several
+        deepest = 0  # the longest list in the slot planes
         for j in range(band_start[band], band_start[band + 1]):
             t = band_tris[j]
             e = _setup(X, Y, P, area2, t, tie_left_pos, tie_horiz_pos)
             d = tri_draw[t]
+            if d != one_draw:
+                one_draw = -1
             how = shade[d]
             lo = 3 if how == fused.SHADE_LAMBERT else 0  # the varyings the draw reads
             hi = 3 if how == fused.SHADE_UNLIT else VARYINGS
@@ -325,6 +366,7 @@ def _abuffer_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_
                         s_draw[k * npx + q] = s_draw[(k - 1) * npx + q]
                         k -= 1
                     s_depth[k * npx + q], s_rgba[k * npx + q], s_draw[k * npx + q] = z, rgba[i], d
+                    deepest = max(deepest, count[q])
         # the spilled fragments grouped by pixel (counting sort, stream order kept) and room to merge a list
         sp_start = np.zeros(npx + 1 if n_spill > 0 else 1, np.int64)
         sp_order = np.empty(n_spill, np.int64)
@@ -339,14 +381,25 @@ def _abuffer_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_
             for f in range(n_spill):
                 sp_order[fill[sp_q[f]]] = f
                 fill[sp_q[f]] += 1
+        pb = row_lo * width
+        over = _over_kind(codes, one_draw) if one_draw >= 0 else 0
+        if over != 0:  # one over operator: slot plane by slot plane, on vectors of pixels
+            alpha_one = over == 1
+            for j in range(min(deepest, slots)):
+                for q in range(npx):
+                    dst = color32[pb + q]
+                    c = count[q]
+                    color32[pb + q] = _over32(s_rgba[j * npx + q], dst, alpha_one) if (j < c) & (c <= slots) else dst
+            if n_spill == 0:
+                continue
         last = -1  # the draw whose state is in state, k0..k3
         state = _NO_STATE
         k0 = k1 = k2 = k3 = np.int64(0)
         for q in range(npx):  # each pixel's list over its colour, the pixel in registers meanwhile
             c = count[q]
-            if c == 0:
+            if c == 0 or (over != 0 and c <= slots):
                 continue
-            p = row_lo * width + q
+            p = pb + q
             d0, d1, d2, d3 = _load(color, p)
             if c <= slots:
                 for j in range(c):

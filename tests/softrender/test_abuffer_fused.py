@@ -220,3 +220,31 @@ def test_the_same_image_for_any_number_of_threads():
                               env={**os.environ, "NUMBA_NUM_THREADS": threads, "SOFTRENDER_FUSED": "1"})
         out.append(done.stdout)
     assert out[0] == out[1]
+
+
+def test_the_vectorized_over_operator_is_the_blend_stage_bit_for_bit():
+    """``abuffer._over32`` (the over operator on packed words, the band's vector loop) against the blend stage
+    it stands for (``merge._blend_values``), both alpha factors, on 2^20 random operands and the extremes."""
+    import numba as nb
+
+    from softrender.pipeline.merge import _blend_values
+
+    @nb.njit
+    def differences(v, dst, alpha_one):
+        state = (6, 7, 1 if alpha_one else 6, 7, 0, 0)
+        bad = 0
+        for i in range(v.shape[0]):
+            s = [np.int64((v[i] >> (8 * c)) & 255) for c in range(4)]
+            d = [np.int64((dst[i] >> (8 * c)) & 255) for c in range(4)]
+            r = _blend_values(s[0], s[1], s[2], s[3], d[0], d[1], d[2], d[3], state, 0, 0, 0, 0)
+            want = np.uint32(r[0] | (r[1] << 8) | (r[2] << 16) | (r[3] << 24))
+            bad += abuffer._over32(v[i], dst[i], alpha_one) != want
+        return bad
+
+    rng = np.random.default_rng(3)
+    extremes = np.array([0, 255, 0xFF000000, 0x00FFFFFF, 0xFFFFFFFF, 0x80808080, 0x7F7F7F7F], np.uint32)
+    v = np.concatenate([rng.integers(0, 2**32, 2**20, dtype=np.uint32), np.repeat(extremes, len(extremes))])
+    dst = np.concatenate([rng.integers(0, 2**32, 2**20, dtype=np.uint32), np.tile(extremes, len(extremes))])
+    for alpha_one in (True, False):
+        assert differences(v, dst, alpha_one) == 0
+    assert abuffer._over32(np.uint32(0x80FF0000), np.uint32(0xFF00FF00), True) != np.uint32(0xFF00FF00)  # it blends
