@@ -220,17 +220,22 @@ def _mul32(a, b):
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
-def _over32(v, dst, alpha_one):
-    """The over operator of ``merge._blend_values`` (colour ``src_alpha, one_minus_src_alpha``, alpha ``one`` or
-    ``src_alpha`` (``alpha_one`` False), ``one_minus_src_alpha``, both added) on packed RGBA8 words: the same
-    integers, in 32-bit lanes and without branches, so that a loop over pixels runs on vectors of them."""
+def _over32(v, dst, ka):
+    """The over operator of ``merge._blend_values`` (colour ``src_alpha, one_minus_src_alpha``, alpha ``one``
+    (``ka`` 255) or ``src_alpha`` (``ka`` 0), ``one_minus_src_alpha``, both added) on packed RGBA8 words: the
+    same integers, in 32-bit lanes and without branches, so that a loop over pixels runs on vectors of them.
+
+    The saturation of the sums is left out, since it never acts: ``_mul`` is monotone in each operand and
+    exact at 255, so ``_mul(s, a) + _mul(d, 255 - a) <= a + (255 - a)``; the alpha factor ``one`` is
+    ``_mul(a, 255)``, which is ``a``.
+    """
     m8, c255 = np.uint32(255), np.uint32(255)
     s3 = v >> np.uint32(24)
     t = c255 - s3
-    r0 = min(_mul32(v & m8, s3) + _mul32(dst & m8, t), c255)
-    r1 = min(_mul32((v >> np.uint32(8)) & m8, s3) + _mul32((dst >> np.uint32(8)) & m8, t), c255)
-    r2 = min(_mul32((v >> np.uint32(16)) & m8, s3) + _mul32((dst >> np.uint32(16)) & m8, t), c255)
-    r3 = min((s3 if alpha_one else _mul32(s3, s3)) + _mul32(dst >> np.uint32(24), t), c255)
+    r0 = _mul32(v & m8, s3) + _mul32(dst & m8, t)
+    r1 = _mul32((v >> np.uint32(8)) & m8, s3) + _mul32((dst >> np.uint32(8)) & m8, t)
+    r2 = _mul32((v >> np.uint32(16)) & m8, s3) + _mul32((dst >> np.uint32(16)) & m8, t)
+    r3 = _mul32(s3, s3 | ka) + _mul32(dst >> np.uint32(24), t)
     return r0 | (r1 << np.uint32(8)) | (r2 << np.uint32(16)) | (r3 << np.uint32(24))
 
 
@@ -384,12 +389,14 @@ def _abuffer_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_
         pb = row_lo * width
         over = _over_kind(codes, one_draw) if one_draw >= 0 else 0
         if over != 0:  # one over operator: slot plane by slot plane, on vectors of pixels
-            alpha_one = over == 1
-            for j in range(min(deepest, slots)):
+            ka = np.uint32(255 if over == 1 else 0)
+            jmax, top = min(deepest, slots), np.int32(slots)
+            for j in range(jmax):
+                jj = np.int32(j)
                 for q in range(npx):
                     dst = color32[pb + q]
                     c = count[q]
-                    color32[pb + q] = _over32(s_rgba[j * npx + q], dst, alpha_one) if (j < c) & (c <= slots) else dst
+                    color32[pb + q] = _over32(s_rgba[j * npx + q], dst, ka) if (jj < c) & (c <= top) else dst
             if n_spill == 0:
                 continue
         last = -1  # the draw whose state is in state, k0..k3

@@ -224,27 +224,37 @@ def test_the_same_image_for_any_number_of_threads():
 
 def test_the_vectorized_over_operator_is_the_blend_stage_bit_for_bit():
     """``abuffer._over32`` (the over operator on packed words, the band's vector loop) against the blend stage
-    it stands for (``merge._blend_values``), both alpha factors, on 2^20 random operands and the extremes."""
+    it stands for (``merge._blend_values``), both alpha factors: every source, alpha and destination value of a
+    colour channel (2^24, the alpha channel's every pair with them), and 2^18 random whole words."""
     import numba as nb
 
     from softrender.pipeline.merge import _blend_values
 
     @nb.njit
-    def differences(v, dst, alpha_one):
+    def word(r):
+        return np.uint32(r[0] | (r[1] << 8) | (r[2] << 16) | (r[3] << 24))
+
+    @nb.njit
+    def differences(alpha_one, v_random, dst_random):
         state = (6, 7, 1 if alpha_one else 6, 7, 0, 0)
+        ka = np.uint32(255 if alpha_one else 0)
         bad = 0
-        for i in range(v.shape[0]):
-            s = [np.int64((v[i] >> (8 * c)) & 255) for c in range(4)]
-            d = [np.int64((dst[i] >> (8 * c)) & 255) for c in range(4)]
-            r = _blend_values(s[0], s[1], s[2], s[3], d[0], d[1], d[2], d[3], state, 0, 0, 0, 0)
-            want = np.uint32(r[0] | (r[1] << 8) | (r[2] << 16) | (r[3] << 24))
-            bad += abuffer._over32(v[i], dst[i], alpha_one) != want
+        for s in range(256):
+            for a in range(256):
+                for d in range(256):
+                    r = _blend_values(s, 0, 0, a, d, 0, 0, d, state, 0, 0, 0, 0)
+                    v, dst = np.uint32(s | (a << 24)), np.uint32(d | (d << 24))
+                    bad += abuffer._over32(v, dst, ka) != word(r)
+        for i in range(v_random.shape[0]):
+            v, dst = v_random[i], dst_random[i]
+            r = _blend_values(np.int64(v & 255), np.int64((v >> 8) & 255), np.int64((v >> 16) & 255),
+                              np.int64(v >> 24), np.int64(dst & 255), np.int64((dst >> 8) & 255),
+                              np.int64((dst >> 16) & 255), np.int64(dst >> 24), state, 0, 0, 0, 0)
+            bad += abuffer._over32(v, dst, ka) != word(r)
         return bad
 
     rng = np.random.default_rng(3)
-    extremes = np.array([0, 255, 0xFF000000, 0x00FFFFFF, 0xFFFFFFFF, 0x80808080, 0x7F7F7F7F], np.uint32)
-    v = np.concatenate([rng.integers(0, 2**32, 2**20, dtype=np.uint32), np.repeat(extremes, len(extremes))])
-    dst = np.concatenate([rng.integers(0, 2**32, 2**20, dtype=np.uint32), np.tile(extremes, len(extremes))])
+    v, dst = (rng.integers(0, 2**32, 2**18, dtype=np.uint32) for _ in range(2))
     for alpha_one in (True, False):
-        assert differences(v, dst, alpha_one) == 0
-    assert abuffer._over32(np.uint32(0x80FF0000), np.uint32(0xFF00FF00), True) != np.uint32(0xFF00FF00)  # it blends
+        assert differences(alpha_one, v, dst) == 0
+    assert abuffer._over32(np.uint32(0x80FF0000), np.uint32(0xFF00FF00), np.uint32(255)) != np.uint32(0xFF00FF00)
