@@ -87,6 +87,7 @@ def draw_abuffer(scene, draws, order, fb) -> None:
 
 
 _unavailable: list[str] = []  # why the kernel could not be compiled, once it could not (a course handout's TODO)
+_probed: list[bool] = []  # lists_written() was called
 
 
 def draw_fused(scene, draws, order, fb) -> bool:
@@ -95,13 +96,19 @@ def draw_fused(scene, draws, order, fb) -> bool:
     Returns False, having done nothing, where the fused path does not apply:
     the fused path is off (``SOFTRENDER_FUSED=0``), line mode, a fill
     algorithm other than the default one, a draw without a compiled fragment
-    function, or a kernel that cannot be compiled (in a course handout whose
-    helpers are a TODO, the array path shows the student's
-    ``NotImplementedError``). A frame of more fragments than the cap is the
+    function, or a kernel that cannot be compiled or whose lists are a TODO
+    (:func:`lists_written`: in a course handout, the array path shows the
+    student's ``NotImplementedError``). A frame of more fragments than the cap is the
     array path's error, before anything is drawn.
     """
     from numba.core.errors import TypingError
 
+    if not _probed:
+        _probed.append(True)
+        try:
+            lists_written()
+        except NotImplementedError as e:
+            _unavailable.append(str(e))
     if _unavailable or not fused.enabled() or scene.render.mode == "line" \
             or selected(scene, "fill").stream is not fragment_stream:
         return False
@@ -365,6 +372,7 @@ def _abuffer_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_
                         sp_q[n_spill], sp_depth[n_spill], sp_rgba[n_spill], sp_draw[n_spill] = q, z, rgba[i], d
                         n_spill += 1
                         continue
+                    ### BEGIN SOLUTION (task 7)
                     while k > 0 and s_depth[(k - 1) * npx + q] < z:  # nearer ones move up a slot
                         s_depth[k * npx + q] = s_depth[(k - 1) * npx + q]
                         s_rgba[k * npx + q] = s_rgba[(k - 1) * npx + q]
@@ -372,6 +380,8 @@ def _abuffer_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_
                         k -= 1
                     s_depth[k * npx + q], s_rgba[k * npx + q], s_draw[k * npx + q] = z, rgba[i], d
                     deepest = max(deepest, count[q])
+                    ### END SOLUTION
+        ### BEGIN SOLUTION (task 7)
         # the spilled fragments grouped by pixel (counting sort, stream order kept) and room to merge a list
         sp_start = np.zeros(npx + 1 if n_spill > 0 else 1, np.int64)
         sp_order = np.empty(n_spill, np.int64)
@@ -410,9 +420,9 @@ def _abuffer_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_
             d0, d1, d2, d3 = _load(color, p)
             if c <= slots:
                 for j in range(c):
+                    v, dr = s_rgba[j * npx + q], s_draw[j * npx + q]
                     d0, d1, d2, d3, last, state, k0, k1, k2, k3 = _blend_packed(
-                        s_rgba[j * npx + q], s_draw[j * npx + q], d0, d1, d2, d3, last, state, k0, k1, k2, k3,
-                        codes, constant)
+                        v, dr, d0, d1, d2, d3, last, state, k0, k1, k2, k3, codes, constant)
             else:
                 for j in range(slots):
                     t_depth[j], t_rgba[j], t_draw[j] = s_depth[j * npx + q], s_rgba[j * npx + q], s_draw[j * npx + q]
@@ -430,6 +440,16 @@ def _abuffer_kernel(X, Y, P, area2, x0, x1, y0, y1, band_rows, band_start, band_
                     d0, d1, d2, d3, last, state, k0, k1, k2, k3 = _blend_packed(
                         t_rgba[j], t_draw[j], d0, d1, d2, d3, last, state, k0, k1, k2, k3, codes, constant)
             _store(color, p, d0, d1, d2, d3)
+        ### END SOLUTION
+
+
+def lists_written() -> bool:
+    """True: the fused kernel's lists (their sorting and blending) are written. In the course's transparency
+    handout they are the student's task, a TODO here, which sends the frame to the array path, where the
+    student's ``merge.resolve_band`` runs (and its ``NotImplementedError`` shows until it is written)."""
+    ### BEGIN SOLUTION (task 7)
+    return True
+    ### END SOLUTION
 
 
 ABUFFER = Method(
