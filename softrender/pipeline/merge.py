@@ -304,9 +304,9 @@ def resolve_band(lo, hi, pixel, depth, tri, draw_of_tri, src, codes, constant, z
     Groups them by pixel (counting sort over their pixel span), drops those
     at or behind the opaque depth ``zbuf`` (P,), sorts each list back to
     front (insertion sort, equal depths in stream order) and blends it over
-    the opaque colour. The band step of :func:`resolve_abuffer`, and of the
-    fused A-buffer (``transparency.abuffer``), which shades a band's
-    fragments into band-sized arrays and hands them here.
+    the opaque colour. The band step of :func:`resolve_abuffer`; the fused
+    A-buffer (``transparency.abuffer``) keeps the same lists sorted as its
+    fragments arrive and blends them with the same blend stage.
     """
     if hi == lo:
         return
