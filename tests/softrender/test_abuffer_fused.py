@@ -66,6 +66,33 @@ def test_the_kernel_draws_the_benchmark_and_layered_scenes(name, monkeypatch):
     assert_same(reference, image, name)
 
 
+def deepest_list(scene) -> int:
+    """The most transparent fragments in front of the opaque surface at one pixel (the array path's stream)."""
+    from softrender.pipeline.draw import opaque_frame
+    from softrender.transparency.common import transparent_fragments
+
+    draws, rest, fb = opaque_frame(scene)
+    _, frags, _ = transparent_fragments(scene, draws, rest, fb)
+    keep = frags.depth < fb.depth.reshape(-1)[frags.pixel]
+    return int(np.bincount(frags.pixel[keep]).max())
+
+
+@pytest.mark.parametrize("slots", [1, 2])
+def test_lists_longer_than_the_slot_planes_spill_and_come_out_the_same(slots, monkeypatch):
+    """A pixel's fragments beyond the band's slot planes (``abuffer.SLOTS``) go to the band's spill list and are
+    merged into the sorted list at the resolve: with 1 and 2 slots, scenes of up to 8 layers spill."""
+    monkeypatch.setattr(abuffer, "SLOTS", slots)
+    for name in ("transparency_layers", "transparency_intersecting", "helix"):
+        scene = load_scene(ROOT / "scenes" / f"{name}.toml").with_size(120, 90)
+        if not name.startswith("transparency"):
+            scene = replace(scene, objects=[replace(o, alpha=0.5) for o in scene.objects])
+        scene = replace(scene, render=replace(scene.render, transparency="abuffer"))
+        assert deepest_list(scene) > slots, name  # the case is there: the check can fail
+        reference, image, calls = both_ways(scene, monkeypatch)
+        assert calls, name
+        assert_same(reference, image, f"{name}, {slots} slots")
+
+
 BLEND_SCENE = """
 [render]
 size = [40, 32]
@@ -193,3 +220,41 @@ def test_the_same_image_for_any_number_of_threads():
                               env={**os.environ, "NUMBA_NUM_THREADS": threads, "SOFTRENDER_FUSED": "1"})
         out.append(done.stdout)
     assert out[0] == out[1]
+
+
+def test_the_vectorized_over_operator_is_the_blend_stage_bit_for_bit():
+    """``abuffer._over32`` (the over operator on packed words, the band's vector loop) against the blend stage
+    it stands for (``merge._blend_values``), both alpha factors: every source, alpha and destination value of a
+    colour channel (2^24, the alpha channel's every pair with them), and 2^18 random whole words."""
+    import numba as nb
+
+    from softrender.pipeline.merge import _blend_values
+
+    @nb.njit
+    def word(r):
+        return np.uint32(r[0] | (r[1] << 8) | (r[2] << 16) | (r[3] << 24))
+
+    @nb.njit
+    def differences(alpha_one, v_random, dst_random):
+        state = (6, 7, 1 if alpha_one else 6, 7, 0, 0)
+        ka = np.uint32(255 if alpha_one else 0)
+        bad = 0
+        for s in range(256):
+            for a in range(256):
+                for d in range(256):
+                    r = _blend_values(s, 0, 0, a, d, 0, 0, d, state, 0, 0, 0, 0)
+                    v, dst = np.uint32(s | (a << 24)), np.uint32(d | (d << 24))
+                    bad += abuffer._over32(v, dst, ka) != word(r)
+        for i in range(v_random.shape[0]):
+            v, dst = v_random[i], dst_random[i]
+            r = _blend_values(np.int64(v & 255), np.int64((v >> 8) & 255), np.int64((v >> 16) & 255),
+                              np.int64(v >> 24), np.int64(dst & 255), np.int64((dst >> 8) & 255),
+                              np.int64((dst >> 16) & 255), np.int64(dst >> 24), state, 0, 0, 0, 0)
+            bad += abuffer._over32(v, dst, ka) != word(r)
+        return bad
+
+    rng = np.random.default_rng(3)
+    v, dst = (rng.integers(0, 2**32, 2**18, dtype=np.uint32) for _ in range(2))
+    for alpha_one in (True, False):
+        assert differences(alpha_one, v, dst) == 0
+    assert abuffer._over32(np.uint32(0x80FF0000), np.uint32(0xFF00FF00), np.uint32(255)) != np.uint32(0xFF00FF00)
