@@ -547,7 +547,8 @@ class App:
         # Normally straight to the window; a screenshot frame goes through our own framebuffer,
         # which is read back (the default framebuffer is not read) and then blitted to the window.
         target = self._window_framebuffer() if capture else self._screen_framebuffer()
-        self.compositor.draw(target, self.framebuffer_size(), v.placements, self.renderers.textures(), v.split)
+        self.compositor.draw(target, self.framebuffer_size(), v.placements, self.renderers.textures(), v.split,
+                             v.panel_backgrounds)
         if capture:
             self.shots.capture(self._read_window(), self.renderers.gl_image)
         inspected = v.inspected()

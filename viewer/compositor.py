@@ -227,15 +227,24 @@ void main() {
 
 # Nearest sampling: at a whole zoom k a window pixel centre maps to u * w = i + (j + 0.5) / k, safely
 # inside texel i, so each image pixel lands on exactly k x k window pixels.
+# Two programs, not one with a branch: llvmpipe ran the branch's texture fetch on every pixel of a solid quad
+# too, and an image quad's shader is then a plain texture fetch.
 _FRAGMENT = """
 #version 330
 uniform sampler2D tex;
-uniform bool solid;
-uniform vec4 color;
 in vec2 uv;
 out vec4 frag;
 void main() {
-    frag = solid ? color : texture(tex, uv);
+    frag = texture(tex, uv);
+}
+"""
+
+_SOLID = """
+#version 330
+uniform vec4 color;
+out vec4 frag;
+void main() {
+    frag = color;
 }
 """
 
@@ -253,7 +262,10 @@ class Compositor:
         self.prog = ctx.program(vertex_shader=_VERTEX, fragment_shader=_FRAGMENT)
         self.vao = ctx.vertex_array(self.prog, [])
         self.prog["tex"] = 0
+        self.solid_prog = ctx.program(vertex_shader=_VERTEX, fragment_shader=_SOLID)
+        self.solid_vao = ctx.vertex_array(self.solid_prog, [])
         self._textures: dict[str, object] = {}
+        self._blended: dict[tuple, tuple] = {}   # panel background colour -> over BACKGROUND (over_background)
 
     def upload(self, name: str, image: np.ndarray):
         """Copy an ``(H, W, 4) uint8`` image (row 0 at the top) into texture ``name``; returns the texture."""
@@ -268,17 +280,43 @@ class Compositor:
         tex.write(np.ascontiguousarray(image, np.uint8).tobytes())
         return tex
 
+    def over_background(self, rgba) -> tuple:
+        """The colour ``rgba`` (0..255) blended over :data:`BACKGROUND` as imgui's backend blends (source alpha
+        for colour, one for alpha), as the driver computes it: drawn once into a pixel of its own and read back
+        (cached), so that an opaque quad of it gives the pixels imgui's blended background gave, without the
+        blending."""
+        key = tuple(int(c) for c in rgba)
+        hit = self._blended.get(key)
+        if hit is None:
+            ctx = self.ctx
+            tex = ctx.texture((1, 1), 4)
+            fbo = ctx.framebuffer(color_attachments=[tex])
+            fbo.use()
+            ctx.viewport = (0, 0, 1, 1)
+            fbo.clear(*BACKGROUND)
+            ctx.enable(ctx.BLEND)
+            ctx.blend_equation = ctx.FUNC_ADD
+            ctx.blend_func = ctx.SRC_ALPHA, ctx.ONE_MINUS_SRC_ALPHA, ctx.ONE, ctx.ONE_MINUS_SRC_ALPHA
+            self._quad(Rect(0, 0, 1, 1), (1, 1), color=tuple(c / 255.0 for c in key))
+            ctx.disable(ctx.BLEND)
+            ctx.blend_func = ctx.DEFAULT_BLENDING  # as moderngl leaves it
+            hit = self._blended[key] = tuple(c / 255.0 for c in fbo.read(components=4))
+            fbo.release()
+            tex.release()
+        return hit
+
     def texture(self, name: str):
         return self._textures.get(name)
 
     def _quad(self, rect: Rect, window, uv=(0.0, 0.0, 1.0, 1.0), color=None):
-        self.prog["rect"] = (rect.x, rect.y, rect.w, rect.h)
-        self.prog["uv_rect"] = uv
-        self.prog["window"] = window
-        self.prog["solid"] = color is not None
-        if color is not None:
-            self.prog["color"] = color
-        self.vao.render(mode=self.ctx.TRIANGLE_STRIP, vertices=4)
+        prog, vao = (self.prog, self.vao) if color is None else (self.solid_prog, self.solid_vao)
+        prog["rect"] = (rect.x, rect.y, rect.w, rect.h)
+        prog["window"] = window
+        if color is None:
+            prog["uv_rect"] = uv
+        else:
+            prog["color"] = color
+        vao.render(mode=self.ctx.TRIANGLE_STRIP, vertices=4)
 
     def _image(self, rect: Rect, window, texture, top_down: bool, uv, scale: float):
         """``texture`` over ``rect`` with texture coordinates ``uv = (u0, v0, u1, v1)`` (v down, 0..1).
@@ -293,19 +331,26 @@ class Compositor:
             v0, v1 = 1.0 - v0, 1.0 - v1
         self._quad(rect, window, (u0, v0, u1, v1))
 
-    def draw(self, fbo, window_size, placements, textures: dict, split_fraction: float = 0.5) -> None:
+    def draw(self, fbo, window_size, placements, textures: dict, split_fraction: float = 0.5,
+             backgrounds=()) -> None:
         """Clear ``fbo`` and draw each placement from ``textures`` (source name -> (texture, top_down)).
+
+        ``backgrounds``: ``(Rect, (r, g, b, a) 0..255)`` panel backgrounds, filled with the colour imgui's
+        blending gives over the clear colour (:meth:`over_background`; see :func:`viewer.panels.panel_background`).
 
         ``top_down``: the texture's first row is the image's top (an uploaded
         image) rather than its bottom (a GL framebuffer). A placement whose
         texture is missing (no frame yet) is drawn as a dark box.
         """
         ctx = self.ctx
+        fills = [(rect, self.over_background(rgba)) for rect, rgba in backgrounds if rect.w > 0 and rect.h > 0]
         fbo.use()
         ctx.viewport = (0, 0, *window_size)
         ctx.disable(ctx.DEPTH_TEST | ctx.CULL_FACE | ctx.BLEND)
         ctx.wireframe = False
         fbo.clear(*BACKGROUND)
+        for rect, color in fills:
+            self._quad(rect, window_size, color=color)
         for p in placements:
             r = p.rect
             if r.w <= 0 or r.h <= 0:

@@ -230,8 +230,10 @@ def draw(state: OverlayState, session, view, ratio: float) -> None:
             continue
         r = p.rect
         dl.push_clip_rect(vec((r.x, r.y)), vec((r.x + r.w, r.y + r.h)), True)
-        for a, b in image_to_window(p, state.outline.reshape(-1, 2)).reshape(-1, 2, 2):
-            dl.add_line(vec(a), vec(b), col(OUTLINE_COLOR), 2.0)
+        # the outline's segments (hundreds) converted at once: one call each is what is left of the per-line work
+        outline_color, add_line, v2 = col(OUTLINE_COLOR), dl.add_line, imgui.ImVec2
+        for ax, ay, bx, by in (image_to_window(p, state.outline.reshape(-1, 2)) / ratio).reshape(-1, 4).tolist():
+            add_line(v2(ax, ay), v2(bx, by), outline_color, 2.0)
         for seg, color, label in state.gizmo:
             a, b = image_to_window(p, seg)
             dl.add_line(vec(a), vec(b), col(color), 2.5)

@@ -58,6 +58,7 @@ def draw(session, view) -> None:
     w, h = io.display_size.x, io.display_size.y
     status_h = view.status_height / ratio
     view.text_report = []
+    view.panel_backgrounds = []
     if view.show_sidebar:
         # Resizable by its right edge; the width lives in the view state (framebuffer pixels), so the
         # images' area follows it. Its height and place are fixed.
@@ -69,7 +70,9 @@ def draw(session, view) -> None:
         imgui.set_next_window_size(imgui.ImVec2(min(max(side_w, lo), max(w * SIDEBAR_MAX_FRACTION, lo)),
                                                 h - status_h))
         flags = imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_collapse | imgui.WindowFlags_.no_saved_settings
+        bg = begin_without_background()
         imgui.begin("softrender viewer", None, flags)
+        panel_background(view, bg)
         sidebar(session, view)
         if view.sidebar_scroll is not None:
             imgui.set_scroll_y(imgui.get_scroll_max_y() if view.sidebar_scroll < 0 else view.sidebar_scroll)
@@ -86,6 +89,36 @@ def draw(session, view) -> None:
     if view.show_help:
         help_window(session, view)
     unsaved_dialog(session, view)
+
+
+def begin_without_background() -> int:
+    """Before ``imgui.begin`` of a window whose background the compositor fills: the background's colour
+    (``IM_COL32``, the style's alpha applied), and the window's colour made fully transparent for its begin,
+    which then draws no background (and still its border: ``WindowFlags_.no_background`` drops both).
+    :func:`panel_background`, right after the begin, records the rectangle and restores the colour."""
+    c = imgui.get_color_u32(imgui.Col_.window_bg)
+    col = imgui.get_style_color_vec4(imgui.Col_.window_bg)
+    imgui.push_style_color(imgui.Col_.window_bg, imgui.ImVec4(col.x, col.y, col.z, 0.0))
+    return c
+
+
+def panel_background(view, c: int) -> None:
+    """The current window's background, colour ``c`` (:func:`begin_without_background`), for the compositor.
+
+    imgui fills a window's background with its font atlas' white texel, sampled bilinearly and blended:
+    on llvmpipe the side panel's and the status bar's backgrounds were most of imgui's pixel work (5 to 6 ms
+    of llvmpipe's CPU a frame, measured per thread during a drag). The compositor fills the same rectangle
+    with the same colour, blended the same way, with no texture: the same pixels, for less work.
+    """
+    from .compositor import Rect
+
+    imgui.pop_style_color()
+    ratio = view.pixel_ratio
+    pos, size = imgui.get_window_pos(), imgui.get_window_size()
+    x0, y0 = round(pos.x * ratio), round(pos.y * ratio)
+    x1, y1 = round((pos.x + size.x) * ratio), round((pos.y + size.y) * ratio)
+    view.panel_backgrounds.append((Rect(x0, y0, x1 - x0, y1 - y0),
+                                   (c & 0xFF, (c >> 8) & 0xFF, (c >> 16) & 0xFF, (c >> 24) & 0xFF)))
 
 
 # -- text that fits -------------------------------------------------------------------
@@ -1045,7 +1078,9 @@ def status_bar(session, view, w: float, h: float, status_h: float) -> None:
     imgui.set_next_window_size(imgui.ImVec2(w, status_h))
     flags = (imgui.WindowFlags_.no_decoration | imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_saved_settings
              | imgui.WindowFlags_.no_focus_on_appearing | imgui.WindowFlags_.no_nav)
+    bg = begin_without_background()
     imgui.begin("##status", None, flags)
+    panel_background(view, bg)
     s = session
     sel = ""
     if view.target == "object" and s.scene.objects:

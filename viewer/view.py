@@ -150,6 +150,9 @@ class ViewState:
     confirm: list | None = None         # the action waiting for Save / Discard / Cancel (unsaved edits)
     # what is on screen
     placements: list = field(default_factory=list)
+    # (Rect, (r, g, b, a) 0..255) the compositor fills for the side panel and the status bar (framebuffer
+    # pixels; imgui then draws them without their backgrounds: see viewer.panels.panel_background)
+    panel_backgrounds: list = field(default_factory=list)
     cursor: tuple = (-1.0, -1.0)        # framebuffer pixels
     pixel_ratio: float = 1.0            # framebuffer pixels per screen coordinate
     frame_index: int = 0

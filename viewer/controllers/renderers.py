@@ -129,6 +129,7 @@ class Renderers:
         self._approximated = None       # (generation, scene, {"soft": image, "gl": image}) the exact job is for
         self.comparer = comparer
         self._comparing = None          # the generation whose comparison job runs on the comparer, if any
+        self._gl_flush = None           # glFlush through ctypes (False: not to be had)
         view.shown.can_compare = self.compare_images is not None
 
     # -- state -----------------------------------------------------------------
@@ -296,13 +297,16 @@ class Renderers:
                 scene = scene.with_size(max(int(w * gl_scale), 1), max(int(h * gl_scale), 1))
             t0 = time.perf_counter()
             try:
-                self.gl.draw(scene, self._framebuffer(scene.render.size))
-                self.ctx.finish()
-                seconds = time.perf_counter() - t0
-                if gl_scale == 1.0:  # the figures shown are full-size frames'
-                    shown.gl_seconds = seconds
-                    shown.gl_times.append(seconds)
-                self._gl_next = time.perf_counter() + GL_THROTTLE * seconds
+                if gl_scale == 1.0 or not self.interactive:
+                    self.gl.draw(scene, self._framebuffer(scene.render.size))
+                    self.ctx.finish()
+                    seconds = time.perf_counter() - t0
+                    if gl_scale == 1.0:  # the figures shown are full-size frames'
+                        shown.gl_seconds = seconds
+                        shown.gl_times.append(seconds)
+                    self._gl_next = time.perf_counter() + GL_THROTTLE * seconds
+                else:  # a reduced drag frame: llvmpipe draws it while the interface goes on (see the module)
+                    self._draw_unfinished(scene, t0, gl_scale)
                 shown.gl_error = None
             except Exception as e:  # never crash on a scene the GL path cannot draw: say so, keep going
                 shown.gl_error = f"OpenGL render failed: {e}"
@@ -315,6 +319,37 @@ class Renderers:
             self._update_comparison()
         self._take_comparison()
         self._take_exact_reference()
+
+    def _draw_unfinished(self, scene, t0: float, gl_scale: float) -> None:
+        """Draw a reduced drag frame of the GL half without waiting for it: flushed, so that llvmpipe's threads
+        rasterize it while the interface thread builds the panels and the overlay; the compositor's draw, which
+        samples it, is where the driver waits for it, if at all.
+
+        Its time for the throttle: the interface's part (the vertex work runs on the calling thread), or the
+        last full-size frame's time scaled by the area if that is more (llvmpipe's timer queries gave
+        nonsense: 0 or 4295 ms for a 200 x 150 frame)."""
+        self.gl.draw(scene, self._framebuffer(scene.render.size))
+        cpu = time.perf_counter() - t0
+        seconds = max(cpu, (self.view.shown.gl_seconds or 0.0) * gl_scale ** 2)
+        self._gl_next = time.perf_counter() + GL_THROTTLE * seconds
+        self._flush()
+
+    def _flush(self) -> None:
+        """glFlush: the driver starts on what was drawn (moderngl has only finish, which waits)."""
+        if self._gl_flush is None:
+            self._gl_flush = False
+            try:
+                import ctypes
+
+                import glfw
+
+                address = glfw.get_proc_address("glFlush")
+                if address:
+                    self._gl_flush = ctypes.CFUNCTYPE(None)(address)
+            except Exception:
+                pass
+        if self._gl_flush:
+            self._gl_flush()
 
     def take_frame(self) -> bool:
         """Take in the worker's newest frame if it is not on screen yet (upload it); True if there was one.
