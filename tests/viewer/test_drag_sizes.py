@@ -186,3 +186,38 @@ def test_after_an_edit_the_gl_half_waits_for_the_software_frame_then_follows_it(
     finally:
         gate.set()
         worker.close()
+
+
+def test_the_snapshot_the_worker_renders_does_not_follow_later_edits():
+    # the renderers hand the worker a shallow copy of the scene (the deep one cost the interface 1.4 ms a
+    # submission): a drag's camera edit and a panel's edit after the submission leave what it renders alone
+    import threading
+
+    import glref.context
+    from viewer import camera as cam
+
+    gate, seen = threading.Event(), []
+
+    def held(scene):
+        gate.wait(30)
+        seen.append((scene.camera.eye, scene.objects[0].color, scene.lights[1].color))
+        return _blank(scene)
+
+    scene = load_scene(SCENES / "default.toml").with_size(160, 120)
+    session, view = Session(scene), ViewState()
+    worker = SoftWorker(draw=held)
+    try:
+        r = Renderers(glref.context.get_context(), session, view, worker, Textures(), interactive=False)
+        before = (scene.camera.eye, scene.objects[0].color, scene.lights[1].color)
+        r.submit()
+        gen = r.submitted
+        session.set_camera(cam.orbit(session.scene.camera, 30.0, 10.0))
+        assert session.edit(lambda sc: setattr(sc.objects[0], "color", (0.1, 0.2, 0.3)))
+        assert session.edit(lambda sc: setattr(sc.lights[1], "color", (0.3, 0.2, 0.1)))
+        assert session.scene.camera.eye != before[0]
+        gate.set()
+        assert worker.wait_for(gen, 30)
+        assert seen[0] == before
+    finally:
+        gate.set()
+        worker.close()

@@ -61,6 +61,7 @@ over ``BUSY_AFTER`` seconds, ``view.shown.soft_busy`` says so for the pane
 
 from __future__ import annotations
 
+import copy
 import time
 
 import numpy as np
@@ -130,6 +131,7 @@ class Renderers:
         self.comparer = comparer
         self._comparing = None          # the generation whose comparison job runs on the comparer, if any
         self._gl_flush = None           # glFlush through ctypes (False: not to be had)
+        self._soft_upload = None        # the software frame taken in and not uploaded yet (see textures)
         view.shown.can_compare = self.compare_images is not None
 
     # -- state -----------------------------------------------------------------
@@ -244,6 +246,9 @@ class Renderers:
     def textures(self) -> dict:
         """What the compositor draws: name -> (texture, rows top-down)."""
         shown, c = self.view.shown, self.compositor
+        if self._soft_upload is not None:  # the frame taken in last, uploaded once it is to be drawn
+            c.upload("soft", self._soft_upload.image)
+            self._soft_upload = None
         out = {}
         if c.texture("soft") is not None:
             out["soft"] = (c.texture("soft"), True)
@@ -367,7 +372,10 @@ class Renderers:
             self.reported = frame
             s.report("error", frame.error)
             return True
-        self.compositor.upload("soft", frame.image)
+        # uploaded when the compositor asks for it (textures): a drag frame taken in at the frame's start is
+        # often replaced by a newer one just before the compositor draws (App._late_take), and was uploaded
+        # for nothing
+        self._soft_upload = frame
         shown.soft = frame
         if self._submitted_at is not None and self._submitted_at[0] == frame.generation and not frame.first:
             self.turnarounds = self.turnarounds[-PACE_FRAMES:] + [time.perf_counter() - self._submitted_at[1]]
@@ -400,7 +408,11 @@ class Renderers:
             if scale != 1.0:
                 w, h = scene.render.size
                 scene = scene.with_size(max(int(w * scale), 1), max(int(h * scale), 1))
-            self.worker.submit(gen, scene, scale=scale)
+            # The snapshot: a shallow copy, not the worker's deep one (1.4 ms of the interface's CPU per submission,
+            # two submissions a drag frame): the session never changes a scene's parts in place (Session.edit
+            # works on a deep copy and installs it; Session.set_camera, a drag's edit, rebinds the camera of the
+            # scene itself, which the copy does not see)
+            self.worker.submit(gen, copy.copy(scene), copy_scene=False, scale=scale)
             self.submitted, self.submitted_scale = gen, scale
             self._submit_time = time.perf_counter()
             # a drag frame's turnaround judges the pace (not a compiling one's: see drag_scale)
