@@ -271,8 +271,21 @@ def probe_keys(scene, dotted: str) -> tuple:
     return _probe_cache[key]
 
 
+_factories: dict = {}   # (class, field name) -> _optional_factory's answer (a class's annotations do not change)
+
+
 def _optional_factory(cls, field):
-    """For a field typed ``SomeDataclass | None``: ``SomeDataclass``, to create one; else None."""
+    """For a field typed ``SomeDataclass | None``: ``SomeDataclass``, to create one; else None.
+
+    Cached per class and field: the panels ask for every field each frame, and ``typing.get_type_hints``
+    evaluates the class's annotations anew at each call."""
+    key = (cls, field.name)
+    if key not in _factories:
+        _factories[key] = _resolve_factory(cls, field)
+    return _factories[key]
+
+
+def _resolve_factory(cls, field):
     try:
         hint = typing.get_type_hints(cls).get(field.name)
     except Exception:  # unresolvable annotations: no factory

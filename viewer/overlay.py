@@ -60,11 +60,18 @@ class OverlayState:
 # -- projection ------------------------------------------------------------------------------
 
 
+_last_view_projection: list = [None, None]   # [key, matrix] of the last camera and size asked for
+
+
 def view_projection(scene) -> np.ndarray:
-    """``P V``: world to clip space, as both renderers build it."""
+    """``P V``: world to clip space, as both renderers build it (the last one kept: the outline, the axes and
+    the lights of a frame ask for the same one six times)."""
     c = scene.camera
     w, h = scene.render.size
-    return perspective(c.fov_y, w / h, c.near, c.far) @ look_at(c.eye, c.target, c.up)
+    key = (tuple(c.eye), tuple(c.target), tuple(c.up), c.fov_y, c.near, c.far, w, h)
+    if _last_view_projection[0] != key:
+        _last_view_projection[:] = [key, perspective(c.fov_y, w / h, c.near, c.far) @ look_at(c.eye, c.target, c.up)]
+    return _last_view_projection[1]
 
 
 def project(scene, points) -> tuple[np.ndarray, np.ndarray]:
