@@ -9,7 +9,10 @@ While the software half renders reduced drag frames, the GL half renders at
 the same reduced size (``view.shown.gl_scale``): llvmpipe runs on the same
 cores as the software worker, and a full-size GL frame per edit took the
 cores the worker needed (measured on 2 cores: llvmpipe's threads used half a
-core during a drag). Both are redrawn at full size when the drag stops.
+core during a drag). Both are redrawn at full size when the drag stops. A reduced
+GL frame is flushed, not finished: llvmpipe's threads rasterize it while the
+interface thread goes on with the panels (a full-size one is finished and timed,
+for the figures shown).
 
 After an edit outside a drag (a slider click, a key) the GL half waits for the
 software frame of the new scene, up to ``GL_WAIT`` (:meth:`Renderers.gl_due_at`),
