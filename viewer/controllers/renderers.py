@@ -9,7 +9,10 @@ While the software half renders reduced drag frames, the GL half renders at
 the same reduced size (``view.shown.gl_scale``): llvmpipe runs on the same
 cores as the software worker, and a full-size GL frame per edit took the
 cores the worker needed (measured on 2 cores: llvmpipe's threads used half a
-core during a drag). Both are redrawn at full size when the drag stops.
+core during a drag). Both are redrawn at full size when the drag stops. A reduced
+GL frame is flushed, not finished: llvmpipe's threads rasterize it while the
+interface thread goes on with the panels (a full-size one is finished and timed,
+for the figures shown).
 
 After an edit outside a drag (a slider click, a key) the GL half waits for the
 software frame of the new scene, up to ``GL_WAIT`` (:meth:`Renderers.gl_due_at`),
@@ -61,6 +64,7 @@ over ``BUSY_AFTER`` seconds, ``view.shown.soft_busy`` says so for the pane
 
 from __future__ import annotations
 
+import copy
 import time
 
 import numpy as np
@@ -129,6 +133,8 @@ class Renderers:
         self._approximated = None       # (generation, scene, {"soft": image, "gl": image}) the exact job is for
         self.comparer = comparer
         self._comparing = None          # the generation whose comparison job runs on the comparer, if any
+        self._gl_flush = None           # glFlush through ctypes (False: not to be had)
+        self._soft_upload = None        # the software frame taken in and not uploaded yet (see textures)
         view.shown.can_compare = self.compare_images is not None
 
     # -- state -----------------------------------------------------------------
@@ -243,6 +249,9 @@ class Renderers:
     def textures(self) -> dict:
         """What the compositor draws: name -> (texture, rows top-down)."""
         shown, c = self.view.shown, self.compositor
+        if self._soft_upload is not None:  # the frame taken in last, uploaded once it is to be drawn
+            c.upload("soft", self._soft_upload.image)
+            self._soft_upload = None
         out = {}
         if c.texture("soft") is not None:
             out["soft"] = (c.texture("soft"), True)
@@ -296,13 +305,16 @@ class Renderers:
                 scene = scene.with_size(max(int(w * gl_scale), 1), max(int(h * gl_scale), 1))
             t0 = time.perf_counter()
             try:
-                self.gl.draw(scene, self._framebuffer(scene.render.size))
-                self.ctx.finish()
-                seconds = time.perf_counter() - t0
-                if gl_scale == 1.0:  # the figures shown are full-size frames'
-                    shown.gl_seconds = seconds
-                    shown.gl_times.append(seconds)
-                self._gl_next = time.perf_counter() + GL_THROTTLE * seconds
+                if gl_scale == 1.0 or not self.interactive:
+                    self.gl.draw(scene, self._framebuffer(scene.render.size))
+                    self.ctx.finish()
+                    seconds = time.perf_counter() - t0
+                    if gl_scale == 1.0:  # the figures shown are full-size frames'
+                        shown.gl_seconds = seconds
+                        shown.gl_times.append(seconds)
+                    self._gl_next = time.perf_counter() + GL_THROTTLE * seconds
+                else:  # a reduced drag frame: llvmpipe draws it while the interface goes on (see the module)
+                    self._draw_unfinished(scene, t0, gl_scale)
                 shown.gl_error = None
             except Exception as e:  # never crash on a scene the GL path cannot draw: say so, keep going
                 shown.gl_error = f"OpenGL render failed: {e}"
@@ -315,6 +327,37 @@ class Renderers:
             self._update_comparison()
         self._take_comparison()
         self._take_exact_reference()
+
+    def _draw_unfinished(self, scene, t0: float, gl_scale: float) -> None:
+        """Draw a reduced drag frame of the GL half without waiting for it: flushed, so that llvmpipe's threads
+        rasterize it while the interface thread builds the panels and the overlay; the compositor's draw, which
+        samples it, is where the driver waits for it, if at all.
+
+        Its time for the throttle: the interface's part (the vertex work runs on the calling thread), or the
+        last full-size frame's time scaled by the area if that is more (llvmpipe's timer queries gave
+        nonsense: 0 or 4295 ms for a 200 x 150 frame)."""
+        self.gl.draw(scene, self._framebuffer(scene.render.size))
+        cpu = time.perf_counter() - t0
+        seconds = max(cpu, (self.view.shown.gl_seconds or 0.0) * gl_scale ** 2)
+        self._gl_next = time.perf_counter() + GL_THROTTLE * seconds
+        self._flush()
+
+    def _flush(self) -> None:
+        """glFlush: the driver starts on what was drawn (moderngl has only finish, which waits)."""
+        if self._gl_flush is None:
+            self._gl_flush = False
+            try:
+                import ctypes
+
+                import glfw
+
+                address = glfw.get_proc_address("glFlush")
+                if address:
+                    self._gl_flush = ctypes.CFUNCTYPE(None)(address)
+            except Exception:
+                pass
+        if self._gl_flush:
+            self._gl_flush()
 
     def take_frame(self) -> bool:
         """Take in the worker's newest frame if it is not on screen yet (upload it); True if there was one.
@@ -332,7 +375,10 @@ class Renderers:
             self.reported = frame
             s.report("error", frame.error)
             return True
-        self.compositor.upload("soft", frame.image)
+        # uploaded when the compositor asks for it (textures): a drag frame taken in at the frame's start is
+        # often replaced by a newer one just before the compositor draws (App._late_take), and was uploaded
+        # for nothing
+        self._soft_upload = frame
         shown.soft = frame
         if self._submitted_at is not None and self._submitted_at[0] == frame.generation and not frame.first:
             self.turnarounds = self.turnarounds[-PACE_FRAMES:] + [time.perf_counter() - self._submitted_at[1]]
@@ -365,7 +411,11 @@ class Renderers:
             if scale != 1.0:
                 w, h = scene.render.size
                 scene = scene.with_size(max(int(w * scale), 1), max(int(h * scale), 1))
-            self.worker.submit(gen, scene, scale=scale)
+            # The snapshot: a shallow copy, not the worker's deep one (1.4 ms of the interface's CPU per submission,
+            # two submissions a drag frame): the session never changes a scene's parts in place (Session.edit
+            # works on a deep copy and installs it; Session.set_camera, a drag's edit, rebinds the camera of the
+            # scene itself, which the copy does not see)
+            self.worker.submit(gen, copy.copy(scene), copy_scene=False, scale=scale)
             self.submitted, self.submitted_scale = gen, scale
             self._submit_time = time.perf_counter()
             # a drag frame's turnaround judges the pace (not a compiling one's: see drag_scale)
