@@ -254,9 +254,60 @@ REC_BYTES = REC_WIDTH * 4 + 3 * 8 + 3 * 4  # a row of the three, counted against
 
 
 BIN_CHUNKS = 32  # the binning's share of work: ranges of triangles, whatever the number of threads
+PARALLEL_BINNING = 16384  # triangles from which the ranges are binned in parallel: below, waking the threads for
+# two parallel loops took longer than the work (torus, 4,104 triangles: 0.65 ms in parallel, 0.30 ms serial)
 
 
-@nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True)
+def _count_range(c, size, X, Y, width, height, bounds, counts):
+    """Range ``c`` of :func:`_bin_records`: each triangle's pixel bounds, and how many it puts in each band."""
+    half = FIXED_ONE // 2
+    for t in range(c * size, min(X.shape[0], (c + 1) * size)):
+        # rasterize._pixel_bounds: pixel x is sampled at x * 256 + 128
+        xmin, xmax = min(X[t, 0], X[t, 1], X[t, 2]), max(X[t, 0], X[t, 1], X[t, 2])
+        ymin, ymax = min(Y[t, 0], Y[t, 1], Y[t, 2]), max(Y[t, 0], Y[t, 1], Y[t, 2])
+        x0 = max(-((-(xmin - half)) >> SUBPIXEL_BITS), 0)
+        x1 = min((xmax - half) >> SUBPIXEL_BITS, width - 1)
+        y0 = max(-((-(ymin - half)) >> SUBPIXEL_BITS), 0)
+        y1 = min((ymax - half) >> SUBPIXEL_BITS, height - 1)
+        if x0 > x1 or y0 > y1:
+            y0, y1 = 0, -ROWS  # empty: in no band
+        bounds[t, 0], bounds[t, 1], bounds[t, 2], bounds[t, 3] = x0, x1, y0, y1
+        for band in range(y0 // ROWS, y1 // ROWS + 1):
+            counts[c, band] += 1
+
+
+@nb.njit(cache=True, nogil=True)
+def _write_range(c, size, X, Y, P, area2, tri_draw, source, tri_base, indices, tie_left_pos, tie_horiz_pos,
+                 bounds, fill, rec, reck, recz):
+    """Range ``c`` of :func:`_bin_records`: its triangles' records, each band's from ``fill[c, band]`` on."""
+    half = FIXED_ONE // 2
+    for t in range(c * size, min(X.shape[0], (c + 1) * size)):
+        x0, x1, y0, y1 = bounds[t, 0], bounds[t, 1], bounds[t, 2], bounds[t, 3]
+        if y1 < y0:
+            continue
+        e = _setup(X, Y, P, area2, t, tie_left_pos, tie_horiz_pos)
+        src = tri_base[tri_draw[t]] + source[t]
+        for band in range(y0 // ROWS, y1 // ROWS + 1):
+            p = fill[c, band]
+            fill[c, band] += 1
+            rec[p, REC_T], rec[p, REC_X0], rec[p, REC_X1] = t, x0, x1
+            rec[p, REC_Y0], rec[p, REC_Y1] = max(y0, band * ROWS), min(y1, band * ROWS + ROWS - 1)
+            rec[p, REC_AB], rec[p, REC_AB + 1], reck[p, 0] = e[0], e[1], e[0] * half + e[2] + e[3]
+            rec[p, REC_AB + 2], rec[p, REC_AB + 3], reck[p, 1] = e[4], e[5], e[4] * half + e[6] + e[7]
+            rec[p, REC_AB + 4], rec[p, REC_AB + 5], reck[p, 2] = e[8], e[9], e[8] * half + e[10] + e[11]
+            rec[p, REC_DRAW] = tri_draw[t]
+            rec[p, REC_V], rec[p, REC_V + 1], rec[p, REC_V + 2] = indices[src, 0], indices[src, 1], indices[src, 2]
+            recz[p, 0], recz[p, 1], recz[p, 2] = e[13], e[14], e[15]
+
+
+# parallel: its prange loops only (numba would make each np.zeros a parallel loop too: two more wake-ups of the
+# threads a frame, for a few hundred bytes)
+_PRANGE_ONLY = {"prange": True, "numpy": False, "comprehension": False, "reduction": False, "setitem": False,
+                "stencil": False, "fusion": False, "inplace_binop": False}
+
+
+@nb.njit(parallel=_PRANGE_ONLY, cache=True, nogil=True, error_model="numpy")
 def _bin_records(X, Y, P, area2, width, height, tri_draw, source, tri_base, indices, tie_left_pos, tie_horiz_pos,
                  max_pairs):
     """``rasterize.pixel_bounds``, ``rasterize.bin_by_band`` and the triangle setup of every triangle at once,
@@ -266,30 +317,21 @@ def _bin_records(X, Y, P, area2, width, height, tri_draw, source, tri_base, indi
 
     Each triangle is set up once (``rasterize._setup``), however many bands it meets, and read in one
     sequential pass; integer arithmetic throughout, the very values ``rasterize._fill_band`` computes.
-    The triangles are cut into ``BIN_CHUNKS`` ranges, counted and then written range by range in
-    parallel; a range's rows of a band follow those of the ranges before it, so the records are in
-    submission order, the same for any number of threads.
+    The triangles are cut into ``BIN_CHUNKS`` ranges, counted and then written range by range, in
+    parallel from ``PARALLEL_BINNING`` triangles on; a range's rows of a band follow those of the ranges
+    before it, so the records are in submission order, the same for any number of threads.
     """
     m = X.shape[0]
     n_bands = (height + ROWS - 1) // ROWS
-    half = FIXED_ONE // 2
     bounds = np.empty((m, 4), np.int64)
     size = (m + BIN_CHUNKS - 1) // BIN_CHUNKS
     counts = np.zeros((BIN_CHUNKS, n_bands), np.int64)
-    for c in nb.prange(BIN_CHUNKS):
-        for t in range(c * size, min(m, (c + 1) * size)):
-            # rasterize._pixel_bounds: pixel x is sampled at x * 256 + 128
-            xmin, xmax = min(X[t, 0], X[t, 1], X[t, 2]), max(X[t, 0], X[t, 1], X[t, 2])
-            ymin, ymax = min(Y[t, 0], Y[t, 1], Y[t, 2]), max(Y[t, 0], Y[t, 1], Y[t, 2])
-            x0 = max(-((-(xmin - half)) >> SUBPIXEL_BITS), 0)
-            x1 = min((xmax - half) >> SUBPIXEL_BITS, width - 1)
-            y0 = max(-((-(ymin - half)) >> SUBPIXEL_BITS), 0)
-            y1 = min((ymax - half) >> SUBPIXEL_BITS, height - 1)
-            if x0 > x1 or y0 > y1:
-                y0, y1 = 0, -ROWS  # empty: in no band
-            bounds[t, 0], bounds[t, 1], bounds[t, 2], bounds[t, 3] = x0, x1, y0, y1
-            for band in range(y0 // ROWS, y1 // ROWS + 1):
-                counts[c, band] += 1
+    if m < PARALLEL_BINNING:
+        for c in range(BIN_CHUNKS):
+            _count_range(c, size, X, Y, width, height, bounds, counts)
+    else:
+        for c in nb.prange(BIN_CHUNKS):
+            _count_range(c, size, X, Y, width, height, bounds, counts)
     start = np.zeros(n_bands + 1, np.int64)
     fill = np.empty((BIN_CHUNKS, n_bands), np.int64)  # where each range writes its next row of each band
     for band in range(n_bands):
@@ -303,24 +345,14 @@ def _bin_records(X, Y, P, area2, width, height, tri_draw, source, tri_base, indi
     rec = np.empty((n, REC_WIDTH), np.int32)
     reck = np.empty((n, 3), np.int64)
     recz = np.empty((n, 3), np.float32)
-    for c in nb.prange(BIN_CHUNKS):
-        for t in range(c * size, min(m, (c + 1) * size)):
-            x0, x1, y0, y1 = bounds[t, 0], bounds[t, 1], bounds[t, 2], bounds[t, 3]
-            if y1 < y0:
-                continue
-            e = _setup(X, Y, P, area2, t, tie_left_pos, tie_horiz_pos)
-            src = tri_base[tri_draw[t]] + source[t]
-            for band in range(y0 // ROWS, y1 // ROWS + 1):
-                p = fill[c, band]
-                fill[c, band] += 1
-                rec[p, REC_T], rec[p, REC_X0], rec[p, REC_X1] = t, x0, x1
-                rec[p, REC_Y0], rec[p, REC_Y1] = max(y0, band * ROWS), min(y1, band * ROWS + ROWS - 1)
-                rec[p, REC_AB], rec[p, REC_AB + 1], reck[p, 0] = e[0], e[1], e[0] * half + e[2] + e[3]
-                rec[p, REC_AB + 2], rec[p, REC_AB + 3], reck[p, 1] = e[4], e[5], e[4] * half + e[6] + e[7]
-                rec[p, REC_AB + 4], rec[p, REC_AB + 5], reck[p, 2] = e[8], e[9], e[8] * half + e[10] + e[11]
-                rec[p, REC_DRAW] = tri_draw[t]
-                rec[p, REC_V], rec[p, REC_V + 1], rec[p, REC_V + 2] = indices[src, 0], indices[src, 1], indices[src, 2]
-                recz[p, 0], recz[p, 1], recz[p, 2] = e[13], e[14], e[15]
+    if m < PARALLEL_BINNING:
+        for c in range(BIN_CHUNKS):
+            _write_range(c, size, X, Y, P, area2, tri_draw, source, tri_base, indices, tie_left_pos, tie_horiz_pos,
+                         bounds, fill, rec, reck, recz)
+    else:
+        for c in nb.prange(BIN_CHUNKS):
+            _write_range(c, size, X, Y, P, area2, tri_draw, source, tri_base, indices, tie_left_pos, tie_horiz_pos,
+                         bounds, fill, rec, reck, recz)
     return start, rec, reck, recz
 
 

@@ -122,14 +122,19 @@ def test_lambert_under_one_directional_light_is_light_one_to_the_bit():
         assert np.array(got).tobytes() == np.array(expected).tobytes(), i  # to the bit (a -0.0 too)
 
 
-def test_the_binned_records_are_the_reference_binning():
-    """``fused._bin_records`` (ranges of triangles counted and written in parallel) lists each band's triangles
-    in submission order, with their bounds clamped to the band: ``rasterize.reference_bin_by_band``."""
+@pytest.mark.parametrize("segments", [64, 512], ids=["4k-serial", "32k-parallel"])
+def test_the_binned_records_are_the_reference_binning(segments):
+    """``fused._bin_records`` (ranges of triangles counted and written one after the other, or in parallel from
+    ``PARALLEL_BINNING`` triangles on) lists each band's triangles in submission order, with their bounds
+    clamped to the band: ``rasterize.reference_bin_by_band``."""
     from softrender.pipeline.draw import batch, vertex_stage
     from softrender.pipeline.rasterize import pixel_bounds, reference_bin_by_band
 
     scene = load_scene(ROOT / "scenes" / "torus.toml").with_size(203, 157)
+    scene = replace(scene, objects=[replace(o, shape_params={**o.shape_params, "segments": segments})
+                                    for o in scene.objects])
     draws = vertex_stage(scene)
+    assert (len(draws[0].screen.x) >= fused.PARALLEL_BINNING) == (segments == 512)
     b, table = batch(draws, [0]), fused.draw_table(draws, [0])
     s = b.screen
     start, rec, reck, recz = fused._bin_records(s.x, s.y, s.zplane, s.area2, 203, 157, b.draw, b.source,
