@@ -192,7 +192,7 @@ def test_wheel_holds_the_code_the_glsl_twins_and_the_scenes(wheel_runs):
         assert {f for f in names if f.startswith(f"{package}/")} == _repo_files(package), package
     assert any(f.endswith(".glsl") for f in names) and "scenes/textures/checker.png" in names
     info = next(f for f in names if f.endswith(".dist-info/entry_points.txt"))
-    assert "softrender = softrender_tools.cli:main" in zipfile.ZipFile(wheel).read(info).decode()
+    assert "softrender = softrender_tools.cli:run" in zipfile.ZipFile(wheel).read(info).decode()
 
 
 @pytest.mark.slow
