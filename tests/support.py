@@ -154,7 +154,9 @@ def stop_kernel_warmer() -> None:
 # runs the functions whose fixture a selected test uses, in the order the tests come (each of the WORKERS processes
 # takes the next one not yet taken); ``result`` waits for the function's data, or calls it here when it was not
 # started (a run of a single test, ``SOFTRENDER_TEST_EARLY=0``).
-# An exception in the function fails the fixture with its traceback.
+# An exception in the function fails the fixture with its traceback; a function that finds its test cannot run here
+# returns ``{"skip": REASON}``, and ``result`` skips the test with REASON. A fresh process's outcome travels as
+# :func:`process_record` (JSON) and comes back as :func:`finished_process`.
 
 JOBS = {}  # fixture name -> (test module's file, function name, function)
 
@@ -240,7 +242,7 @@ def result(name: str):
 
     if _jobs is None or name not in _jobs[1]:
         _folders.append(tempfile.mkdtemp(prefix=f"softrender-test-{name}-"))
-        return JOBS[name][2](_folders[-1])
+        return _unless_skipped(JOBS[name][2](_folders[-1]))
     folder, runs = _jobs
     done = Path(folder) / f"{name}.json"
     while not done.exists():
@@ -252,7 +254,26 @@ def result(name: str):
     COSTS[name] = (data["wall_s"], *data["cpu_s"])
     if "error" in data:
         pytest.fail(f"{name}, run early in another process, failed:\n{data['error']}", pytrace=False)
-    return data["result"]
+    return _unless_skipped(data["result"])
+
+
+def _unless_skipped(data):
+    """``data``, unless it is a job's ``{"skip": REASON}``: then the test is skipped with REASON."""
+    if isinstance(data, dict) and set(data) == {"skip"}:
+        pytest.skip(data["skip"])
+    return data
+
+
+def process_record(proc) -> dict:
+    """A finished process's exit status and output, as JSON data (what an early job returns of a process)."""
+    return {"returncode": proc.returncode, "stdout": proc.stdout, "stderr": proc.stderr}
+
+
+def finished_process(data: dict):
+    """:func:`process_record`'s data as an object with ``returncode``, ``stdout`` and ``stderr``."""
+    from types import SimpleNamespace
+
+    return SimpleNamespace(**{k: data[k] for k in ("returncode", "stdout", "stderr")})
 
 
 def stop_early_jobs() -> None:

@@ -173,10 +173,7 @@ def build_and_run_the_wheel(folder) -> dict:
 
 @pytest.fixture(scope="module")
 def wheel_runs():
-    data = result("wheel_runs")
-    if "skip" in data:
-        pytest.skip(data["skip"])
-    return data
+    return result("wheel_runs")
 
 
 @pytest.mark.slow

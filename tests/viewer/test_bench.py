@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from support import early, result
+from support import early, process_record, result
 
 pytestmark = pytest.mark.display
 
@@ -50,14 +50,12 @@ def bench_the_viewer(folder) -> dict:
     proc = subprocess.run([xvfb, "-a", "-n", "500", "-s", "-screen 0 1280x800x24", sys.executable, "-m",
                            "softrender_tools.cli", "view", str(scene), "--bench", "2"], cwd=ROOT, capture_output=True,
                           text=True, timeout=400, env={**os.environ, "PYTHONPATH": str(ROOT)})
-    return {"returncode": proc.returncode, "stdout": proc.stdout, "stderr": proc.stderr}
+    return {**process_record(proc)}
 
 
 @pytest.fixture(scope="module")
 def bench():
     proc = result("bench")
-    if "skip" in proc:
-        pytest.skip(proc["skip"])
     assert proc["returncode"] == 0, f"{proc['stdout']}\n{proc['stderr']}"
     lines = proc["stdout"].strip().splitlines()
     assert len(lines) == 1, proc["stdout"]

@@ -11,10 +11,9 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
-from types import SimpleNamespace
 
 import pytest
-from support import early, result, viewer_helpers
+from support import early, finished_process, process_record, result, viewer_helpers
 
 from viewer.view import SIDEBAR_W, STATUS_H
 
@@ -46,19 +45,16 @@ def drag_with_and_without_space(folder) -> dict:
         ["x_button", 1, False], ["wait", 3], dump("orbited"),
     ]
     proc = viewer_helpers().run_viewer(small_scene, script=script, frames=2, timeout=240, server=800)
-    return {"folder": str(d), "returncode": proc.returncode, "stdout": proc.stdout, "stderr": proc.stderr}
+    return {"folder": str(d), **process_record(proc)}
 
 
 @pytest.fixture(scope="module")
 def pan_run():
-    data = result("pan_run")
-    if "skip" in data:
-        pytest.skip(data["skip"])
-    return data
+    return result("pan_run")
 
 
 def test_space_left_drag_pans_the_images_a_plain_left_drag_orbits(pan_run):
-    d, proc = Path(pan_run["folder"]), SimpleNamespace(**{k: pan_run[k] for k in ("returncode", "stdout", "stderr")})
+    d, proc = Path(pan_run["folder"]), finished_process(pan_run)
     assert proc.returncode == 0, f"viewer failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
     assert "Traceback" not in proc.stderr and "script: x_" not in proc.stderr, proc.stderr
     before, panned, orbited = _dump(d, "before"), _dump(d, "panned"), _dump(d, "orbited")
@@ -93,7 +89,7 @@ def _open_default_window(tmp_path, screen, dpi=None, scene_size=(160, 120), serv
     proc = subprocess.run([xvfb, "-a", *number, "-s", f"-screen 0 {screen[0]}x{screen[1]}x24 -noreset", "sh", "-c",
                            shell, code], cwd=ROOT, capture_output=True, text=True, timeout=240,
                           env={**env, "PYTHONPATH": str(ROOT)})
-    return {"returncode": proc.returncode, "stdout": proc.stdout, "stderr": proc.stderr,
+    return {**process_record(proc),
             "view": json.loads(out.read_text())["view"] if proc.returncode == 0 else None}
 
 

@@ -11,7 +11,7 @@ import types
 from pathlib import Path
 
 import pytest
-from support import early, result, viewer_helpers
+from support import early, finished_process, process_record, result, viewer_helpers
 
 import softrender
 from viewer.compositor import Rect, place
@@ -219,21 +219,17 @@ def run_the_viewer_through_the_unsaved_script(folder) -> dict:
         ["wait", 2], d("after_quit"),  # never run: the viewer quit
     ]
     proc = viewer_helpers().run_viewer(scene, script=script, frames=2, timeout=300, server=600)
-    return {"folder": str(tmp_path), "scene": str(scene), "other": str(other), "returncode": proc.returncode,
-            "stdout": proc.stdout, "stderr": proc.stderr}
+    return {"folder": str(tmp_path), "scene": str(scene), "other": str(other), **process_record(proc)}
 
 
 @pytest.fixture(scope="module")
 def window_run():
-    data = result("window_run")
-    if "skip" in data:
-        pytest.skip(data["skip"])
-    return data
+    return result("window_run")
 
 
 @pytest.mark.display
 def test_in_the_window(window_run):
-    proc = types.SimpleNamespace(**{k: window_run[k] for k in ("returncode", "stdout", "stderr")})
+    proc = finished_process(window_run)
     tmp_path, scene, other = Path(window_run["folder"]), window_run["scene"], window_run["other"]
     typed, fovs = TYPED, FOVS
     assert proc.returncode == 0, f"viewer failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}"

@@ -23,11 +23,10 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from support import early, result, viewer_helpers
+from support import early, finished_process, process_record, result, viewer_helpers
 
 import softrender
 from softrender.image_io import load_png
@@ -121,15 +120,13 @@ def run_the_viewer_on_the_layers(folder) -> dict:
         ["grid_click", *_grid_point(*CLICK, GRID_CELL)], *at("grid"),
     ]
     proc = viewer_helpers().run_viewer(layers, script=script, frames=2, window_size=WINDOW, timeout=420, server=300)
-    return {"folder": str(d), "returncode": proc.returncode, "stdout": proc.stdout, "stderr": proc.stderr}
+    return {"folder": str(d), **process_record(proc)}
 
 
 @pytest.fixture(scope="module")
 def blend_run():
     data = result("blend_run")
-    if "skip" in data:
-        pytest.skip(data["skip"])
-    d, proc = Path(data["folder"]), SimpleNamespace(**{k: data[k] for k in ("returncode", "stdout", "stderr")})
+    d, proc = Path(data["folder"]), finished_process(data)
     assert proc.returncode == 0, f"viewer failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
     assert "internal error" not in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
     assert "gave up" not in proc.stderr, proc.stderr

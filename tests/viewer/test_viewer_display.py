@@ -16,11 +16,10 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from support import early, result, viewer_helpers
+from support import early, finished_process, process_record, result, viewer_helpers
 
 import softrender
 from softrender.image_io import load_png
@@ -66,16 +65,14 @@ def run_the_viewer_through_the_session_script(folder) -> dict:
     ]
     proc = viewer_helpers().run_viewer(scene, script=script, frames=2, screenshot=d / "final.png", window_size=WINDOW,
                                        server=400)
-    return {"folder": str(d), "returncode": proc.returncode, "stdout": proc.stdout, "stderr": proc.stderr}
+    return {"folder": str(d), **process_record(proc)}
 
 
 @pytest.fixture(scope="module")
 def session_run():
     """The checkpoints' files and the process of :func:`run_the_viewer_through_the_session_script`."""
     data = result("session_run")
-    if "skip" in data:
-        pytest.skip(data["skip"])
-    proc = SimpleNamespace(**{k: data[k] for k in ("returncode", "stdout", "stderr")})
+    proc = finished_process(data)
     assert proc.returncode == 0, f"viewer failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
     return Path(data["folder"]), proc
 
